@@ -8,7 +8,11 @@ pub enum EnvError {
     UnknownEnv { name: String, known: String },
     /// A vector of the wrong length.
     #[error("{what}: expected length {expected}, got {got}")]
-    ShapeMismatch { what: &'static str, expected: usize, got: usize },
+    ShapeMismatch {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     /// An action outside the action space.
     #[error("action {action} is outside the action space {space}")]
     InvalidAction { action: String, space: String },
@@ -20,7 +24,14 @@ pub enum EnvError {
     NeedsReset { when: &'static str },
     /// A bad option value.
     #[error("invalid option {name} = {value}: {why}")]
-    InvalidOption { name: &'static str, value: String, why: String },
+    InvalidOption {
+        name: &'static str,
+        value: String,
+        why: String,
+    },
+    /// Reading or writing a file (e.g. a GIF) failed.
+    #[error("I/O error on {path}: {message}")]
+    Io { path: String, message: String },
 }
 
 /// Result alias.
