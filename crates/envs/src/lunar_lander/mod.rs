@@ -1,1 +1,689 @@
-//! (in progress)
+//! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto
+//! box2d-rs 0.0.4, with Gymnasium's `heuristic` controller.
+//!
+//! ## Description
+//! A rocket trajectory optimisation problem: land the lander on the pad at (0, 0). Discrete
+//! (engine on/off) or continuous (throttle) actions; fuel is infinite.
+//!
+//! ## Action space
+//! - discrete (`continuous = false`): `Discrete(4)`: 0 no-op, 1 left orientation engine, 2 main
+//!   engine, 3 right orientation engine;
+//! - continuous: `Box([-1, -1], [1, 1])`, `[main, lateral]`: main engine off for `main <= 0`, else
+//!   throttle `(main + 1)/2` (50%..100%); lateral engines off for `|lateral| <= 0.5`, else the left
+//!   (`< -0.5`) or right (`> 0.5`) engine at `|lateral|` (50%..100%).
+//!   Actions outside the space are an error ([`EnvError::InvalidAction`]), as the [`Env`] trait
+//!   requires (Gymnasium clips continuous actions silently).
+//!
+//! ## Observation space
+//! 8 values, float32-rounded as Gymnasium returns them: `x`, `y` (pad at 0, 0), `vx`, `vy`, angle,
+//! angular velocity (`20 ω / FPS`), left-leg and right-leg ground contact (1.0 / 0.0). Bounds
+//! `[-2.5, -2.5, -10, -10, -2π, -10, 0, 0]` .. `[2.5, 2.5, 10, 10, 2π, 10, 1, 1]`.
+//!
+//! ## Rewards
+//! `shaping_t - shaping_{t-1}` with `shaping = -100·|(x, y)| - 100·|(vx, vy)| - 100·|angle| +
+//! 10·leg₀ + 10·leg₁` (from the float64 state, before the float32 rounding), minus `0.3 · m_power`
+//! for the main engine and `0.03 · s_power` for a side engine. On termination the reward is
+//! replaced: −100 when the body touches the moon or `|x| >= 1`, +100 when the lander is asleep
+//! (Box2D put it to rest: landed).
+//!
+//! ## Starting state
+//! A fresh world every reset: 12 terrain heights `U(0, H/2)` with the 5 chunks around the helipad
+//! flattened to `H/4` and a 3-point smoothing (`0.33·(h[i-1] + h[i] + h[i+1])`, with Python's
+//! `h[-1]` wrap); the lander at the top centre; a force `U(−1000, 1000)²` applied to its centre;
+//! with wind, the wind and torque indices `integers(−9999, 9999)`; then one no-op step (which
+//! draws its own dispersion), whose observation `reset` returns.
+//!
+//! ## Episode end
+//! Terminated on body contact, `|x| >= 1`, or the lander falling asleep. Never truncated here:
+//! Gymnasium's registry adds `TimeLimit(1000)`, which is the crate's `TimeLimit` wrapper.
+//!
+//! ## Randomness
+//! The env's generator is [`NumpyPcg64`], a bit-exact copy of NumPy's `default_rng` (PCG64 through
+//! `SeedSequence`), the generator Gymnasium seeds with `reset(seed=...)`. Draws are made in
+//! Gymnasium's order (heights, force, wind indices, then two dispersion draws `U(−1, 1)/SCALE`
+//! every step including no-ops and the no-op of reset), so `reset(Some(s))` produces Gymnasium's
+//! terrain, force and dispersion for seed `s`. Before the first seeded reset the generator is
+//! seeded with 0 (Gymnasium would use OS entropy). Particles are skipped: Gymnasium creates them
+//! only when rendering, they draw no random numbers and do not collide with the lander.
+//!
+//! ## Physics engine
+//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). The 2.4 revolute
+//! joint and the edge–polygon collision were rewritten, so trajectories agree closely in flight
+//! (the fixture test: 1e-3 for the first steps) but diverge after ground contact, as any two
+//! Box2D versions do; episode statistics agree (tests/lunar_lander.rs).
+//!
+//! ## Snapshots
+//! [`Env::boxed_clone`] must copy the full state, but a Box2D world holds solver state (contact
+//! manifolds, warm-start impulses of contacts and joints, broad-phase tree, sleep timers) that
+//! box2d-rs does not expose. The env therefore records the episode's inputs — terrain heights,
+//! initial force, wind indices, each step's action and dispersion, and any `set_state` — and a
+//! clone rebuilds the world and replays them. Box2D is deterministic, so the clone is bit-for-bit
+//! the same state and evolves identically; the cost is one replayed step per step since reset
+//! (≈ milliseconds at the 1000-step limit).
+//!
+//! ## Version notes
+//! v3 semantics (wind offsets re-drawn every reset; a fresh world every reset; v3 bounds).
+
+mod consts;
+mod draw;
+mod physics;
+mod rng;
+
+pub use consts::{FPS, SCALE, VIEWPORT_H, VIEWPORT_W};
+pub use rng::NumpyPcg64;
+
+use consts::*;
+use physics::{BodyState, Physics};
+
+use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};
+use crate::error::{EnvError, Result};
+
+/// Options of `gym.make("LunarLander-v3", ...)`. Defaults are Gymnasium's.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LunarLanderConfig {
+    /// Continuous actions (`Box(-1, 1, (2,))`) instead of `Discrete(4)`. Default false.
+    pub continuous: bool,
+    /// Gravity, strictly between −12 and 0. Default −10.
+    pub gravity: f64,
+    /// Apply wind and turbulence while no leg touches the ground. Default false.
+    pub enable_wind: bool,
+    /// Maximum linear wind force (Gymnasium recommends 0..=20; others only warn there). Default 15.
+    pub wind_power: f64,
+    /// Maximum turbulence torque (Gymnasium recommends 0..=2). Default 1.5.
+    pub turbulence_power: f64,
+}
+
+impl Default for LunarLanderConfig {
+    fn default() -> Self {
+        Self {
+            continuous: false,
+            gravity: -10.0,
+            enable_wind: false,
+            wind_power: 15.0,
+            turbulence_power: 1.5,
+        }
+    }
+}
+
+impl LunarLanderConfig {
+    /// Gymnasium's assert `-12 < gravity < 0`; wind and turbulence powers must be finite
+    /// (Gymnasium only warns outside the recommended ranges, so do we: they are accepted).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.gravity > -12.0 && self.gravity < 0.0) {
+            return Err(EnvError::InvalidOption {
+                name: "gravity",
+                value: self.gravity.to_string(),
+                why: "must be between -12 and 0 (exclusive)".into(),
+            });
+        }
+        for (name, v) in [
+            ("wind_power", self.wind_power),
+            ("turbulence_power", self.turbulence_power),
+        ] {
+            if !v.is_finite() {
+                return Err(EnvError::InvalidOption {
+                    name,
+                    value: v.to_string(),
+                    why: "must be finite".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The random inputs of one episode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ResetRecord {
+    heights: [f64; CHUNKS + 1],
+    force: [f64; 2],
+    wind_idx: i64,
+    torque_idx: i64,
+}
+
+/// What a clone replays.
+#[derive(Clone, Debug, PartialEq)]
+enum Event {
+    Step { action: Action, dispersion: [f64; 2] },
+    SetState(Vec<f64>),
+}
+
+/// One episode: the world plus the episode's bookkeeping.
+struct Episode {
+    physics: Physics,
+    record: ResetRecord,
+    log: Vec<Event>,
+    prev_shaping: Option<f64>,
+    wind_idx: i64,
+    torque_idx: i64,
+    done: bool,
+    obs: Obs,
+}
+
+/// `(state, reward, terminated)` of one step, state in float64.
+struct Outcome {
+    state: [f64; 8],
+    reward: f64,
+    terminated: bool,
+}
+
+fn observation(l: &BodyState, legs: [bool; 2]) -> [f64; 8] {
+    [
+        (l.x - VIEWPORT_W / SCALE / 2.0) / (VIEWPORT_W / SCALE / 2.0),
+        (l.y - (HELIPAD_Y + LEG_DOWN / SCALE)) / (VIEWPORT_H / SCALE / 2.0),
+        l.vx * (VIEWPORT_W / SCALE / 2.0) / FPS,
+        l.vy * (VIEWPORT_H / SCALE / 2.0) / FPS,
+        l.angle,
+        20.0 * l.omega / FPS,
+        if legs[0] { 1.0 } else { 0.0 },
+        if legs[1] { 1.0 } else { 0.0 },
+    ]
+}
+
+fn shaping(s: &[f64; 8]) -> f64 {
+    -100.0 * (s[0] * s[0] + s[1] * s[1]).sqrt() - 100.0 * (s[2] * s[2] + s[3] * s[3]).sqrt() - 100.0 * s[4].abs()
+        + 10.0 * s[6]
+        + 10.0 * s[7]
+}
+
+fn to_obs(s: &[f64; 8]) -> Obs {
+    let mut o = Vector::zeros(8);
+    for (d, v) in o.iter_mut().zip(s) {
+        *d = *v as f32 as f64;
+    }
+    o
+}
+
+impl Episode {
+    fn start(cfg: &LunarLanderConfig, record: ResetRecord) -> Self {
+        let physics = Physics::build(cfg.gravity, &record.heights, record.force);
+        Self {
+            physics,
+            record,
+            log: Vec::new(),
+            prev_shaping: None,
+            wind_idx: record.wind_idx,
+            torque_idx: record.torque_idx,
+            done: false,
+            obs: Vector::zeros(8),
+        }
+    }
+
+    /// Gymnasium's `step` after the action check and the dispersion draw.
+    fn advance(&mut self, cfg: &LunarLanderConfig, action: &Action, dispersion: [f64; 2]) -> Outcome {
+        self.log.push(Event::Step {
+            action: *action,
+            dispersion,
+        });
+        let p = &self.physics;
+        let c = p.contacts();
+        if cfg.enable_wind && !(c.legs[0] || c.legs[1]) {
+            let wi = self.wind_idx as f64;
+            let wind_mag = ((0.02 * wi).sin() + (std::f64::consts::PI * 0.01 * wi).sin()).tanh() * cfg.wind_power;
+            self.wind_idx += 1;
+            p.apply_force_to_center([wind_mag, 0.0]);
+            let ti = self.torque_idx as f64;
+            let torque_mag =
+                ((0.02 * ti).sin() + (std::f64::consts::PI * 0.01 * ti).sin()).tanh() * cfg.turbulence_power;
+            self.torque_idx += 1;
+            p.apply_torque(torque_mag);
+        }
+
+        let l = p.lander();
+        let tip = (l.angle.sin(), l.angle.cos());
+        let side = (-tip.1, tip.0);
+
+        let (main_on, side_dir, m_cont, s_cont) = match action {
+            Action::Discrete(a) => (
+                *a == 2,
+                if *a == 1 || *a == 3 {
+                    Some(*a as f64 - 2.0)
+                } else {
+                    None
+                },
+                1.0,
+                1.0,
+            ),
+            Action::Continuous(v) => {
+                let a0 = v[0].clamp(-1.0, 1.0);
+                let a1 = v[1].clamp(-1.0, 1.0);
+                let m = (a0.clamp(0.0, 1.0) + 1.0) * 0.5;
+                let s = a1.abs().clamp(0.5, 1.0);
+                (a0 > 0.0, if a1.abs() > 0.5 { Some(a1.signum()) } else { None }, m, s)
+            }
+        };
+
+        let mut m_power = 0.0;
+        if main_on {
+            m_power = m_cont;
+            let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0]) + side.0 * dispersion[1];
+            let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0]) - side.1 * dispersion[1];
+            let pos = [l.x + ox, l.y + oy];
+            p.apply_linear_impulse(
+                [-ox * MAIN_ENGINE_POWER * m_power, -oy * MAIN_ENGINE_POWER * m_power],
+                pos,
+            );
+        }
+
+        let mut s_power = 0.0;
+        if let Some(direction) = side_dir {
+            s_power = s_cont;
+            let ox = tip.0 * dispersion[0] + side.0 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
+            let oy = -tip.1 * dispersion[0] - side.1 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
+            // Gymnasium's 17 (not SIDE_ENGINE_HEIGHT) in x: an orientation-dependent torque.
+            let pos = [
+                l.x + ox - tip.0 * 17.0 / SCALE,
+                l.y + oy + tip.1 * SIDE_ENGINE_HEIGHT / SCALE,
+            ];
+            p.apply_linear_impulse(
+                [-ox * SIDE_ENGINE_POWER * s_power, -oy * SIDE_ENGINE_POWER * s_power],
+                pos,
+            );
+        }
+
+        p.step();
+
+        let c = p.contacts();
+        let state = observation(&p.lander(), c.legs);
+        let sh = shaping(&state);
+        let mut reward = match self.prev_shaping {
+            Some(prev) => sh - prev,
+            None => 0.0,
+        };
+        self.prev_shaping = Some(sh);
+        reward -= m_power * 0.30;
+        reward -= s_power * 0.03;
+
+        let mut terminated = false;
+        if c.game_over || state[0].abs() >= 1.0 {
+            terminated = true;
+            reward = -100.0;
+        }
+        if !p.lander_awake() {
+            terminated = true;
+            reward = 100.0;
+        }
+        self.obs = to_obs(&state);
+        self.done = terminated;
+        Outcome {
+            state,
+            reward,
+            terminated,
+        }
+    }
+
+    fn set_state(&mut self, s: &[f64]) {
+        self.log.push(Event::SetState(s.to_vec()));
+        let b = |k: usize| BodyState {
+            x: s[6 * k],
+            y: s[6 * k + 1],
+            angle: s[6 * k + 2],
+            vx: s[6 * k + 3],
+            vy: s[6 * k + 4],
+            omega: s[6 * k + 5],
+        };
+        self.physics.set_bodies(&[b(0), b(1), b(2)]);
+        let state = observation(&self.physics.lander(), self.physics.contacts().legs);
+        self.prev_shaping = Some(shaping(&state));
+        self.obs = to_obs(&state);
+        self.done = false;
+    }
+}
+
+/// LunarLander-v3 (see the module docs). Build with [`LunarLander::new`].
+pub struct LunarLander {
+    config: LunarLanderConfig,
+    rng: NumpyPcg64,
+    ep: Option<Episode>,
+}
+
+/// Length of [`Env::state`]: `[x, y, angle, vx, vy, ω]` of the lander, leg 0 and leg 1 (world
+/// units, body origins; leg 0 is Gymnasium's `legs[0]`, the one whose contact is `obs[6]`).
+pub const STATE_DIM: usize = 18;
+
+impl LunarLander {
+    /// `gym.make("LunarLander-v3", **config)` without the time limit. Errors like Gymnasium's
+    /// asserts ([`LunarLanderConfig::validate`]).
+    pub fn new(config: LunarLanderConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            rng: NumpyPcg64::new(0),
+            ep: None,
+        })
+    }
+
+    /// The options this env was built with.
+    pub fn config(&self) -> &LunarLanderConfig {
+        &self.config
+    }
+
+    /// `reset`, optionally with the terrain `heights` (12 raw values before flattening and
+    /// smoothing, each in `[0, H/2]` in Gymnasium) and the initial `force` given explicitly (for
+    /// fixture tests). The generator still makes the draws it replaces, so the rest of the stream
+    /// (wind indices, dispersion) stays Gymnasium's for the same seed.
+    pub fn reset_with(&mut self, seed: Option<u64>, heights: Option<&[f64]>, force: Option<[f64; 2]>) -> Result<Obs> {
+        if let Some(h) = heights {
+            if h.len() != CHUNKS + 1 {
+                return Err(EnvError::ShapeMismatch {
+                    what: "terrain heights",
+                    expected: CHUNKS + 1,
+                    got: h.len(),
+                });
+            }
+            if h.iter().any(|v| !v.is_finite()) {
+                return Err(EnvError::NonFinite {
+                    what: "terrain heights",
+                });
+            }
+        }
+        if let Some(f) = force {
+            if f.iter().any(|v| !v.is_finite()) {
+                return Err(EnvError::NonFinite { what: "initial force" });
+            }
+        }
+        if let Some(s) = seed {
+            self.rng = NumpyPcg64::new(s);
+        }
+        let mut drawn = [0.0; CHUNKS + 1];
+        for d in drawn.iter_mut() {
+            *d = self.rng.uniform(0.0, H / 2.0);
+        }
+        let fx = self.rng.uniform(-INITIAL_RANDOM, INITIAL_RANDOM);
+        let fy = self.rng.uniform(-INITIAL_RANDOM, INITIAL_RANDOM);
+        let (wind_idx, torque_idx) = if self.config.enable_wind {
+            let w = self.rng.integers(-9999, 9999);
+            (w, self.rng.integers(-9999, 9999))
+        } else {
+            (0, 0)
+        };
+        if let Some(h) = heights {
+            drawn.copy_from_slice(h);
+        }
+        let record = ResetRecord {
+            heights: drawn,
+            force: force.unwrap_or([fx, fy]),
+            wind_idx,
+            torque_idx,
+        };
+        let mut ep = Episode::start(&self.config, record);
+        let noop = self.noop();
+        let dispersion = self.draw_dispersion();
+        ep.advance(&self.config, &noop, dispersion);
+        ep.done = false;
+        let obs = ep.obs;
+        self.ep = Some(ep);
+        Ok(obs)
+    }
+
+    /// `step` with the two dispersion values (`U(−1, 1)/SCALE` in Gymnasium) given explicitly; the
+    /// generator still advances past the two draws.
+    pub fn step_with_dispersion(&mut self, action: &Action, dispersion: [f64; 2]) -> Result<Step> {
+        if dispersion.iter().any(|v| !v.is_finite()) {
+            return Err(EnvError::NonFinite { what: "dispersion" });
+        }
+        self.check_step(action)?;
+        self.draw_dispersion();
+        Ok(self.advance(action, dispersion))
+    }
+
+    /// The raw terrain heights (before flattening/smoothing) and initial force of this episode.
+    pub fn episode_inputs(&self) -> Option<([f64; CHUNKS + 1], [f64; 2])> {
+        self.ep.as_ref().map(|e| (e.record.heights, e.record.force))
+    }
+
+    /// The smoothed terrain polyline `(x, y)` of this episode (11 points).
+    pub fn terrain(&self) -> Option<&[[f64; 2]]> {
+        self.ep.as_ref().map(|e| e.physics.terrain.as_slice())
+    }
+
+    fn noop(&self) -> Action {
+        if self.config.continuous {
+            Action::Continuous(Vector::from([0.0, 0.0]))
+        } else {
+            Action::Discrete(0)
+        }
+    }
+
+    fn draw_dispersion(&mut self) -> [f64; 2] {
+        let a = self.rng.uniform(-1.0, 1.0) / SCALE;
+        let b = self.rng.uniform(-1.0, 1.0) / SCALE;
+        [a, b]
+    }
+
+    fn check_step(&self, action: &Action) -> Result<()> {
+        let ep = self.ep.as_ref().ok_or(EnvError::NeedsReset { when: "before reset" })?;
+        if ep.done {
+            return Err(EnvError::NeedsReset {
+                when: "after the episode ended",
+            });
+        }
+        let space = self.action_space();
+        if !space.contains(action) {
+            return Err(EnvError::InvalidAction {
+                action: format!("{action:?}"),
+                space: format!("{space:?}"),
+            });
+        }
+        Ok(())
+    }
+
+    fn advance(&mut self, action: &Action, dispersion: [f64; 2]) -> Step {
+        let cfg = &self.config;
+        let ep = self.ep.as_mut().expect("checked by check_step");
+        let o = ep.advance(cfg, action, dispersion);
+        let _ = o.state;
+        Step {
+            obs: ep.obs,
+            reward: o.reward,
+            terminated: o.terminated,
+            truncated: false,
+        }
+    }
+
+    /// An exact copy by rebuilding the world and replaying the episode (see the module docs).
+    fn replay(&self) -> LunarLander {
+        let ep = self.ep.as_ref().map(|ep| {
+            let mut e = Episode::start(&self.config, ep.record);
+            for ev in &ep.log {
+                match ev {
+                    Event::Step { action, dispersion } => {
+                        e.advance(&self.config, action, *dispersion);
+                    }
+                    Event::SetState(s) => e.set_state(s),
+                }
+            }
+            e.done = ep.done;
+            e
+        });
+        LunarLander {
+            config: self.config.clone(),
+            rng: self.rng.clone(),
+            ep,
+        }
+    }
+}
+
+impl Env for LunarLander {
+    fn id(&self) -> &str {
+        "LunarLander-v3"
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Result<Obs> {
+        self.reset_with(seed, None, None)
+    }
+
+    fn step(&mut self, action: &Action) -> Result<Step> {
+        self.check_step(action)?;
+        let d = self.draw_dispersion();
+        Ok(self.advance(action, d))
+    }
+
+    fn observation_space(&self) -> Space {
+        let tau = (2.0 * std::f64::consts::PI) as f32 as f64;
+        Space::Box {
+            low: vec![-2.5, -2.5, -10.0, -10.0, -tau, -10.0, 0.0, 0.0],
+            high: vec![2.5, 2.5, 10.0, 10.0, tau, 10.0, 1.0, 1.0],
+        }
+    }
+
+    fn action_space(&self) -> Space {
+        if self.config.continuous {
+            Space::Box {
+                low: vec![-1.0, -1.0],
+                high: vec![1.0, 1.0],
+            }
+        } else {
+            Space::Discrete { n: 4 }
+        }
+    }
+
+    /// `[x, y, angle, vx, vy, ω]` of the lander, leg 0 and leg 1 ([`STATE_DIM`] values, world
+    /// units); zeros before the first reset.
+    fn state(&self) -> Vec<f64> {
+        match &self.ep {
+            None => vec![0.0; STATE_DIM],
+            Some(ep) => {
+                let l = ep.physics.lander();
+                let [a, b] = ep.physics.legs();
+                [l, a, b]
+                    .iter()
+                    .flat_map(|s| [s.x, s.y, s.angle, s.vx, s.vy, s.omega])
+                    .collect()
+            }
+        }
+    }
+
+    /// Teleport the lander and legs to `state` (as [`Env::state`] returns it) and wake them.
+    /// Needs a reset first (the terrain). The shaping baseline becomes the new state's, so the
+    /// next reward measures progress from it; the leg-contact flags update at the next step.
+    fn set_state(&mut self, state: &[f64]) -> Result<()> {
+        if state.len() != STATE_DIM {
+            return Err(EnvError::ShapeMismatch {
+                what: "LunarLander state",
+                expected: STATE_DIM,
+                got: state.len(),
+            });
+        }
+        if state.iter().any(|v| !v.is_finite()) {
+            return Err(EnvError::NonFinite {
+                what: "LunarLander state",
+            });
+        }
+        let ep = self.ep.as_mut().ok_or(EnvError::NeedsReset {
+            when: "before reset (set_state)",
+        })?;
+        ep.set_state(state);
+        Ok(())
+    }
+
+    fn observe(&self) -> Obs {
+        self.ep.as_ref().map(|e| e.obs).unwrap_or_else(|| Vector::zeros(8))
+    }
+
+    fn render(&self) -> Frame {
+        match &self.ep {
+            Some(ep) => draw::frame(&ep.physics.terrain, Some((ep.physics.lander(), ep.physics.legs()))),
+            None => draw::frame(&[], None),
+        }
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Env> {
+        Box::new(self.replay())
+    }
+
+    fn dt(&self) -> f64 {
+        1.0 / FPS
+    }
+}
+
+impl Clone for LunarLander {
+    /// Same as [`Env::boxed_clone`]: an exact, independent copy (replayed).
+    fn clone(&self) -> Self {
+        self.replay()
+    }
+}
+
+/// Gymnasium's `heuristic(env, s)`: a PD controller on angle and hover height. `obs` is the
+/// 8-value observation (missing entries read as 0); `continuous` picks the action type.
+pub fn heuristic(obs: &[f64], continuous: bool) -> Action {
+    let s = |i: usize| obs.get(i).copied().unwrap_or(0.0);
+    let angle_targ = (s(0) * 0.5 + s(2) * 1.0).clamp(-0.4, 0.4);
+    let hover_targ = 0.55 * s(0).abs();
+    let mut angle_todo = (angle_targ - s(4)) * 0.5 - s(5) * 1.0;
+    let mut hover_todo = (hover_targ - s(1)) * 0.5 - s(3) * 0.5;
+    if s(6) != 0.0 || s(7) != 0.0 {
+        angle_todo = 0.0;
+        hover_todo = -s(3) * 0.5;
+    }
+    if continuous {
+        let a0 = (hover_todo * 20.0 - 1.0).clamp(-1.0, 1.0);
+        let a1 = (-angle_todo * 20.0).clamp(-1.0, 1.0);
+        Action::Continuous(Vector::from([a0, a1]))
+    } else {
+        let a = if hover_todo > angle_todo.abs() && hover_todo > 0.05 {
+            2
+        } else if angle_todo < -0.05 {
+            3
+        } else if angle_todo > 0.05 {
+            1
+        } else {
+            0
+        };
+        Action::Discrete(a)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numpy_rng_matches_numpy() {
+        // tools/.venv/bin/python: seeding.np_random(0)[0].bit_generator.random_raw(3)
+        let mut r = NumpyPcg64::new(0);
+        assert_eq!(
+            [r.next_u64(), r.next_u64(), r.next_u64()],
+            [11749869230777074271, 4976686463289251617, 755828109848996024]
+        );
+        // default_rng(42): random(), random(), uniform(-1000, 1000), integers(-9999, 9999) x2, random()
+        let mut r = NumpyPcg64::new(42);
+        assert_eq!(r.random(), 0.7739560485559633);
+        assert_eq!(r.random(), 0.4388784397520523);
+        assert_eq!(r.uniform(-1000.0, 1000.0), 717.1958398227648);
+        assert_eq!(r.integers(-9999, 9999), -8281);
+        assert_eq!(r.integers(-9999, 9999), 3946);
+        assert_eq!(r.random(), 0.09417734788764953);
+        // default_rng(2**40 + 5).random(): a two-word seed
+        assert_eq!(NumpyPcg64::new((1 << 40) + 5).random(), 0.004739459374490829);
+    }
+
+    #[test]
+    fn config_validation() {
+        assert!(LunarLander::new(LunarLanderConfig::default()).is_ok());
+        for g in [0.0, -12.0, 1.0, f64::NAN] {
+            let e = LunarLander::new(LunarLanderConfig {
+                gravity: g,
+                ..Default::default()
+            });
+            assert!(matches!(e, Err(EnvError::InvalidOption { name: "gravity", .. })), "{g}");
+        }
+        let e = LunarLander::new(LunarLanderConfig {
+            wind_power: f64::INFINITY,
+            ..Default::default()
+        });
+        assert!(matches!(e, Err(EnvError::InvalidOption { name: "wind_power", .. })));
+    }
+
+    #[test]
+    fn smoothing_wraps_like_python() {
+        let raw: [f64; 12] = std::array::from_fn(|i| i as f64 * 0.5);
+        let t = physics::smooth_terrain(&raw);
+        assert_eq!(t.len(), 11);
+        // i = 0 uses height[-1] = height[11]
+        assert_eq!(t[0][1], 0.33 * (5.5 + 0.0 + 0.5));
+        assert_eq!(t[5][1], 0.33 * 3.0 * HELIPAD_Y);
+        assert_eq!(t[10][0], 20.0);
+    }
+}
