@@ -20,7 +20,11 @@ impl Vector {
     /// Copy from a slice; errors if longer than [`MAX_DIM`].
     pub fn from_slice(v: &[f64]) -> Result<Self> {
         if v.len() > MAX_DIM {
-            return Err(EnvError::ShapeMismatch { what: "vector", expected: MAX_DIM, got: v.len() });
+            return Err(EnvError::ShapeMismatch {
+                what: "vector",
+                expected: MAX_DIM,
+                got: v.len(),
+            });
         }
         let mut data = [0.0; MAX_DIM];
         data[..v.len()].copy_from_slice(v);
@@ -29,7 +33,10 @@ impl Vector {
     /// A zero vector of length `len` (panics only if `len > MAX_DIM`, a programming error).
     pub fn zeros(len: usize) -> Self {
         assert!(len <= MAX_DIM);
-        Self { data: [0.0; MAX_DIM], len }
+        Self {
+            data: [0.0; MAX_DIM],
+            len,
+        }
     }
     /// As a Vec.
     pub fn to_vec(&self) -> Vec<f64> {
@@ -95,10 +102,142 @@ impl Space {
             (Space::Discrete { n }, Action::Discrete(i)) => i < n,
             (Space::Box { low, high }, Action::Continuous(v)) => {
                 v.len() == low.len()
-                    && v.iter().zip(low.iter().zip(high)).all(|(x, (l, h))| x.is_finite() && *x >= *l && *x <= *h)
+                    && v.iter()
+                        .zip(low.iter().zip(high))
+                        .all(|(x, (l, h))| x.is_finite() && *x >= *l && *x <= *h)
             }
             _ => false,
         }
+    }
+}
+
+impl Space {
+    /// A uniformly random action (Gymnasium's `space.sample()` distribution, not its stream):
+    /// `Discrete(n)` uniform over `0..n`; a `Box` dimension uniform on `[low, high]` when bounded,
+    /// `low + Exp(1)` / `high - Exp(1)` when bounded on one side, `N(0, 1)` when unbounded.
+    pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> Action {
+        match self {
+            Space::Discrete { n } => Action::Discrete(rng.random_range(0..(*n).max(1))),
+            Space::Box { low, high } => {
+                let mut v = Vector::zeros(low.len().min(MAX_DIM));
+                for (i, x) in v.iter_mut().enumerate() {
+                    let (l, h) = (low[i], high[i]);
+                    *x = match (l.is_finite(), h.is_finite()) {
+                        (true, true) => l + (h - l) * rng.random::<f64>(),
+                        (true, false) => l - (1.0 - rng.random::<f64>()).ln(),
+                        (false, true) => h + (1.0 - rng.random::<f64>()).ln(),
+                        (false, false) => {
+                            // Box-Muller
+                            let u1 = 1.0 - rng.random::<f64>();
+                            let u2 = rng.random::<f64>();
+                            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+                        }
+                    };
+                }
+                Action::Continuous(v)
+            }
+        }
+    }
+
+    /// Check that `a` lies in this space; [`EnvError::InvalidAction`] otherwise.
+    pub fn check(&self, a: &Action) -> Result<()> {
+        if self.contains(a) {
+            Ok(())
+        } else {
+            Err(EnvError::InvalidAction {
+                action: format!("{a:?}"),
+                space: format!("{self:?}"),
+            })
+        }
+    }
+
+    /// Build an action of this space from plain numbers (a CLI's `--actions 0,1,1` or
+    /// `--actions 0.5,-0.2`): one integer for `Discrete`, `dim` numbers for a `Box`. Checks
+    /// membership. Errors: wrong count, a non-integer for `Discrete`, or out of the space.
+    pub fn action_from_values(&self, values: &[f64]) -> Result<Action> {
+        let a = match self {
+            Space::Discrete { .. } => {
+                if values.len() != 1 {
+                    return Err(EnvError::ShapeMismatch {
+                        what: "discrete action",
+                        expected: 1,
+                        got: values.len(),
+                    });
+                }
+                let x = values[0];
+                if !(x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < usize::MAX as f64) {
+                    return Err(EnvError::InvalidAction {
+                        action: x.to_string(),
+                        space: format!("{self:?}"),
+                    });
+                }
+                Action::Discrete(x as usize)
+            }
+            Space::Box { low, .. } => {
+                if values.len() != low.len() {
+                    return Err(EnvError::ShapeMismatch {
+                        what: "continuous action",
+                        expected: low.len(),
+                        got: values.len(),
+                    });
+                }
+                if values.iter().any(|x| !x.is_finite()) {
+                    return Err(EnvError::NonFinite { what: "action" });
+                }
+                Action::Continuous(Vector::from_slice(values)?)
+            }
+        };
+        self.check(&a)?;
+        Ok(a)
+    }
+
+    /// Split a flat list of numbers into a sequence of actions of this space (`dim` numbers per
+    /// action), checking each; see [`Space::action_from_values`].
+    pub fn actions_from_values(&self, values: &[f64]) -> Result<Vec<Action>> {
+        let d = self.dim().max(1);
+        if values.len() % d != 0 {
+            return Err(EnvError::ShapeMismatch {
+                what: "action list (a multiple of the action dimension)",
+                expected: d,
+                got: values.len(),
+            });
+        }
+        values
+            .chunks(d)
+            .map(|c| self.action_from_values(c))
+            .collect()
+    }
+}
+
+impl Action {
+    /// The action as plain numbers: `[i]` for `Discrete(i)`, the vector for `Continuous`.
+    pub fn to_vec(&self) -> Vec<f64> {
+        match self {
+            Action::Discrete(i) => vec![*i as f64],
+            Action::Continuous(v) => v.to_vec(),
+        }
+    }
+}
+
+/// Serialised as an integer (`Discrete`) or a list of numbers (`Continuous`).
+impl serde::Serialize for Action {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            Action::Discrete(i) => s.serialize_u64(*i as u64),
+            Action::Continuous(v) => v.serialize(s),
+        }
+    }
+}
+
+/// Serialised as a list of numbers.
+impl serde::Serialize for Vector {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.len()))?;
+        for x in self.iter() {
+            seq.serialize_element(x)?;
+        }
+        seq.end()
     }
 }
 
@@ -152,6 +291,14 @@ pub trait Env: Send {
     fn boxed_clone(&self) -> Box<dyn Env>;
     /// Seconds per step (for MPC time kernels and smoothness measures); 0.02 for CartPole, etc.
     fn dt(&self) -> f64;
+    /// Frames per second for an animation (Gymnasium's `metadata["render_fps"]`).
+    fn render_fps(&self) -> f64 {
+        (1.0 / self.dt()).round().max(1.0)
+    }
+    /// The episode step limit of a [`crate::TimeLimit`] wrapper, `None` for a bare env.
+    fn max_episode_steps(&self) -> Option<usize> {
+        None
+    }
 }
 
 impl Clone for Box<dyn Env> {

@@ -252,6 +252,109 @@ pub fn write_gif(path: impl AsRef<Path>, frames: &[Frame], fps: f64) -> Result<(
     Ok(())
 }
 
+/// A GIF file written frame by frame (so long episodes need not be held in memory).
+pub struct GifWriter {
+    encoder: gif::Encoder<std::io::BufWriter<std::fs::File>>,
+    path: String,
+    width: u32,
+    height: u32,
+    delay: u16,
+    frames: usize,
+}
+
+impl GifWriter {
+    /// Create `path` for `width x height` frames at `fps` frames per second (looping).
+    pub fn create(path: impl AsRef<Path>, width: u32, height: u32, fps: f64) -> Result<Self> {
+        let p = path.as_ref().display().to_string();
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(EnvError::InvalidOption {
+                name: "fps",
+                value: fps.to_string(),
+                why: "must be positive".into(),
+            });
+        }
+        if width == 0 || height == 0 || width > u16::MAX as u32 || height > u16::MAX as u32 {
+            return Err(EnvError::InvalidOption {
+                name: "frame size",
+                value: format!("{width}x{height}"),
+                why: "GIF frames must be 1..=65535 pixels a side".into(),
+            });
+        }
+        let file = std::fs::File::create(path.as_ref()).map_err(|e| EnvError::Io {
+            path: p.clone(),
+            message: e.to_string(),
+        })?;
+        let mut encoder = gif::Encoder::new(
+            std::io::BufWriter::new(file),
+            width as u16,
+            height as u16,
+            &[],
+        )
+        .map_err(|e| EnvError::Io {
+            path: p.clone(),
+            message: e.to_string(),
+        })?;
+        encoder
+            .set_repeat(gif::Repeat::Infinite)
+            .map_err(|e| EnvError::Io {
+                path: p.clone(),
+                message: e.to_string(),
+            })?;
+        let delay = (100.0 / fps).round().clamp(1.0, u16::MAX as f64) as u16;
+        Ok(Self {
+            encoder,
+            path: p,
+            width,
+            height,
+            delay,
+            frames: 0,
+        })
+    }
+
+    /// Append a frame; errors if its size differs from the file's.
+    pub fn push(&mut self, f: &Frame) -> Result<()> {
+        if f.width != self.width
+            || f.height != self.height
+            || f.rgb.len() != (self.width * self.height * 3) as usize
+        {
+            return Err(EnvError::ShapeMismatch {
+                what: "GIF frame bytes",
+                expected: (self.width * self.height * 3) as usize,
+                got: f.rgb.len(),
+            });
+        }
+        let mut frame = exact_palette_frame(f).unwrap_or_else(|| {
+            gif::Frame::from_rgb_speed(f.width as u16, f.height as u16, &f.rgb, 10)
+        });
+        frame.delay = self.delay;
+        self.encoder.write_frame(&frame).map_err(|e| EnvError::Io {
+            path: self.path.clone(),
+            message: e.to_string(),
+        })?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// Frames written so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Flush and close the file.
+    pub fn finish(self) -> Result<()> {
+        let path = self.path.clone();
+        let mut w = self.encoder.into_inner().map_err(|e| EnvError::Io {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        use std::io::Write;
+        w.flush().map_err(|e| EnvError::Io {
+            path,
+            message: e.to_string(),
+        })
+    }
+}
+
 /// A GIF frame with the frame's own colours as its palette, if it has at most 256 of them.
 fn exact_palette_frame(f: &Frame) -> Option<gif::Frame<'static>> {
     let mut palette: Vec<[u8; 3]> = Vec::new();

@@ -1,0 +1,116 @@
+//! Gymnasium's classic-control environments (`gymnasium/envs/classic_control/*.py`, Gymnasium 1.x),
+//! ported expression by expression, and a continuous cart-pole swing-up for MPC.
+//!
+//! What "faithful" means here, and is tested against fixtures written by `tools/env_fixtures.py`:
+//! the same constants, integrator, reward, termination and clipping; observations rounded to
+//! float32 where Gymnasium returns float32 arrays; float32 arithmetic where Gymnasium's NumPy code
+//! computes in float32 (MountainCarContinuous's state, the float32 action terms of Pendulum); and
+//! `reset(Some(seed))` draws the starting state from NumPy's PCG64 stream exactly as
+//! `env.reset(seed=seed)` does ([`crate::np_random`]).
+//!
+//! Differences: stepping after termination is an error ([`crate::EnvError::NeedsReset`]) rather
+//! than Gymnasium's warning; `reset(None)` on an env that was never seeded seeds with 0 (Gymnasium
+//! would draw OS entropy); Gymnasium's `reset(options=...)` bounds are not offered (use
+//! [`crate::Env::set_state`]).
+
+pub mod acrobot;
+pub mod cartpole;
+pub mod cartpole_swingup;
+pub mod continuous_mountain_car;
+pub mod mountain_car;
+pub mod pendulum;
+
+pub use acrobot::Acrobot;
+pub use cartpole::CartPole;
+pub use cartpole_swingup::{CartPoleSwingUp, CartPoleSwingUpConfig};
+pub use continuous_mountain_car::ContinuousMountainCar;
+pub use mountain_car::MountainCar;
+pub use pendulum::{Pendulum, PendulumConfig};
+
+use crate::error::{EnvError, Result};
+use crate::np_random::NpRandom;
+
+/// Round to float32 and back (NumPy's `np.array(..., dtype=np.float32)`).
+#[inline]
+pub(crate) fn f32r(x: f64) -> f64 {
+    x as f32 as f64
+}
+
+/// Where an episode stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Phase {
+    NeedsReset,
+    Running,
+    Terminated,
+}
+
+impl Phase {
+    pub(crate) fn check(self) -> Result<()> {
+        match self {
+            Phase::Running => Ok(()),
+            Phase::NeedsReset => Err(EnvError::NeedsReset {
+                when: "before reset",
+            }),
+            Phase::Terminated => Err(EnvError::NeedsReset {
+                when: "after the episode terminated",
+            }),
+        }
+    }
+}
+
+/// The env's `np_random`: reseeded by `reset(Some(seed))`, continued by `reset(None)`.
+#[derive(Clone, Debug)]
+pub(crate) struct Seeder {
+    rng: Option<NpRandom>,
+}
+
+impl Seeder {
+    pub(crate) fn new() -> Self {
+        Self { rng: None }
+    }
+    pub(crate) fn reseed(&mut self, seed: Option<u64>) -> &mut NpRandom {
+        if let Some(s) = seed {
+            self.rng = Some(NpRandom::new(s));
+        }
+        self.rng.get_or_insert_with(|| NpRandom::new(0))
+    }
+}
+
+/// Check a state vector's length and finiteness.
+pub(crate) fn check_state(state: &[f64], n: usize) -> Result<()> {
+    if state.len() != n {
+        return Err(EnvError::ShapeMismatch {
+            what: "state",
+            expected: n,
+            got: state.len(),
+        });
+    }
+    if state.iter().any(|x| !x.is_finite()) {
+        return Err(EnvError::NonFinite { what: "state" });
+    }
+    Ok(())
+}
+
+/// The single value of a 1-D continuous action (after the space check).
+pub(crate) fn scalar_action(a: &crate::Action) -> f64 {
+    match a {
+        crate::Action::Continuous(v) => v[0],
+        crate::Action::Discrete(i) => *i as f64,
+    }
+}
+
+/// The index of a discrete action (after the space check).
+pub(crate) fn discrete_action(a: &crate::Action) -> usize {
+    match a {
+        crate::Action::Discrete(i) => *i,
+        crate::Action::Continuous(v) => v[0] as usize,
+    }
+}
+
+/// Gymnasium's `Box(low, high, dtype=float32)`: the bounds as float32 values.
+pub(crate) fn box_f32(low: &[f64], high: &[f64]) -> crate::Space {
+    crate::Space::Box {
+        low: low.iter().map(|&x| f32r(x)).collect(),
+        high: high.iter().map(|&x| f32r(x)).collect(),
+    }
+}
