@@ -7,6 +7,47 @@
 //! points can move). Combinators [`Sum`], [`Product`] and [`Scale`] compose kernels as GPflow does.
 //!
 //! Kernels serialise through [`KernelSpec`], a serde tree that can be rebuilt with [`KernelSpec::build`].
+//!
+//! | family | type | spec `type` | parameters (unconstrained, softplus) |
+//! |---|---|---|---|
+//! | squared exponential | [`SquaredExponential`] | `SquaredExponential` | `lengthscale[d]`, `variance`? |
+//! | Matérn 1/2, 3/2, 5/2 | [`Matern12`], [`Matern32`], [`Matern52`] | `Matern12` ... | `lengthscale[d]`, `variance`? |
+//! | linear | [`Linear`] | `Linear` | `variance` |
+//! | periodic (GPflow form) | [`Periodic`] | `Periodic` | `lengthscale[d]`, `variance`?, `period` |
+//! | constant | [`Constant`] | `Constant` | `variance` |
+//! | σ² k | [`Scale`] | `Scale` | `variance`, `inner.*` |
+//! | Σ k_i / Π k_i | [`Sum`] / [`Product`] | `Sum` / `Product` | `k{i}.*` |
+//!
+//! ```
+//! use gprl_gp::kernels::{Kernel, KernelSpec};
+//! // scikit-learn's ConstantKernel * RBF(length_scale=[1, 2])
+//! let spec: KernelSpec = serde_json::from_str(
+//!     r#"{"type":"Scale","variance":2.0,"inner":{"type":"SquaredExponential","lengthscales":[1.0,2.0]}}"#,
+//! ).unwrap();
+//! let k = spec.build().unwrap();
+//! let x = faer::Mat::from_fn(3, 2, |i, j| (i + j) as f64);
+//! let kxx = k.k(x.as_ref(), x.as_ref());
+//! assert!((kxx[(0, 0)] - 2.0).abs() < 1e-12);
+//! assert_eq!(k.param_names(), ["variance", "inner.lengthscale[0]", "inner.lengthscale[1]"]);
+//! ```
+
+mod combinators;
+mod constant;
+mod linear;
+mod periodic;
+mod stationary;
+
+pub use combinators::{Product, Scale, Sum};
+pub use constant::Constant;
+pub use linear::Linear;
+pub use periodic::Periodic;
+pub use stationary::{
+    Matern12, Matern32, Matern52, Profile, Se, SquaredExponential, Stationary, M12, M32, M52,
+};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{GpError, Result};
 
 use faer::{Mat, MatMut, MatRef};
 
@@ -44,13 +85,194 @@ pub trait Kernel: Send + Sync + std::fmt::Debug {
         dx2: Option<MatMut<'_, f64>>,
     );
     /// Reverse mode through `k_diag(x)`: `dkdiag` is `dL/d diag [N]`.
-    fn backward_diag(&self, x: MatRef<'_, f64>, dkdiag: &[f64], grad: &mut [f64], dx: Option<MatMut<'_, f64>>);
+    fn backward_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        dkdiag: &[f64],
+        grad: &mut [f64],
+        dx: Option<MatMut<'_, f64>>,
+    );
     /// Serialisable description (with current hyperparameter values).
     fn spec(&self) -> KernelSpec;
     /// Boxed clone.
     fn boxed_clone(&self) -> Box<dyn Kernel>;
 }
 
-/// Serialisable kernel description (filled in by the kernel implementations).
-#[derive(Debug, Clone)]
-pub enum KernelSpec {}
+/// Serialisable kernel description with hyperparameter values in natural (constrained) units.
+///
+/// JSON form: internally tagged by `"type"`, e.g.
+/// `{"type":"SquaredExponential","lengthscales":[1.0,1.0],"variance":1.0}` (`variance` optional),
+/// `{"type":"Scale","variance":1.0,"inner":{...}}`, `{"type":"Sum","kernels":[{...},{...}]}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type")]
+pub enum KernelSpec {
+    /// [`SquaredExponential`]; `variance: None` means unit amplitude and no variance parameter.
+    SquaredExponential {
+        /// One per input dimension (ARD).
+        lengthscales: Vec<f64>,
+        /// Optional amplitude σ².
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        variance: Option<f64>,
+    },
+    /// [`Matern12`].
+    Matern12 {
+        /// One per input dimension (ARD).
+        lengthscales: Vec<f64>,
+        /// Optional amplitude σ².
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        variance: Option<f64>,
+    },
+    /// [`Matern32`].
+    Matern32 {
+        /// One per input dimension (ARD).
+        lengthscales: Vec<f64>,
+        /// Optional amplitude σ².
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        variance: Option<f64>,
+    },
+    /// [`Matern52`].
+    Matern52 {
+        /// One per input dimension (ARD).
+        lengthscales: Vec<f64>,
+        /// Optional amplitude σ².
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        variance: Option<f64>,
+    },
+    /// [`Linear`] `σ² xᵀx'`.
+    Linear {
+        /// σ².
+        variance: f64,
+    },
+    /// [`Periodic`] (GPflow convention).
+    Periodic {
+        /// One per input dimension (ARD).
+        lengthscales: Vec<f64>,
+        /// Period p (shared by all dimensions).
+        period: f64,
+        /// Optional amplitude σ².
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        variance: Option<f64>,
+    },
+    /// [`Constant`] `σ²`.
+    Constant {
+        /// σ².
+        variance: f64,
+    },
+    /// [`Scale`] `σ² k`.
+    Scale {
+        /// σ².
+        variance: f64,
+        /// The scaled kernel.
+        inner: Box<KernelSpec>,
+    },
+    /// [`Sum`].
+    Sum {
+        /// Summands (at least one).
+        kernels: Vec<KernelSpec>,
+    },
+    /// [`Product`].
+    Product {
+        /// Factors (at least one).
+        kernels: Vec<KernelSpec>,
+    },
+}
+
+impl KernelSpec {
+    /// The default kernel of the CLI and the thesis: `Scale(SquaredExponential)` with ARD
+    /// lengthscales, all hyperparameters 1 (GPyTorch `ScaleKernel(RBFKernel(ard_num_dims=d))`).
+    pub fn scaled_se(input_dim: usize, lengthscale: f64, variance: f64) -> Self {
+        KernelSpec::Scale {
+            variance,
+            inner: Box::new(KernelSpec::SquaredExponential {
+                lengthscales: vec![lengthscale; input_dim],
+                variance: None,
+            }),
+        }
+    }
+
+    /// Builds the kernel, validating values (positive, finite) and that all parts of a
+    /// combinator agree on the input dimension.
+    pub fn build(&self) -> Result<Box<dyn Kernel>> {
+        Ok(match self {
+            KernelSpec::SquaredExponential {
+                lengthscales,
+                variance,
+            } => Box::new(SquaredExponential::new(lengthscales, *variance)?),
+            KernelSpec::Matern12 {
+                lengthscales,
+                variance,
+            } => Box::new(Matern12::new(lengthscales, *variance)?),
+            KernelSpec::Matern32 {
+                lengthscales,
+                variance,
+            } => Box::new(Matern32::new(lengthscales, *variance)?),
+            KernelSpec::Matern52 {
+                lengthscales,
+                variance,
+            } => Box::new(Matern52::new(lengthscales, *variance)?),
+            KernelSpec::Linear { variance } => Box::new(Linear::new(*variance)?),
+            KernelSpec::Periodic {
+                lengthscales,
+                period,
+                variance,
+            } => Box::new(Periodic::new(lengthscales, *period, *variance)?),
+            KernelSpec::Constant { variance } => Box::new(Constant::new(*variance)?),
+            KernelSpec::Scale { variance, inner } => {
+                Box::new(Scale::new(*variance, inner.build()?)?)
+            }
+            KernelSpec::Sum { kernels } => Box::new(Sum::new(build_children("Sum", kernels)?)),
+            KernelSpec::Product { kernels } => {
+                Box::new(Product::new(build_children("Product", kernels)?))
+            }
+        })
+    }
+
+    /// Builds the kernel and checks it accepts inputs of dimension `d`.
+    pub fn build_for_dim(&self, d: usize) -> Result<Box<dyn Kernel>> {
+        let k = self.build()?;
+        if let Some(kd) = k.input_dim() {
+            if kd != d {
+                return Err(GpError::ShapeMismatch {
+                    op: "kernel input dimension",
+                    expected: format!("D = {kd}"),
+                    got: format!("D = {d}"),
+                });
+            }
+        }
+        Ok(k)
+    }
+}
+
+fn build_children(op: &'static str, specs: &[KernelSpec]) -> Result<Vec<Box<dyn Kernel>>> {
+    if specs.is_empty() {
+        return Err(GpError::InvalidConfig {
+            what: format!("{op} kernel needs at least one child"),
+        });
+    }
+    let children = specs
+        .iter()
+        .map(|s| s.build())
+        .collect::<Result<Vec<_>>>()?;
+    let mut dim: Option<usize> = None;
+    for c in &children {
+        if let Some(d) = c.input_dim() {
+            match dim {
+                Some(d0) if d0 != d => {
+                    return Err(GpError::ShapeMismatch {
+                        op,
+                        expected: format!("D = {d0}"),
+                        got: format!("D = {d}"),
+                    })
+                }
+                _ => dim = Some(d),
+            }
+        }
+    }
+    Ok(children)
+}
+
+impl Clone for Box<dyn Kernel> {
+    fn clone(&self) -> Self {
+        self.boxed_clone()
+    }
+}

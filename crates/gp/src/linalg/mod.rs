@@ -1,1 +1,25 @@
-//! (in progress)
+//! Dense linear algebra on top of faer (single-threaded, `Par::Seq`): Cholesky with a jitter
+//! ladder, triangular solves, log-determinants, the inverse from a factor, and the reverse-mode
+//! (backward) rules of the Cholesky decomposition and of triangular solves, so models can
+//! differentiate through them without a tape.
+//!
+//! Conventions: matrices are faer column-major [`Mat`]s; data sets are `[N, D]` with one point per
+//! row. Every "backward" takes the upstream gradient `dL/d(output)` and returns `dL/d(inputs)`.
+//!
+//! References: I. Murray (2016), "Differentiation of the Cholesky decomposition",
+//! arXiv:1602.07527 (the blocked-free "Φ" formula used in [`cholesky_backward`]); the same
+//! formula is what PyTorch's `cholesky_backward` implements. M. Giles (2008), "An extended
+//! collection of matrix derivative results for forward and reverse mode AD" (triangular solves).
+
+mod backward;
+mod cholesky;
+mod triangular;
+
+pub use backward::{cholesky_backward, solve_lower_backward, solve_lower_transpose_backward};
+pub use cholesky::{cholesky, cholesky_with_ladder, Cholesky, JITTER_LADDER};
+pub use triangular::{
+    log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
+    solve_lower_transpose_in_place, symmetrize_from_lower,
+};
+
+pub use faer::{Accum, Mat, MatMut, MatRef, Par};
