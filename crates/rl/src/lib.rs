@@ -1,1 +1,31 @@
-//! (in progress)
+//! Value-based reinforcement learning with Gaussian processes and its baselines: GP-Q / GP-SARSA
+//! (Algorithm 3.1 of "Interpretable function approximation with Gaussian processes in value-based
+//! model-free reinforcement learning"), DQN with Stable-Baselines3 semantics (MLP and linear
+//! Q-networks), a random policy, the train / eval runner and the comparison of thesis chapter 4.
+//!
+//! ```
+//! use gprl_rl::{agent::{Agent, Mode}, random::RandomAgent, chain::ChainEnv};
+//! use gprl_envs::Env;
+//! let mut env = ChainEnv::new(5, 0.2, 50);
+//! let mut agent = RandomAgent::new(&env.action_space(), 0)?;
+//! let obs = env.reset(Some(0))?;
+//! let a = agent.act(&obs, Mode::Explore)?;
+//! let step = env.step(&a)?;
+//! assert!(step.reward >= 0.0);
+//! # Ok::<(), gprl_rl::RlError>(())
+//! ```
+pub mod agent;
+pub mod buffer;
+pub mod chain;
+pub mod config;
+pub mod dqn;
+pub mod error;
+pub mod exploration;
+pub mod gpq;
+pub mod gpq_models;
+pub mod nn;
+pub mod random;
+pub mod runner;
+pub mod stats;
+
+pub use crate::error::{Result, RlError};

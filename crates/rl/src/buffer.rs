@@ -1,0 +1,149 @@
+//! Replay buffer with Stable-Baselines3 semantics (`ReplayBuffer` with
+//! `handle_timeout_termination=True`): a ring of capacity `buffer_size`, uniform sampling with
+//! replacement from the filled part, and `done = terminated` (a truncated step bootstraps).
+//! SB3 stores the final observation of a truncated episode from `infos["terminal_observation"]`;
+//! here the runner always passes the true `next_obs`.
+
+use crate::agent::Transition;
+use rand::Rng;
+
+/// Struct-of-arrays ring buffer for discrete-action transitions.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct ReplayBuffer {
+    capacity: usize,
+    obs_dim: usize,
+    pos: usize,
+    full: bool,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    actions: Vec<u32>,
+    rewards: Vec<f32>,
+    /// 1.0 when terminated (no bootstrap), 0.0 otherwise (including truncation).
+    dones: Vec<f32>,
+}
+
+/// Indices of a sampled batch, plus gathered arrays.
+#[derive(Clone, Debug, Default)]
+pub struct Batch {
+    /// `[B, obs_dim]` row-major.
+    pub obs: Vec<f32>,
+    /// `[B, obs_dim]` row-major.
+    pub next_obs: Vec<f32>,
+    /// `[B]`.
+    pub actions: Vec<u32>,
+    /// `[B]`.
+    pub rewards: Vec<f32>,
+    /// `[B]`, 1 = terminated.
+    pub dones: Vec<f32>,
+}
+
+impl ReplayBuffer {
+    /// Empty buffer (capacity >= 1, checked by the config).
+    pub fn new(capacity: usize, obs_dim: usize) -> Self {
+        let capacity = capacity.max(1);
+        Self {
+            capacity,
+            obs_dim,
+            pos: 0,
+            full: false,
+            obs: vec![0.0; capacity * obs_dim],
+            next_obs: vec![0.0; capacity * obs_dim],
+            actions: vec![0; capacity],
+            rewards: vec![0.0; capacity],
+            dones: vec![0.0; capacity],
+        }
+    }
+
+    /// Number of stored transitions.
+    pub fn len(&self) -> usize {
+        if self.full {
+            self.capacity
+        } else {
+            self.pos
+        }
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Store one transition (overwrites the oldest when full). Action must be discrete.
+    pub fn push(&mut self, t: &Transition, action: usize) {
+        let d = self.obs_dim;
+        let i = self.pos;
+        for k in 0..d {
+            self.obs[i * d + k] = t.obs[k] as f32;
+            self.next_obs[i * d + k] = t.next_obs[k] as f32;
+        }
+        self.actions[i] = action as u32;
+        self.rewards[i] = t.reward as f32;
+        self.dones[i] = if t.terminated { 1.0 } else { 0.0 };
+        self.pos += 1;
+        if self.pos == self.capacity {
+            self.pos = 0;
+            self.full = true;
+        }
+    }
+
+    /// Sample `n` indices uniformly with replacement (SB3: `np.random.randint(0, upper, n)`).
+    pub fn sample_indices<R: Rng>(&self, n: usize, rng: &mut R) -> Vec<usize> {
+        let len = self.len();
+        (0..n).map(|_| rng.random_range(0..len)).collect()
+    }
+
+    /// Gather a batch for the given indices into `out` (reusing its allocations).
+    pub fn gather(&self, idx: &[usize], out: &mut Batch) {
+        let d = self.obs_dim;
+        out.obs.clear();
+        out.next_obs.clear();
+        out.actions.clear();
+        out.rewards.clear();
+        out.dones.clear();
+        for &i in idx {
+            out.obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
+            out.next_obs
+                .extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+            out.actions.push(self.actions[i]);
+            out.rewards.push(self.rewards[i]);
+            out.dones.push(self.dones[i]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gprl_envs::{Action, Obs};
+    use rand::SeedableRng;
+
+    fn tr(x: f64, terminated: bool, truncated: bool) -> Transition {
+        Transition {
+            obs: Obs::from([x, 0.0]),
+            action: Action::Discrete(1),
+            reward: x,
+            next_obs: Obs::from([x + 1.0, 0.0]),
+            terminated,
+            truncated,
+        }
+    }
+
+    #[test]
+    fn ring_overwrites_oldest_and_truncation_is_not_done() {
+        let mut b = ReplayBuffer::new(3, 2);
+        b.push(&tr(0.0, false, false), 1);
+        b.push(&tr(1.0, true, false), 1);
+        b.push(&tr(2.0, false, true), 0);
+        assert_eq!(b.len(), 3);
+        b.push(&tr(3.0, false, false), 1);
+        assert_eq!(b.len(), 3);
+        let mut batch = Batch::default();
+        b.gather(&[0, 1, 2], &mut batch);
+        assert_eq!(batch.rewards, vec![3.0, 1.0, 2.0]);
+        assert_eq!(batch.dones, vec![0.0, 1.0, 0.0]); // truncation bootstraps
+        assert_eq!(batch.actions, vec![1, 1, 0]);
+        assert_eq!(batch.next_obs[0], 4.0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        assert!(b.sample_indices(100, &mut rng).iter().all(|&i| i < 3));
+    }
+}

@@ -1,0 +1,452 @@
+//! Deep Q-network with Stable-Baselines3 semantics (`stable_baselines3.DQN`, v2), read top to
+//! bottom like CleanRL:
+//!
+//! * every env step (`observe`): store the transition (`done = terminated`, truncation
+//!   bootstraps), `num_timesteps += 1`, every `target_update_interval` steps copy the online net
+//!   to the target net (τ = 1), then ε = linear schedule(progress) (SB3's `_on_step`);
+//! * acting: uniformly random while `num_timesteps < learning_starts`, else ε-greedy;
+//! * every `train_freq` steps once `num_timesteps > learning_starts` (`update`): `gradient_steps`
+//!   Adam steps (−1: as many as steps collected, i.e. `train_freq`) on minibatches sampled with
+//!   replacement, Huber loss between Q(s, a) and r + γ (1 − done) max_a' Q_target(s', a'),
+//!   gradient-norm clip `max_grad_norm`;
+//! * after `total_timesteps` the agent stops learning and acts with the final ε (the thesis ran
+//!   the RL-Zoo step budget, then the remaining episodes without training).
+//!
+//! The target network is fixed during one `train` call (as in SB3), so the targets of all its
+//! minibatches are computed in one large batched forward pass — the same numbers, fewer calls.
+
+use crate::agent::{discrete_n, Agent, Metrics, Mode, Transition};
+use crate::buffer::{Batch, ReplayBuffer};
+use crate::error::{Result, RlError};
+use crate::exploration::LinearSchedule;
+use crate::nn::{clip_grad_norm, smooth_l1, Adam, Cache, Mlp};
+use gprl_envs::{Action, Obs, Space};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// DQN hyperparameters; defaults are Stable-Baselines3's, presets hold RL-Zoo's (Table D.1).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DqnConfig {
+    /// Adam learning rate (SB3 default 1e-4; Zoo CartPole 2.3e-3, Lunar 6.3e-4).
+    pub learning_rate: f64,
+    /// Replay capacity (default 1e6).
+    pub buffer_size: usize,
+    /// Steps of uniformly random actions before learning (default 100).
+    pub learning_starts: u64,
+    /// Minibatch size (default 32).
+    pub batch_size: usize,
+    /// Discount (default 0.99).
+    pub gamma: f64,
+    /// Train every this many env steps (default 4).
+    pub train_freq: u64,
+    /// Adam steps per training call; −1 = as many as env steps collected (default 1).
+    pub gradient_steps: i64,
+    /// Hard target update every this many env steps (default 10 000).
+    pub target_update_interval: u64,
+    /// Fraction of `total_timesteps` over which ε decays (default 0.1).
+    pub exploration_fraction: f64,
+    /// Initial ε (default 1.0).
+    pub exploration_initial_eps: f64,
+    /// Final ε (default 0.05).
+    pub exploration_final_eps: f64,
+    /// Gradient-norm clip (default 10).
+    pub max_grad_norm: f64,
+    /// Training step budget (ε schedule horizon; learning stops after it). Default 5e4.
+    pub total_timesteps: u64,
+    /// Hidden layer widths, ReLU (default [64, 64] as SB3; Zoo [256, 256]; [] = linear).
+    pub net_arch: Vec<usize>,
+    /// ε in evaluation; `None` = `exploration_final_eps` (what the thesis did).
+    pub eval_epsilon: Option<f64>,
+}
+
+impl Default for DqnConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 1e-4,
+            buffer_size: 1_000_000,
+            learning_starts: 100,
+            batch_size: 32,
+            gamma: 0.99,
+            train_freq: 4,
+            gradient_steps: 1,
+            target_update_interval: 10_000,
+            exploration_fraction: 0.1,
+            exploration_initial_eps: 1.0,
+            exploration_final_eps: 0.05,
+            max_grad_norm: 10.0,
+            total_timesteps: 50_000,
+            net_arch: vec![64, 64],
+            eval_epsilon: None,
+        }
+    }
+}
+
+impl DqnConfig {
+    /// Check ranges; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        let f = |n: &str| format!("dqn.{n}");
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(RlError::invalid(
+                f("learning_rate"),
+                self.learning_rate,
+                "must be > 0",
+            ));
+        }
+        if self.buffer_size == 0 {
+            return Err(RlError::invalid(
+                f("buffer_size"),
+                self.buffer_size,
+                "must be >= 1",
+            ));
+        }
+        if self.batch_size == 0 {
+            return Err(RlError::invalid(
+                f("batch_size"),
+                self.batch_size,
+                "must be >= 1",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(RlError::invalid(
+                f("gamma"),
+                self.gamma,
+                "must be in [0, 1]",
+            ));
+        }
+        if self.train_freq == 0 {
+            return Err(RlError::invalid(
+                f("train_freq"),
+                self.train_freq,
+                "must be >= 1",
+            ));
+        }
+        if self.gradient_steps < -1 {
+            return Err(RlError::invalid(
+                f("gradient_steps"),
+                self.gradient_steps,
+                "must be >= -1",
+            ));
+        }
+        if self.target_update_interval == 0 {
+            return Err(RlError::invalid(
+                f("target_update_interval"),
+                self.target_update_interval,
+                "must be >= 1",
+            ));
+        }
+        if !(self.exploration_fraction > 0.0 && self.exploration_fraction <= 1.0) {
+            return Err(RlError::invalid(
+                f("exploration_fraction"),
+                self.exploration_fraction,
+                "must be in (0, 1]",
+            ));
+        }
+        for (n, v) in [
+            ("exploration_initial_eps", self.exploration_initial_eps),
+            ("exploration_final_eps", self.exploration_final_eps),
+            ("eval_epsilon", self.eval_epsilon.unwrap_or(0.0)),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(RlError::invalid(f(n), v, "must be in [0, 1]"));
+            }
+        }
+        if !(self.max_grad_norm > 0.0) {
+            return Err(RlError::invalid(
+                f("max_grad_norm"),
+                self.max_grad_norm,
+                "must be > 0",
+            ));
+        }
+        if self.total_timesteps == 0 {
+            return Err(RlError::invalid(
+                f("total_timesteps"),
+                self.total_timesteps,
+                "must be >= 1",
+            ));
+        }
+        if self.net_arch.contains(&0) {
+            return Err(RlError::invalid(
+                f("net_arch"),
+                format!("{:?}", self.net_arch),
+                "widths must be >= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The DQN agent.
+pub struct Dqn {
+    cfg: DqnConfig,
+    n_actions: usize,
+    obs_dim: usize,
+    q: Mlp,
+    target: Mlp,
+    adam: Adam,
+    buffer: ReplayBuffer,
+    rng: ChaCha8Rng,
+    num_timesteps: u64,
+    epsilon: f64,
+    schedule: LinearSchedule,
+    n_updates: u64,
+    // scratch
+    batch: Batch,
+    cache: Cache,
+    tcache: Cache,
+    grad: Vec<f32>,
+}
+
+impl Dqn {
+    /// New agent for a discrete action space and `obs_dim`-dimensional observations.
+    pub fn new(cfg: DqnConfig, obs_dim: usize, action_space: &Space, seed: u64) -> Result<Self> {
+        cfg.validate()?;
+        let n_actions = discrete_n(action_space, "dqn")?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let q = Mlp::new(obs_dim, &cfg.net_arch, n_actions, &mut rng);
+        let target = q.clone();
+        let adam = Adam::new(q.num_params(), cfg.learning_rate as f32);
+        let buffer = ReplayBuffer::new(cfg.buffer_size, obs_dim);
+        let schedule = LinearSchedule {
+            start: cfg.exploration_initial_eps,
+            end: cfg.exploration_final_eps,
+            fraction: cfg.exploration_fraction,
+        };
+        let grad = vec![0.0; q.num_params()];
+        Ok(Self {
+            epsilon: cfg.exploration_initial_eps,
+            cfg,
+            n_actions,
+            obs_dim,
+            q,
+            target,
+            adam,
+            buffer,
+            rng,
+            num_timesteps: 0,
+            schedule,
+            n_updates: 0,
+            batch: Batch::default(),
+            cache: Cache::default(),
+            tcache: Cache::default(),
+            grad,
+        })
+    }
+
+    /// Current ε.
+    pub fn epsilon(&self) -> f64 {
+        self.epsilon
+    }
+
+    /// Env steps seen in training.
+    pub fn num_timesteps(&self) -> u64 {
+        self.num_timesteps
+    }
+
+    fn greedy(&self, obs: &Obs) -> usize {
+        let x: Vec<f32> = obs.iter().map(|v| *v as f32).collect();
+        let q = self.q.predict_one(&x);
+        argmax_f32(&q)
+    }
+
+    /// `gradient_steps` Adam steps (SB3 `DQN.train`). Returns the mean loss.
+    fn train(&mut self, gradient_steps: usize) -> f64 {
+        let b = self.cfg.batch_size;
+        let na = self.n_actions;
+        let d = self.obs_dim;
+        let idx = self
+            .buffer
+            .sample_indices(gradient_steps * b, &mut self.rng);
+        let mut batch = std::mem::take(&mut self.batch);
+        self.buffer.gather(&idx, &mut batch);
+        // Targets for all minibatches at once (target net is fixed during this call).
+        let gamma = self.cfg.gamma as f32;
+        let tq = self
+            .target
+            .forward(&batch.next_obs, gradient_steps * b, &mut self.tcache);
+        let y: Vec<f32> = (0..gradient_steps * b)
+            .map(|i| {
+                let row = &tq[i * na..(i + 1) * na];
+                let m = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                batch.rewards[i] + (1.0 - batch.dones[i]) * gamma * m
+            })
+            .collect();
+        let mut grad_out = vec![0.0f32; b * na];
+        let mut pred = vec![0.0f32; b];
+        let mut gpred = vec![0.0f32; b];
+        let mut total = 0.0f64;
+        for g in 0..gradient_steps {
+            let obs = &batch.obs[g * b * d..(g + 1) * b * d];
+            let out = self.q.forward(obs, b, &mut self.cache);
+            for i in 0..b {
+                pred[i] = out[i * na + batch.actions[g * b + i] as usize];
+            }
+            let loss = smooth_l1(&pred, &y[g * b..(g + 1) * b], &mut gpred);
+            total += loss as f64;
+            grad_out.iter_mut().for_each(|v| *v = 0.0);
+            for i in 0..b {
+                grad_out[i * na + batch.actions[g * b + i] as usize] = gpred[i];
+            }
+            self.q.backward(&mut self.cache, &grad_out, &mut self.grad);
+            clip_grad_norm(&mut self.grad, self.cfg.max_grad_norm as f32);
+            self.adam.step(&mut self.q.params, &self.grad);
+            self.n_updates += 1;
+        }
+        self.batch = batch;
+        total / gradient_steps.max(1) as f64
+    }
+}
+
+pub(crate) fn argmax_f32(v: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, x) in v.iter().enumerate() {
+        if *x > v[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct DqnState {
+    agent: String,
+    config: DqnConfig,
+    q: Mlp,
+    target: Mlp,
+    adam: Adam,
+    num_timesteps: u64,
+    epsilon: f64,
+    n_updates: u64,
+}
+
+impl Agent for Dqn {
+    fn name(&self) -> String {
+        if self.cfg.net_arch.is_empty() {
+            "DQN (Linear)".into()
+        } else {
+            "DQN (MLP)".into()
+        }
+    }
+
+    fn act(&mut self, obs: &Obs, mode: Mode) -> Result<Action> {
+        if obs.len() != self.obs_dim {
+            return Err(RlError::ShapeMismatch {
+                what: "dqn observation",
+                expected: self.obs_dim,
+                got: obs.len(),
+            });
+        }
+        let eps = match mode {
+            Mode::Explore if self.num_timesteps < self.cfg.learning_starts => 1.0,
+            Mode::Explore => self.epsilon,
+            Mode::Evaluate => self
+                .cfg
+                .eval_epsilon
+                .unwrap_or(self.cfg.exploration_final_eps),
+        };
+        if eps > 0.0 && self.rng.random::<f64>() < eps {
+            return Ok(Action::Discrete(self.rng.random_range(0..self.n_actions)));
+        }
+        Ok(Action::Discrete(self.greedy(obs)))
+    }
+
+    fn observe(&mut self, t: &Transition) -> Result<()> {
+        if self.num_timesteps >= self.cfg.total_timesteps {
+            return Ok(()); // learning budget spent
+        }
+        let a = match t.action {
+            Action::Discrete(a) if a < self.n_actions => a,
+            other => {
+                return Err(RlError::UnsupportedSpace {
+                    agent: "dqn".into(),
+                    what: format!("action {other:?}"),
+                })
+            }
+        };
+        self.buffer.push(t, a);
+        self.num_timesteps += 1;
+        if self.num_timesteps % self.cfg.target_update_interval == 0 {
+            self.target.params.copy_from_slice(&self.q.params);
+        }
+        self.epsilon = self
+            .schedule
+            .at_step(self.num_timesteps, self.cfg.total_timesteps);
+        Ok(())
+    }
+
+    fn update(&mut self) -> Result<Metrics> {
+        let n = self.num_timesteps;
+        if n == 0
+            || n % self.cfg.train_freq != 0
+            || n <= self.cfg.learning_starts
+            || n > self.cfg.total_timesteps
+        {
+            return Ok(Metrics::none());
+        }
+        // Called once per env step, so train only on the step that completed a rollout.
+        let steps = if self.cfg.gradient_steps < 0 {
+            self.cfg.train_freq as usize
+        } else {
+            self.cfg.gradient_steps as usize
+        };
+        if steps == 0 || self.buffer.is_empty() {
+            return Ok(Metrics::none());
+        }
+        let loss = self.train(steps);
+        if !loss.is_finite() {
+            return Err(RlError::NonFinite {
+                what: "dqn loss".into(),
+            });
+        }
+        Ok(Metrics {
+            updated: true,
+            values: Default::default(),
+        }
+        .with("loss", loss)
+        .with("epsilon", self.epsilon)
+        .with("n_updates", self.n_updates as f64))
+    }
+
+    fn save(&self) -> Result<serde_json::Value> {
+        Ok(serde_json::to_value(DqnState {
+            agent: "dqn".into(),
+            config: self.cfg.clone(),
+            q: self.q.clone(),
+            target: self.target.clone(),
+            adam: self.adam.clone(),
+            num_timesteps: self.num_timesteps,
+            epsilon: self.epsilon,
+            n_updates: self.n_updates,
+        })?)
+    }
+
+    fn load(&mut self, state: &serde_json::Value) -> Result<()> {
+        let s: DqnState = serde_json::from_value(state.clone())?;
+        if s.agent != "dqn"
+            || s.q.num_params() != self.q.num_params()
+            || s.q.output_dim() != self.n_actions
+        {
+            return Err(RlError::Checkpoint(
+                "DQN checkpoint does not match this network".into(),
+            ));
+        }
+        self.q = s.q;
+        self.target = s.target;
+        self.adam = s.adam;
+        self.num_timesteps = s.num_timesteps;
+        self.epsilon = s.epsilon;
+        self.n_updates = s.n_updates;
+        Ok(())
+    }
+
+    fn q_values(&self, obs: &Obs) -> Result<Option<Vec<(f64, f64)>>> {
+        let x: Vec<f32> = obs.iter().map(|v| *v as f32).collect();
+        Ok(Some(
+            self.q
+                .predict_one(&x)
+                .into_iter()
+                .map(|q| (q as f64, 0.0))
+                .collect(),
+        ))
+    }
+}

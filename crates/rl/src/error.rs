@@ -1,0 +1,111 @@
+//! Typed errors of the `rl` crate.
+
+/// Everything that can go wrong in an agent, a config or a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RlError {
+    /// A config field is out of its valid range.
+    #[error("invalid config: {field} = {value}: {why}")]
+    InvalidConfig {
+        /// Dotted field name, e.g. `dqn.learning_rate`.
+        field: String,
+        /// The offending value, as text.
+        value: String,
+        /// What the valid range is.
+        why: String,
+    },
+    /// A TOML config could not be parsed (unknown keys land here, with the key named by `toml`).
+    #[error("config parse error: {0}")]
+    ConfigParse(String),
+    /// Unknown preset name.
+    #[error("unknown preset '{name}' (known: {known})")]
+    UnknownPreset {
+        /// What was asked for.
+        name: String,
+        /// Comma-separated list of presets.
+        known: String,
+    },
+    /// An agent cannot act in this environment (e.g. continuous actions for a discrete agent).
+    #[error("unsupported space for {agent}: {what}")]
+    UnsupportedSpace {
+        /// Agent name.
+        agent: String,
+        /// Which space, described.
+        what: String,
+    },
+    /// Wrong vector length.
+    #[error("shape mismatch in {what}: expected {expected}, got {got}")]
+    ShapeMismatch {
+        /// Where.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Got length.
+        got: usize,
+    },
+    /// NaN / infinity encountered (diverged training, bad observation).
+    #[error("non-finite value in {what}")]
+    NonFinite {
+        /// Where.
+        what: String,
+    },
+    /// A statistics routine got an empty or degenerate sample.
+    #[error("statistics: {what}")]
+    Stats {
+        /// What is wrong.
+        what: String,
+    },
+    /// A results directory is not usable (exists and is not empty, is not a run, ...).
+    #[error("run directory {path}: {why}")]
+    RunDir {
+        /// The path.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// A checkpoint does not match the agent it is loaded into.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    /// File system error.
+    #[error("i/o error at {path}: {source}")]
+    Io {
+        /// The path involved.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// JSON (de)serialisation.
+    #[error("json: {0}")]
+    Json(#[from] serde_json::Error),
+    /// From the environments crate.
+    #[error(transparent)]
+    Env(#[from] gprl_envs::EnvError),
+    /// From the Gaussian-process crate (its error, as text: the crate's error type is in flux).
+    #[error("gp: {0}")]
+    Gp(String),
+}
+
+/// Result alias.
+pub type Result<T> = std::result::Result<T, RlError>;
+
+impl RlError {
+    /// Shorthand for [`RlError::InvalidConfig`].
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        why: impl Into<String>,
+    ) -> Self {
+        RlError::InvalidConfig {
+            field: field.into(),
+            value: value.to_string(),
+            why: why.into(),
+        }
+    }
+    /// Shorthand for [`RlError::Io`].
+    pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
+        RlError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+}

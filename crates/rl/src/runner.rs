@@ -1,0 +1,406 @@
+//! Train / evaluate loops, callbacks, per-episode records and peak memory.
+//!
+//! The loop is the same for every agent: `act` → `env.step` → `observe` → `update`, with the true
+//! final observation passed on termination *and* truncation (never the next episode's first
+//! observation — mistake 1 of the original code), and the episode's full return credited to the
+//! episode it belongs to (mistake 5). Observations are normalised by
+//! [`gprl_envs::NormalizeObservation`] (SB3 `VecNormalize` semantics), updated in training and
+//! frozen in evaluation; its statistics are saved with the checkpoint.
+
+use crate::agent::{Agent, Metrics, Mode, Transition};
+use crate::config::{AgentConfig, RunConfig};
+use crate::dqn::Dqn;
+use crate::error::Result;
+use crate::gpq::GpqAgent;
+use crate::random::RandomAgent;
+use crate::stats::mean_std;
+use gprl_envs::wrappers::RunningMeanStd;
+use gprl_envs::{Env, NormalizeObservation, Obs};
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+/// Derive an independent seed for a named component from the run seed (SplitMix64 of a hash).
+pub fn derive_seed(seed: u64, component: &str) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in component.bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x100000001b3);
+    }
+    let mut z = seed ^ h;
+    z = z.wrapping_add(0x9e3779b97f4a7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
+}
+
+/// One finished episode.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeRecord {
+    /// 0-based episode index.
+    pub episode: u64,
+    /// Undiscounted return.
+    pub episode_return: f64,
+    /// Steps in the episode.
+    pub length: u64,
+    /// Total env steps so far (training).
+    pub total_steps: u64,
+    /// Wall seconds since the start of training, at the end of this episode.
+    pub wall_s: f64,
+    /// Whether it ended by termination (false: truncation or a step cap).
+    pub terminated: bool,
+}
+
+/// One update that changed parameters (for loss / ELBO curves).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UpdateRecord {
+    /// Env step at which the update happened.
+    pub step: u64,
+    /// Episode during which it happened.
+    pub episode: u64,
+    /// What the agent reported (`loss`, `neg_elbo`, `epsilon`, `lr`, ...).
+    pub metrics: Metrics,
+}
+
+/// What callbacks see.
+#[derive(Clone, Debug)]
+pub struct Ctx<'a> {
+    /// Env steps so far.
+    pub step: u64,
+    /// Current episode (0-based).
+    pub episode: u64,
+    /// Return of the current episode so far.
+    pub episode_return: f64,
+    /// Metrics of this step's update.
+    pub metrics: &'a Metrics,
+    /// Wall seconds since training started.
+    pub wall_s: f64,
+    /// The episode that just ended, on the step that ended it.
+    pub finished: Option<&'a EpisodeRecord>,
+}
+
+/// Training hook (progress bars, checkpoints, custom early stops).
+pub trait Callback {
+    /// Called after every training step; `Break` ends training after this step.
+    fn on_step(&mut self, ctx: &Ctx<'_>) -> ControlFlow<()>;
+}
+
+/// A callback from a closure.
+pub struct FnCallback<F: FnMut(&Ctx<'_>) -> ControlFlow<()>>(pub F);
+impl<F: FnMut(&Ctx<'_>) -> ControlFlow<()>> Callback for FnCallback<F> {
+    fn on_step(&mut self, ctx: &Ctx<'_>) -> ControlFlow<()> {
+        (self.0)(ctx)
+    }
+}
+
+/// Evaluation result (what `gprl eval --json` prints).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EvalResult {
+    /// Mean return.
+    pub mean_return: f64,
+    /// Standard deviation of the returns (ddof 0).
+    pub std_return: f64,
+    /// Best return.
+    pub max_return: f64,
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Wall seconds of the evaluation.
+    pub wall_s: f64,
+    /// Every episode's return.
+    pub returns: Vec<f64>,
+    /// Every episode's length.
+    pub lengths: Vec<u64>,
+}
+
+/// Everything a training run produced.
+pub struct TrainOutcome {
+    /// The trained agent.
+    pub agent: Box<dyn Agent>,
+    /// Observation normalisation statistics (if normalisation was on).
+    pub obs_stats: Option<RunningMeanStd>,
+    /// Per-episode records.
+    pub episodes: Vec<EpisodeRecord>,
+    /// Updates that changed parameters.
+    pub updates: Vec<UpdateRecord>,
+    /// Training wall seconds (solve-check evaluations excluded).
+    pub wall_s: f64,
+    /// Training env steps.
+    pub steps: u64,
+    /// Wall seconds of training until the solve check first passed.
+    pub time_to_solve_s: Option<f64>,
+    /// Steps until the solve check first passed.
+    pub steps_to_solve: Option<u64>,
+    /// Peak resident memory of this process (VmHWM, MiB) at the end of training. Shared by all
+    /// runs of a process: with seeds in parallel it is the process's peak, not the run's.
+    pub peak_mem_mib: Option<f64>,
+    /// Per-action Q posterior (mean, variance) at the first observation of the last evaluation
+    /// state used (the reset state of seed + 1); for figure B.5.
+    pub q_at_start: Option<Vec<(f64, f64)>>,
+}
+
+/// Peak resident set size of this process in MiB (`VmHWM` of `/proc/self/status`), if readable.
+pub fn peak_memory_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// The environment of a run: registered env (plus the test chain `"Chain-v0"`), wrapped in
+/// observation normalisation when the config asks for it.
+pub enum RunEnv {
+    /// Raw observations.
+    Raw(Box<dyn Env>),
+    /// Normalised observations.
+    Normalized(NormalizeObservation<Box<dyn Env>>),
+}
+
+impl RunEnv {
+    /// Build the env of `cfg`.
+    pub fn new(cfg: &RunConfig) -> Result<Self> {
+        let env: Box<dyn Env> = if cfg.env == "Chain-v0" {
+            Box::new(crate::chain::ChainEnv::new(6, 0.2, 50))
+        } else {
+            gprl_envs::make(&cfg.env)?
+        };
+        Ok(match &cfg.normalize {
+            None => RunEnv::Raw(env),
+            Some(n) => RunEnv::Normalized(NormalizeObservation::new(env, n.clone())?),
+        })
+    }
+    /// As a `dyn Env`.
+    pub fn env(&mut self) -> &mut dyn Env {
+        match self {
+            RunEnv::Raw(e) => e.as_mut(),
+            RunEnv::Normalized(e) => e,
+        }
+    }
+    /// Freeze (`false`) or resume (`true`) normalisation statistics.
+    pub fn set_training(&mut self, training: bool) {
+        if let RunEnv::Normalized(e) = self {
+            e.set_training(training);
+        }
+    }
+    /// Current statistics.
+    pub fn stats(&self) -> Option<RunningMeanStd> {
+        match self {
+            RunEnv::Raw(_) => None,
+            RunEnv::Normalized(e) => Some(e.stats().clone()),
+        }
+    }
+    /// Replace statistics (from a checkpoint).
+    pub fn set_stats(&mut self, s: Option<RunningMeanStd>) -> Result<()> {
+        if let (RunEnv::Normalized(e), Some(s)) = (self, s) {
+            e.set_stats(s)?;
+        }
+        Ok(())
+    }
+}
+
+/// Build the agent of `cfg` for an env.
+pub fn build_agent(cfg: &RunConfig, env: &mut dyn Env) -> Result<Box<dyn Agent>> {
+    let obs_dim = env.observation_space().dim();
+    let aspace = env.action_space();
+    let seed = derive_seed(cfg.seed, "agent");
+    Ok(match &cfg.agent {
+        AgentConfig::Random => Box::new(RandomAgent::new(&aspace, seed)?),
+        AgentConfig::Dqn(d) => Box::new(Dqn::new(d.clone(), obs_dim, &aspace, seed)?),
+        AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
+    })
+}
+
+/// Run `episodes` evaluation episodes (`Mode::Evaluate`, nothing learned, statistics frozen).
+/// The env is reset with `seed` first, then continues its RNG stream (Gymnasium convention).
+pub fn evaluate(
+    agent: &mut dyn Agent,
+    env: &mut RunEnv,
+    episodes: usize,
+    seed: u64,
+) -> Result<EvalResult> {
+    let start = Instant::now();
+    env.set_training(false);
+    let mut returns = Vec::with_capacity(episodes);
+    let mut lengths = Vec::with_capacity(episodes);
+    for ep in 0..episodes {
+        let mut obs = env.env().reset(if ep == 0 { Some(seed) } else { None })?;
+        let (mut ret, mut len) = (0.0, 0u64);
+        loop {
+            let a = agent.act(&obs, Mode::Evaluate)?;
+            let st = env.env().step(&a)?;
+            ret += st.reward;
+            len += 1;
+            obs = st.obs;
+            if st.terminated || st.truncated {
+                break;
+            }
+        }
+        returns.push(ret);
+        lengths.push(len);
+    }
+    let (m, s) = mean_std(&returns);
+    let max = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Ok(EvalResult {
+        mean_return: m,
+        std_return: s,
+        max_return: max,
+        episodes,
+        wall_s: start.elapsed().as_secs_f64(),
+        returns,
+        lengths,
+    })
+}
+
+/// Train the agent of `cfg` for `cfg.episodes` episodes (or `cfg.max_steps` steps).
+pub fn train(cfg: &RunConfig, callbacks: &mut [&mut dyn Callback]) -> Result<TrainOutcome> {
+    cfg.validate()?;
+    let mut env = RunEnv::new(cfg)?;
+    let agent = build_agent(cfg, env.env())?;
+    let mut out = train_agent(cfg, agent, &mut env, callbacks)?;
+    // Q posterior at a fixed start state (figure B.5): the first state of the evaluation seed.
+    env.set_training(false);
+    let obs = env.env().reset(Some(derive_seed(cfg.seed, "eval")))?;
+    out.q_at_start = out.agent.q_values(&obs)?;
+    Ok(out)
+}
+
+/// The training loop on a given agent and env; the agent comes back in the outcome.
+pub fn train_agent(
+    cfg: &RunConfig,
+    mut agent: Box<dyn Agent>,
+    env: &mut RunEnv,
+    callbacks: &mut [&mut dyn Callback],
+) -> Result<TrainOutcome> {
+    let start = Instant::now();
+    let mut excluded = 0.0f64; // seconds spent in solve checks
+    let env_seed = derive_seed(cfg.seed, "env");
+    let mut eval_env = match &cfg.solve_check {
+        Some(_) => Some(RunEnv::new(cfg)?),
+        None => None,
+    };
+    let mut episodes = Vec::new();
+    let mut updates = Vec::new();
+    let mut steps = 0u64;
+    let mut time_to_solve = None;
+    let mut steps_to_solve = None;
+    let max_steps = cfg.max_steps.unwrap_or(u64::MAX);
+    let mut stop = false;
+    let none = Metrics::none();
+    'episodes: for ep in 0..cfg.episodes {
+        env.set_training(true);
+        let mut obs: Obs = env
+            .env()
+            .reset(if ep == 0 { Some(env_seed) } else { None })?;
+        let (mut ret, mut len) = (0.0, 0u64);
+        loop {
+            let action = agent.act(&obs, Mode::Explore)?;
+            let st = env.env().step(&action)?;
+            steps += 1;
+            len += 1;
+            ret += st.reward;
+            let capped = steps >= max_steps;
+            let t = Transition {
+                obs,
+                action,
+                reward: st.reward,
+                next_obs: st.obs,
+                terminated: st.terminated,
+                truncated: st.truncated || (capped && !st.terminated),
+            };
+            agent.observe(&t)?;
+            let m = agent.update()?;
+            let done = t.done();
+            let rec = if done {
+                agent.end_episode(ret);
+                let r = EpisodeRecord {
+                    episode: ep,
+                    episode_return: ret,
+                    length: len,
+                    total_steps: steps,
+                    wall_s: start.elapsed().as_secs_f64() - excluded,
+                    terminated: st.terminated,
+                };
+                episodes.push(r.clone());
+                Some(r)
+            } else {
+                None
+            };
+            let wall_s = start.elapsed().as_secs_f64() - excluded;
+            let ctx = Ctx {
+                step: steps,
+                episode: ep,
+                episode_return: ret,
+                metrics: if m.updated { &m } else { &none },
+                wall_s,
+                finished: rec.as_ref(),
+            };
+            for cb in callbacks.iter_mut() {
+                if cb.on_step(&ctx).is_break() {
+                    stop = true;
+                }
+            }
+            if m.updated {
+                updates.push(UpdateRecord {
+                    step: steps,
+                    episode: ep,
+                    metrics: m,
+                });
+            }
+            obs = st.obs;
+            if done {
+                break;
+            }
+        }
+        if let (Some(sc), Some(ee)) = (&cfg.solve_check, eval_env.as_mut()) {
+            if time_to_solve.is_none() && (ep + 1) % sc.every_episodes == 0 {
+                let t0 = Instant::now();
+                ee.set_stats(env.stats())?;
+                let r = evaluate(
+                    agent.as_mut(),
+                    ee,
+                    sc.episodes,
+                    derive_seed(cfg.seed, "solve") ^ ep,
+                )?;
+                excluded += t0.elapsed().as_secs_f64();
+                if r.mean_return >= sc.threshold {
+                    time_to_solve = Some(start.elapsed().as_secs_f64() - excluded);
+                    steps_to_solve = Some(steps);
+                    if sc.stop_when_solved {
+                        stop = true;
+                    }
+                }
+            }
+        }
+        if stop || steps >= max_steps {
+            break 'episodes;
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64() - excluded;
+    Ok(TrainOutcome {
+        agent,
+        obs_stats: env.stats(),
+        episodes,
+        updates,
+        wall_s,
+        steps,
+        time_to_solve_s: time_to_solve,
+        steps_to_solve,
+        peak_mem_mib: peak_memory_mib(),
+        q_at_start: None,
+    })
+}
+
+/// Summary statistics of a list of episode records: (mean, std, max) of returns.
+pub fn return_stats(eps: &[EpisodeRecord]) -> (f64, f64, f64) {
+    let r: Vec<f64> = eps.iter().map(|e| e.episode_return).collect();
+    let (m, s) = mean_std(&r);
+    (m, s, r.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+impl std::fmt::Debug for TrainOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrainOutcome")
+            .field("agent", &self.agent.name())
+            .field("episodes", &self.episodes.len())
+            .field("steps", &self.steps)
+            .field("wall_s", &self.wall_s)
+            .finish()
+    }
+}
