@@ -44,7 +44,12 @@ pub(crate) fn frame(terrain: &[[f64; 2]], bodies: Option<(BodyState, [BodyState;
     }
     if let Some((lander, legs)) = bodies {
         body(&mut c, &lander, &LANDER_POLY);
-        let leg_box = [(-LEG_W, -LEG_H), (LEG_W, -LEG_H), (LEG_W, LEG_H), (-LEG_W, LEG_H)];
+        let leg_box = [
+            (-LEG_W, -LEG_H),
+            (LEG_W, -LEG_H),
+            (LEG_W, LEG_H),
+            (-LEG_W, LEG_H),
+        ];
         for leg in &legs {
             body(&mut c, leg, &leg_box);
         }
@@ -54,7 +59,10 @@ pub(crate) fn frame(terrain: &[[f64; 2]], bodies: Option<(BodyState, [BodyState;
         let y1 = HELIPAD_Y * SCALE;
         let y2 = y1 + 50.0;
         c.line((x, y1), (x, y2), Rgb(255, 255, 255));
-        c.polygon(&[(x, y2), (x, y2 - 10.0), (x + 25.0, y2 - 5.0)], Rgb(204, 204, 0));
+        c.polygon(
+            &[(x, y2), (x, y2 - 10.0), (x + 25.0, y2 - 5.0)],
+            Rgb(204, 204, 0),
+        );
     }
     c.into_frame()
 }

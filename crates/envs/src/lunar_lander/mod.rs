@@ -145,7 +145,10 @@ struct ResetRecord {
 /// What a clone replays.
 #[derive(Clone, Debug, PartialEq)]
 enum Event {
-    Step { action: Action, dispersion: [f64; 2] },
+    Step {
+        action: Action,
+        dispersion: [f64; 2],
+    },
     SetState(Vec<f64>),
 }
 
@@ -182,7 +185,9 @@ fn observation(l: &BodyState, legs: [bool; 2]) -> [f64; 8] {
 }
 
 fn shaping(s: &[f64; 8]) -> f64 {
-    -100.0 * (s[0] * s[0] + s[1] * s[1]).sqrt() - 100.0 * (s[2] * s[2] + s[3] * s[3]).sqrt() - 100.0 * s[4].abs()
+    -100.0 * (s[0] * s[0] + s[1] * s[1]).sqrt()
+        - 100.0 * (s[2] * s[2] + s[3] * s[3]).sqrt()
+        - 100.0 * s[4].abs()
         + 10.0 * s[6]
         + 10.0 * s[7]
 }
@@ -211,7 +216,12 @@ impl Episode {
     }
 
     /// Gymnasium's `step` after the action check and the dispersion draw.
-    fn advance(&mut self, cfg: &LunarLanderConfig, action: &Action, dispersion: [f64; 2]) -> Outcome {
+    fn advance(
+        &mut self,
+        cfg: &LunarLanderConfig,
+        action: &Action,
+        dispersion: [f64; 2],
+    ) -> Outcome {
         self.log.push(Event::Step {
             action: *action,
             dispersion,
@@ -220,12 +230,13 @@ impl Episode {
         let c = p.contacts();
         if cfg.enable_wind && !(c.legs[0] || c.legs[1]) {
             let wi = self.wind_idx as f64;
-            let wind_mag = ((0.02 * wi).sin() + (std::f64::consts::PI * 0.01 * wi).sin()).tanh() * cfg.wind_power;
+            let wind_mag = ((0.02 * wi).sin() + (std::f64::consts::PI * 0.01 * wi).sin()).tanh()
+                * cfg.wind_power;
             self.wind_idx += 1;
             p.apply_force_to_center([wind_mag, 0.0]);
             let ti = self.torque_idx as f64;
-            let torque_mag =
-                ((0.02 * ti).sin() + (std::f64::consts::PI * 0.01 * ti).sin()).tanh() * cfg.turbulence_power;
+            let torque_mag = ((0.02 * ti).sin() + (std::f64::consts::PI * 0.01 * ti).sin()).tanh()
+                * cfg.turbulence_power;
             self.torque_idx += 1;
             p.apply_torque(torque_mag);
         }
@@ -250,18 +261,32 @@ impl Episode {
                 let a1 = v[1].clamp(-1.0, 1.0);
                 let m = (a0.clamp(0.0, 1.0) + 1.0) * 0.5;
                 let s = a1.abs().clamp(0.5, 1.0);
-                (a0 > 0.0, if a1.abs() > 0.5 { Some(a1.signum()) } else { None }, m, s)
+                (
+                    a0 > 0.0,
+                    if a1.abs() > 0.5 {
+                        Some(a1.signum())
+                    } else {
+                        None
+                    },
+                    m,
+                    s,
+                )
             }
         };
 
         let mut m_power = 0.0;
         if main_on {
             m_power = m_cont;
-            let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0]) + side.0 * dispersion[1];
-            let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0]) - side.1 * dispersion[1];
+            let ox = tip.0 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0])
+                + side.0 * dispersion[1];
+            let oy = -tip.1 * (MAIN_ENGINE_Y_LOCATION / SCALE + 2.0 * dispersion[0])
+                - side.1 * dispersion[1];
             let pos = [l.x + ox, l.y + oy];
             p.apply_linear_impulse(
-                [-ox * MAIN_ENGINE_POWER * m_power, -oy * MAIN_ENGINE_POWER * m_power],
+                [
+                    -ox * MAIN_ENGINE_POWER * m_power,
+                    -oy * MAIN_ENGINE_POWER * m_power,
+                ],
                 pos,
             );
         }
@@ -269,15 +294,20 @@ impl Episode {
         let mut s_power = 0.0;
         if let Some(direction) = side_dir {
             s_power = s_cont;
-            let ox = tip.0 * dispersion[0] + side.0 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
-            let oy = -tip.1 * dispersion[0] - side.1 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
+            let ox = tip.0 * dispersion[0]
+                + side.0 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
+            let oy = -tip.1 * dispersion[0]
+                - side.1 * (3.0 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
             // Gymnasium's 17 (not SIDE_ENGINE_HEIGHT) in x: an orientation-dependent torque.
             let pos = [
                 l.x + ox - tip.0 * 17.0 / SCALE,
                 l.y + oy + tip.1 * SIDE_ENGINE_HEIGHT / SCALE,
             ];
             p.apply_linear_impulse(
-                [-ox * SIDE_ENGINE_POWER * s_power, -oy * SIDE_ENGINE_POWER * s_power],
+                [
+                    -ox * SIDE_ENGINE_POWER * s_power,
+                    -oy * SIDE_ENGINE_POWER * s_power,
+                ],
                 pos,
             );
         }
@@ -331,6 +361,19 @@ impl Episode {
     }
 }
 
+/// Random inputs of [`LunarLander::reset_with_options`] given explicitly (`None`: drawn).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ResetOptions {
+    /// The 12 raw terrain heights (before flattening and smoothing; Gymnasium draws `U(0, H/2)`).
+    pub heights: Option<Vec<f64>>,
+    /// The initial force on the lander's centre (Gymnasium draws `U(-1000, 1000)²`).
+    pub force: Option<[f64; 2]>,
+    /// Wind and torque indices (used only with `enable_wind`; Gymnasium draws `integers(-9999, 9999)`).
+    pub wind_torque_idx: Option<[i64; 2]>,
+    /// Dispersion of reset's no-op step (Gymnasium draws `U(-1, 1)/SCALE` twice).
+    pub dispersion: Option<[f64; 2]>,
+}
+
 /// LunarLander-v3 (see the module docs). Build with [`LunarLander::new`].
 pub struct LunarLander {
     config: LunarLanderConfig,
@@ -361,10 +404,26 @@ impl LunarLander {
 
     /// `reset`, optionally with the terrain `heights` (12 raw values before flattening and
     /// smoothing, each in `[0, H/2]` in Gymnasium) and the initial `force` given explicitly (for
-    /// fixture tests). The generator still makes the draws it replaces, so the rest of the stream
-    /// (wind indices, dispersion) stays Gymnasium's for the same seed.
-    pub fn reset_with(&mut self, seed: Option<u64>, heights: Option<&[f64]>, force: Option<[f64; 2]>) -> Result<Obs> {
-        if let Some(h) = heights {
+    /// fixture tests); see [`LunarLander::reset_with_options`].
+    pub fn reset_with(
+        &mut self,
+        seed: Option<u64>,
+        heights: Option<&[f64]>,
+        force: Option<[f64; 2]>,
+    ) -> Result<Obs> {
+        let opts = ResetOptions {
+            heights: heights.map(|h| h.to_vec()),
+            force,
+            ..Default::default()
+        };
+        self.reset_with_options(seed, &opts)
+    }
+
+    /// `reset` with any of its random inputs given explicitly ([`ResetOptions`]). The generator
+    /// still makes the draws it replaces, so the rest of the stream stays Gymnasium's for the
+    /// same seed.
+    pub fn reset_with_options(&mut self, seed: Option<u64>, opts: &ResetOptions) -> Result<Obs> {
+        if let Some(h) = &opts.heights {
             if h.len() != CHUNKS + 1 {
                 return Err(EnvError::ShapeMismatch {
                     what: "terrain heights",
@@ -378,9 +437,12 @@ impl LunarLander {
                 });
             }
         }
-        if let Some(f) = force {
-            if f.iter().any(|v| !v.is_finite()) {
-                return Err(EnvError::NonFinite { what: "initial force" });
+        for (what, v) in [
+            ("initial force", opts.force),
+            ("dispersion", opts.dispersion),
+        ] {
+            if v.is_some_and(|f| f.iter().any(|x| !x.is_finite())) {
+                return Err(EnvError::NonFinite { what });
             }
         }
         if let Some(s) = seed {
@@ -398,19 +460,24 @@ impl LunarLander {
         } else {
             (0, 0)
         };
-        if let Some(h) = heights {
+        let [wind_idx, torque_idx] = opts.wind_torque_idx.unwrap_or([wind_idx, torque_idx]);
+        if let Some(h) = &opts.heights {
             drawn.copy_from_slice(h);
         }
         let record = ResetRecord {
             heights: drawn,
-            force: force.unwrap_or([fx, fy]),
+            force: opts.force.unwrap_or([fx, fy]),
             wind_idx,
             torque_idx,
         };
         let mut ep = Episode::start(&self.config, record);
         let noop = self.noop();
-        let dispersion = self.draw_dispersion();
-        ep.advance(&self.config, &noop, dispersion);
+        let drawn_dispersion = self.draw_dispersion();
+        ep.advance(
+            &self.config,
+            &noop,
+            opts.dispersion.unwrap_or(drawn_dispersion),
+        );
         ep.done = false;
         let obs = ep.obs;
         self.ep = Some(ep);
@@ -453,7 +520,9 @@ impl LunarLander {
     }
 
     fn check_step(&self, action: &Action) -> Result<()> {
-        let ep = self.ep.as_ref().ok_or(EnvError::NeedsReset { when: "before reset" })?;
+        let ep = self.ep.as_ref().ok_or(EnvError::NeedsReset {
+            when: "before reset",
+        })?;
         if ep.done {
             return Err(EnvError::NeedsReset {
                 when: "after the episode ended",
@@ -579,12 +648,18 @@ impl Env for LunarLander {
     }
 
     fn observe(&self) -> Obs {
-        self.ep.as_ref().map(|e| e.obs).unwrap_or_else(|| Vector::zeros(8))
+        self.ep
+            .as_ref()
+            .map(|e| e.obs)
+            .unwrap_or_else(|| Vector::zeros(8))
     }
 
     fn render(&self) -> Frame {
         match &self.ep {
-            Some(ep) => draw::frame(&ep.physics.terrain, Some((ep.physics.lander(), ep.physics.legs()))),
+            Some(ep) => draw::frame(
+                &ep.physics.terrain,
+                Some((ep.physics.lander(), ep.physics.legs())),
+            ),
             None => draw::frame(&[], None),
         }
     }
@@ -645,7 +720,11 @@ mod tests {
         let mut r = NumpyPcg64::new(0);
         assert_eq!(
             [r.next_u64(), r.next_u64(), r.next_u64()],
-            [11749869230777074271, 4976686463289251617, 755828109848996024]
+            [
+                11749869230777074271,
+                4976686463289251617,
+                755828109848996024
+            ]
         );
         // default_rng(42): random(), random(), uniform(-1000, 1000), integers(-9999, 9999) x2, random()
         let mut r = NumpyPcg64::new(42);
@@ -656,7 +735,10 @@ mod tests {
         assert_eq!(r.integers(-9999, 9999), 3946);
         assert_eq!(r.random(), 0.09417734788764953);
         // default_rng(2**40 + 5).random(): a two-word seed
-        assert_eq!(NumpyPcg64::new((1 << 40) + 5).random(), 0.004739459374490829);
+        assert_eq!(
+            NumpyPcg64::new((1 << 40) + 5).random(),
+            0.004739459374490829
+        );
     }
 
     #[test]
@@ -667,13 +749,28 @@ mod tests {
                 gravity: g,
                 ..Default::default()
             });
-            assert!(matches!(e, Err(EnvError::InvalidOption { name: "gravity", .. })), "{g}");
+            assert!(
+                matches!(
+                    e,
+                    Err(EnvError::InvalidOption {
+                        name: "gravity",
+                        ..
+                    })
+                ),
+                "{g}"
+            );
         }
         let e = LunarLander::new(LunarLanderConfig {
             wind_power: f64::INFINITY,
             ..Default::default()
         });
-        assert!(matches!(e, Err(EnvError::InvalidOption { name: "wind_power", .. })));
+        assert!(matches!(
+            e,
+            Err(EnvError::InvalidOption {
+                name: "wind_power",
+                ..
+            })
+        ));
     }
 
     #[test]

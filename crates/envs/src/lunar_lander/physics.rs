@@ -49,8 +49,16 @@ struct Detector {
 
 fn tags(contact: &dyn B2contactDynTrait<Ud>) -> (u8, u8) {
     let base = contact.get_base();
-    let a = base.get_fixture_a().borrow().get_user_data().unwrap_or(TAG_MOON);
-    let b = base.get_fixture_b().borrow().get_user_data().unwrap_or(TAG_MOON);
+    let a = base
+        .get_fixture_a()
+        .borrow()
+        .get_user_data()
+        .unwrap_or(TAG_MOON);
+    let b = base
+        .get_fixture_b()
+        .borrow()
+        .get_user_data()
+        .unwrap_or(TAG_MOON);
     (a, b)
 }
 
@@ -140,9 +148,11 @@ impl Physics {
     pub fn build(gravity: f64, heights: &[f64; CHUNKS + 1], force: [f64; 2]) -> Self {
         let world: B2worldPtr<Ud> = B2world::new(v2(0.0, gravity));
         let contacts = Rc::new(Cell::new(Contacts::default()));
-        world.borrow_mut().set_contact_listener(Rc::new(RefCell::new(Detector {
-            flags: contacts.clone(),
-        })));
+        world
+            .borrow_mut()
+            .set_contact_listener(Rc::new(RefCell::new(Detector {
+                flags: contacts.clone(),
+            })));
 
         // Moon: a static body with the bottom edge, then the 10 terrain edges.
         let terrain = smooth_terrain(heights);
@@ -179,7 +189,10 @@ impl Physics {
             },
         );
         let mut poly = B2polygonShape::default();
-        let pts: Vec<B2vec2> = LANDER_POLY.iter().map(|&(x, y)| v2(x / SCALE, y / SCALE)).collect();
+        let pts: Vec<B2vec2> = LANDER_POLY
+            .iter()
+            .map(|&(x, y)| v2(x / SCALE, y / SCALE))
+            .collect();
         poly.set(&pts);
         let fd = B2fixtureDef::<Ud> {
             shape: Some(Rc::new(RefCell::new(poly))),
@@ -195,7 +208,9 @@ impl Physics {
             ..Default::default()
         };
         B2body::create_fixture(lander.clone(), &fd);
-        lander.borrow_mut().apply_force_to_center(v2(force[0], force[1]), true);
+        lander
+            .borrow_mut()
+            .apply_force_to_center(v2(force[0], force[1]), true);
 
         // Legs, i = -1 then +1.
         let mut legs = Vec::with_capacity(2);
@@ -224,7 +239,11 @@ impl Physics {
                 ..Default::default()
             };
             B2body::create_fixture(leg.clone(), &fd);
-            let (lower, upper) = if k == 0 { (0.9 - 0.5, 0.9) } else { (-0.9, -0.9 + 0.5) };
+            let (lower, upper) = if k == 0 {
+                (0.9 - 0.5, 0.9)
+            } else {
+                (-0.9, -0.9 + 0.5)
+            };
             let rjd = B2revoluteJointDef::<Ud> {
                 base: B2jointDef {
                     body_a: Some(lander.clone()),
@@ -233,6 +252,9 @@ impl Physics {
                 },
                 local_anchor_a: v2(0.0, 0.0),
                 local_anchor_b: v2(i * LEG_AWAY / SCALE, LEG_DOWN / SCALE),
+                // pybox2d's `revoluteJointDef(bodyA=..., bodyB=...)` sets
+                // referenceAngle = bodyB.angle - bodyA.angle (here i * 0.05), not 0.
+                reference_angle: (i * 0.05) as f32,
                 enable_motor: true,
                 enable_limit: true,
                 max_motor_torque: LEG_SPRING_TORQUE as f32,
@@ -241,7 +263,9 @@ impl Physics {
                 upper_angle: upper as f32,
                 ..Default::default()
             };
-            world.borrow_mut().create_joint(&B2JointDefEnum::RevoluteJoint(rjd));
+            world
+                .borrow_mut()
+                .create_joint(&B2JointDefEnum::RevoluteJoint(rjd));
             legs.push(leg);
         }
         let legs = [legs[0].clone(), legs[1].clone()];
@@ -268,14 +292,18 @@ impl Physics {
 
     /// `body.ApplyLinearImpulse(impulse, point, True)` on the lander.
     pub fn apply_linear_impulse(&self, impulse: [f64; 2], point: [f64; 2]) {
-        self.lander
-            .borrow_mut()
-            .apply_linear_impulse(v2(impulse[0], impulse[1]), v2(point[0], point[1]), true);
+        self.lander.borrow_mut().apply_linear_impulse(
+            v2(impulse[0], impulse[1]),
+            v2(point[0], point[1]),
+            true,
+        );
     }
 
     /// `world.Step(1/FPS, 6*30, 2*30)`.
     pub fn step(&self) {
-        self.world.borrow_mut().step((1.0 / FPS) as f32, 6 * 30, 2 * 30);
+        self.world
+            .borrow_mut()
+            .step((1.0 / FPS) as f32, 6 * 30, 2 * 30);
     }
 
     /// The contact flags.
@@ -309,12 +337,18 @@ impl Physics {
 
     /// Leg states.
     pub fn legs(&self) -> [BodyState; 2] {
-        [Self::body_state(&self.legs[0]), Self::body_state(&self.legs[1])]
+        [
+            Self::body_state(&self.legs[0]),
+            Self::body_state(&self.legs[1]),
+        ]
     }
 
     /// Teleport the three bodies (lander, leg 0, leg 1) and wake them.
     pub fn set_bodies(&self, s: &[BodyState; 3]) {
-        for (b, s) in [&self.lander, &self.legs[0], &self.legs[1]].into_iter().zip(s) {
+        for (b, s) in [&self.lander, &self.legs[0], &self.legs[1]]
+            .into_iter()
+            .zip(s)
+        {
             let mut b = b.borrow_mut();
             b.set_transform(v2(s.x, s.y), s.angle as f32);
             b.set_linear_velocity(v2(s.vx, s.vy));
