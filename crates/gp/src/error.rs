@@ -68,14 +68,3 @@ pub(crate) fn check_dim(op: &'static str, what: &str, expected: usize, got: usiz
         })
     }
 }
-
-/// Returns `NonFinite` if any entry is NaN or infinite.
-pub(crate) fn check_finite(what: &str, v: impl IntoIterator<Item = f64>) -> Result<()> {
-    if v.into_iter().all(f64::is_finite) {
-        Ok(())
-    } else {
-        Err(GpError::NonFinite {
-            what: what.to_string(),
-        })
-    }
-}

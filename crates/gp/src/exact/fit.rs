@@ -1,0 +1,203 @@
+//! Hyperparameter fitting by maximising the log marginal likelihood.
+
+use std::collections::BTreeMap;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use super::ExactGp;
+use crate::error::{GpError, Result};
+use crate::model::GpModel;
+use crate::optim::{lbfgs, minimize_adam, AdamConfig, LbfgsConfig, OptimResult};
+
+/// Which optimiser [`ExactGp::fit`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// L-BFGS with a strong Wolfe line search ([`crate::optim::lbfgs`]); the default.
+    #[default]
+    Lbfgs,
+    /// Adam with PyTorch defaults except the learning rate ([`crate::optim::Adam`]).
+    Adam,
+}
+
+/// Settings of [`ExactGp::fit`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ExactGpConfig {
+    /// Optimiser (default `lbfgs`).
+    pub optimizer: OptimizerKind,
+    /// Maximum L-BFGS iterations, or the number of Adam steps (default 200).
+    pub iters: usize,
+    /// Adam learning rate (default 0.05; ignored by L-BFGS).
+    pub lr: f64,
+    /// Seed of the restart perturbations (default 0).
+    pub seed: u64,
+    /// Extra runs from the starting point perturbed by `N(0, restart_scale²)` in unconstrained
+    /// space, like scikit-learn's `n_restarts_optimizer`; the best run wins (default 0).
+    pub restarts: usize,
+    /// Standard deviation of the restart perturbation (default 1.0).
+    pub restart_scale: f64,
+    /// L-BFGS stopping tolerance on `max |∂NLL/∂θ|` (default 1e-5).
+    pub grad_tol: f64,
+    /// Keep the noise variance fixed at its current value (default false).
+    pub fix_noise: bool,
+}
+
+impl Default for ExactGpConfig {
+    fn default() -> Self {
+        Self {
+            optimizer: OptimizerKind::Lbfgs,
+            iters: 200,
+            lr: 0.05,
+            seed: 0,
+            restarts: 0,
+            restart_scale: 1.0,
+            grad_tol: 1e-5,
+            fix_noise: false,
+        }
+    }
+}
+
+impl ExactGpConfig {
+    /// Checks `iters >= 1`, `lr > 0`, `restart_scale >= 0`, `grad_tol >= 0`.
+    pub fn validate(&self) -> Result<()> {
+        if self.iters == 0 {
+            return Err(GpError::InvalidConfig {
+                what: "iters must be at least 1".into(),
+            });
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return Err(GpError::InvalidConfig {
+                what: format!("lr must be positive, got {}", self.lr),
+            });
+        }
+        if !(self.restart_scale.is_finite() && self.restart_scale >= 0.0) || !(self.grad_tol >= 0.0)
+        {
+            return Err(GpError::InvalidConfig {
+                what: "restart_scale and grad_tol must be non-negative".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What [`ExactGp::fit`] did; serialisable for the CLI's `--json` line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// `"lbfgs"` or `"adam"`.
+    pub optimizer: OptimizerKind,
+    /// Final negative log marginal likelihood, nats summed over the data.
+    pub objective: f64,
+    /// Objective after every iteration of the winning run (first: its start).
+    pub objective_trace: Vec<f64>,
+    /// Final objective of every run (the first from the given start, then the restarts).
+    pub run_objectives: Vec<f64>,
+    /// Iterations of the winning run.
+    pub iters: usize,
+    /// Objective evaluations over all runs.
+    pub n_evals: usize,
+    /// Whether the winning run met a convergence test (always false for Adam).
+    pub converged: bool,
+    /// Why the winning run stopped.
+    pub message: String,
+    /// Fitted hyperparameters by name, constrained values (see [`ExactGp::hyperparameters`]).
+    pub hyperparameters: BTreeMap<String, f64>,
+    /// Number of training points.
+    pub n_data: usize,
+}
+
+impl ExactGp {
+    /// Fits the hyperparameters by minimising [`ExactGp::objective`] from the current values,
+    /// leaving the model at the best parameters found. Deterministic for a given `cfg.seed`.
+    pub fn fit(&mut self, cfg: &ExactGpConfig) -> Result<FitReport> {
+        cfg.validate()?;
+        let was_trainable = self.likelihood.trainable();
+        if cfg.fix_noise {
+            self.likelihood.set_trainable(false);
+        }
+        let result = self.fit_inner(cfg);
+        self.likelihood.set_trainable(was_trainable);
+        // re-establish the cache for the (possibly changed) parameter layout
+        self.cache = std::sync::OnceLock::new();
+        result
+    }
+
+    fn fit_inner(&mut self, cfg: &ExactGpConfig) -> Result<FitReport> {
+        let p0 = self.params();
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let normal = Normal::new(0.0, cfg.restart_scale.max(1e-300)).map_err(|e| {
+            GpError::InvalidConfig {
+                what: e.to_string(),
+            }
+        })?;
+        let mut best: Option<OptimResult> = None;
+        let mut run_objectives = Vec::new();
+        let mut n_evals = 0;
+        let mut first_err = None;
+        for run in 0..=cfg.restarts {
+            let start: Vec<f64> = if run == 0 {
+                p0.clone()
+            } else {
+                p0.iter().map(|v| v + normal.sample(&mut rng)).collect()
+            };
+            let mut work = self.clone();
+            let f = |p: &[f64]| work.objective_at(p);
+            let res = match cfg.optimizer {
+                OptimizerKind::Lbfgs => {
+                    let lc = LbfgsConfig {
+                        max_iters: cfg.iters,
+                        grad_tol: cfg.grad_tol,
+                        ..Default::default()
+                    };
+                    lbfgs(f, &start, &lc)
+                }
+                OptimizerKind::Adam => minimize_adam(
+                    f,
+                    &start,
+                    AdamConfig {
+                        lr: cfg.lr,
+                        ..Default::default()
+                    },
+                    cfg.iters,
+                ),
+            };
+            match res {
+                Ok(r) => {
+                    n_evals += r.n_evals;
+                    run_objectives.push(r.f);
+                    if best.as_ref().is_none_or(|b| r.f < b.f) {
+                        best = Some(r);
+                    }
+                }
+                // a restart from a bad random start may fail; the first run's error is reported
+                // only if no run succeeds
+                Err(e) => {
+                    run_objectives.push(f64::NAN);
+                    first_err.get_or_insert(e);
+                }
+            }
+        }
+        let Some(best) = best else {
+            return Err(first_err.unwrap_or(GpError::InvalidConfig {
+                what: "no optimisation run".into(),
+            }));
+        };
+        self.set_params(&best.x)?;
+        let objective = self.neg_log_marginal_likelihood()?;
+        Ok(FitReport {
+            optimizer: cfg.optimizer,
+            objective,
+            objective_trace: best.trace,
+            run_objectives,
+            iters: best.iters,
+            n_evals,
+            converged: best.converged,
+            message: best.message,
+            hyperparameters: self.hyperparameters().into_iter().collect(),
+            n_data: self.n_data(),
+        })
+    }
+}
