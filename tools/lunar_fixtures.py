@@ -7,7 +7,7 @@ Writes
       step first; these draws as exact repr strings), and the first STEPS steps (obs, reward, terminated) under a fixed action list;
   crates/envs/tests/fixtures/lunar_stats.json  Gymnasium's heuristic controller over 100 seeded
       episodes (discrete, continuous, discrete with wind) and a uniformly random discrete policy
-      over 100 episodes (action = int(default_rng(10000 + seed).random() * 4) each step):
+      over RANDOM_EPISODES episodes (action = int(default_rng(10000 + seed).random() * 4) each step):
       per-episode returns and lengths and their means.
 
 The random draws are reproduced by replaying `gymnasium.utils.seeding.np_random(seed)` in the
@@ -28,6 +28,9 @@ from gymnasium.envs.box2d import lunar_lander as ll
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT = os.path.join(ROOT, "crates", "envs", "tests", "fixtures")
 STEPS = 40
+# The random policy's return has sd ~100: with 100 episodes its standard error (~10) exceeds the
+# 5% band (~9), so it runs 1000 (short) episodes.
+RANDOM_EPISODES = 1000
 H = ll.VIEWPORT_H / ll.SCALE
 
 DISCRETE_ACTIONS = [2, 2, 1, 0, 3, 2, 2, 1, 3, 0, 2, 1, 1, 2, 3, 3, 0, 2, 2, 2,
@@ -110,7 +113,7 @@ def main():
     with open(os.path.join(OUT, "lunar_steps.json"), "w") as f:
         json.dump({"meta": meta, "runs": runs}, f)
     stats = [episodes(False, False, "heuristic"), episodes(True, False, "heuristic"),
-             episodes(False, True, "heuristic"), episodes(False, False, "random")]
+             episodes(False, True, "heuristic"), episodes(False, False, "random", RANDOM_EPISODES)]
     for s in stats:
         print(f"{s['policy']:9s} continuous={s['continuous']!s:5s} wind={s['enable_wind']!s:5s} "
               f"return {s['mean_return']:9.3f} (sd {s['std_return']:.1f}) length {s['mean_length']:.2f}")

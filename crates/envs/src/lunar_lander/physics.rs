@@ -69,9 +69,9 @@ impl B2contactListener<Ud> for Detector {
         if a == TAG_LANDER || b == TAG_LANDER {
             f.game_over = true;
         }
-        for i in 0..2 {
-            if a == TAG_LEG[i] || b == TAG_LEG[i] {
-                f.legs[i] = true;
+        for (leg, tag) in f.legs.iter_mut().zip(TAG_LEG) {
+            if a == tag || b == tag {
+                *leg = true;
             }
         }
         self.flags.set(f);
@@ -79,9 +79,9 @@ impl B2contactListener<Ud> for Detector {
     fn end_contact(&mut self, contact: &mut dyn B2contactDynTrait<Ud>) {
         let (a, b) = tags(contact);
         let mut f = self.flags.get();
-        for i in 0..2 {
-            if a == TAG_LEG[i] || b == TAG_LEG[i] {
-                f.legs[i] = false;
+        for (leg, tag) in f.legs.iter_mut().zip(TAG_LEG) {
+            if a == tag || b == tag {
+                *leg = false;
             }
         }
         self.flags.set(f);
@@ -130,9 +130,7 @@ fn v2(x: f64, y: f64) -> B2vec2 {
 /// `height[-1]` in the `i = 0` term wraps to the last height, as in Python.
 pub(crate) fn smooth_terrain(raw: &[f64; CHUNKS + 1]) -> Vec<[f64; 2]> {
     let mut h = *raw;
-    for k in (CHUNKS / 2 - 2)..=(CHUNKS / 2 + 2) {
-        h[k] = HELIPAD_Y;
-    }
+    h[(CHUNKS / 2 - 2)..=(CHUNKS / 2 + 2)].fill(HELIPAD_Y);
     (0..CHUNKS)
         .map(|i| {
             let prev = if i == 0 { h[CHUNKS] } else { h[i - 1] };
@@ -261,7 +259,6 @@ impl Physics {
                 motor_speed: (0.3 * i) as f32,
                 lower_angle: lower as f32,
                 upper_angle: upper as f32,
-                ..Default::default()
             };
             world
                 .borrow_mut()
