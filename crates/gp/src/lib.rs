@@ -10,6 +10,42 @@
 //! - [`optim`]: softplus / exp parameter transforms, Adam and L-BFGS on flat parameter vectors.
 //! - [`model`]: the [`GpModel`] trait every model implements (prediction, joint samples).
 //! - [`exact`], [`svgp`], [`dgp`]: the models.
+//!
+//! Fit an exact GP by L-BFGS on the log marginal likelihood, then predict and draw joint samples:
+//!
+//! ```
+//! use faer::Mat;
+//! use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec};
+//! use gprl_gp::GpModel;
+//! use rand::SeedableRng;
+//!
+//! # fn main() -> gprl_gp::Result<()> {
+//! // 30 noisy observations of sin(x), x in [0, 6]
+//! let x = Mat::from_fn(30, 1, |i, _| i as f64 * 0.2);
+//! let noise = |i: usize| 0.1 * (((i * 7919) % 101) as f64 / 101.0 - 0.5);
+//! let y: Vec<f64> = (0..30).map(|i| (i as f64 * 0.2).sin() + noise(i)).collect();
+//!
+//! // scaled squared-exponential kernel (ARD), zero mean, learned Gaussian noise
+//! let mut gp = ExactGp::from_spec(x.as_ref(), &y, &ExactGpSpec::scaled_se(1, 0.1))?;
+//! let report = gp.fit(&ExactGpConfig::default())?;
+//! assert!(report.objective < report.objective_trace[0]); // NLL went down
+//! println!("NLL {:.3} nats, noise {:.4}", report.objective, report.hyperparameters["likelihood.variance"]);
+//!
+//! let xs = Mat::from_fn(2, 1, |i, _| 1.0 + 2.0 * i as f64);
+//! let (mean, var) = gp.predict_y(xs.as_ref())?;
+//! assert!((mean[0] - 1f64.sin()).abs() < 0.1 && var[0] > 0.0);
+//!
+//! // joint posterior draws for Thompson sampling: [n_draws, n_points]
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+//! let draws = gp.sample_f(xs.as_ref(), 4, &mut rng)?;
+//! assert_eq!((draws.nrows(), draws.ncols()), (4, 2));
+//!
+//! // save / load through JSON
+//! let back = ExactGp::from_json(&gp.to_json()?)?;
+//! assert!((back.predict_y(xs.as_ref())?.0[1] - mean[1]).abs() < 1e-9);
+//! # Ok(())
+//! # }
+//! ```
 pub mod dgp;
 pub mod error;
 pub mod exact;
@@ -25,5 +61,8 @@ pub mod svgp;
 pub use error::{GpError, Result};
 pub use kernels::{Kernel, KernelSpec};
 pub use linalg::Cholesky;
+pub use exact::{ExactGp, ExactGpConfig, ExactGpSpec, FitReport};
+pub use likelihood::{Gaussian, Likelihood, LikelihoodSpec};
+pub use mean::{MeanFunction, MeanSpec};
 pub use model::GpModel;
 pub use optim::Transform;
