@@ -122,7 +122,7 @@ fn resets(stem: &str) {
 #[test]
 fn cartpole_matches_gymnasium() {
     let worst = replay("cartpole");
-    eprintln!("{}: largest observation error {worst:e}", "cartpole");
+    eprintln!("cartpole: largest observation error {worst:e}");
     resets("cartpole");
     assert!(worst <= TOL);
 }
@@ -130,7 +130,7 @@ fn cartpole_matches_gymnasium() {
 #[test]
 fn acrobot_matches_gymnasium() {
     let worst = replay("acrobot");
-    eprintln!("{}: largest observation error {worst:e}", "acrobot");
+    eprintln!("acrobot: largest observation error {worst:e}");
     resets("acrobot");
     assert!(worst <= TOL);
 }
@@ -138,7 +138,7 @@ fn acrobot_matches_gymnasium() {
 #[test]
 fn mountain_car_matches_gymnasium() {
     let worst = replay("mountain_car");
-    eprintln!("{}: largest observation error {worst:e}", "mountain_car");
+    eprintln!("mountain_car: largest observation error {worst:e}");
     resets("mountain_car");
     assert!(worst <= TOL);
 }
@@ -146,10 +146,7 @@ fn mountain_car_matches_gymnasium() {
 #[test]
 fn mountain_car_continuous_matches_gymnasium() {
     let worst = replay("mountain_car_continuous");
-    eprintln!(
-        "{}: largest observation error {worst:e}",
-        "mountain_car_continuous"
-    );
+    eprintln!("mountain_car_continuous: largest observation error {worst:e}");
     resets("mountain_car_continuous");
     assert!(worst <= TOL);
 }
@@ -157,7 +154,7 @@ fn mountain_car_continuous_matches_gymnasium() {
 #[test]
 fn pendulum_matches_gymnasium() {
     let worst = replay("pendulum");
-    eprintln!("{}: largest observation error {worst:e}", "pendulum");
+    eprintln!("pendulum: largest observation error {worst:e}");
     resets("pendulum");
     assert!(worst <= TOL);
 }

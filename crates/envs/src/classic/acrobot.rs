@@ -147,7 +147,7 @@ impl Env for Acrobot {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step> {
-        self.action_space().check(action)?;
+        crate::classic::check_discrete(action, 3)?;
         self.phase.check()?;
         let torque = AVAIL_TORQUE[discrete_action(action)];
         let mut ns = rk4(self.state, torque, DT);

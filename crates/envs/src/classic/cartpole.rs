@@ -157,7 +157,7 @@ impl Env for CartPole {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step> {
-        self.action_space().check(action)?;
+        crate::classic::check_discrete(action, 2)?;
         self.phase.check()?;
         let force = if discrete_action(action) == 1 {
             FORCE_MAG
@@ -167,6 +167,7 @@ impl Env for CartPole {
         self.state = cartpole_euler(self.state, force);
         let [x, _, theta, _] = self.state;
         let th = theta_threshold();
+        #[allow(clippy::manual_range_contains)] // Gymnasium's expression
         let terminated = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -th || theta > th;
         if terminated {
             self.phase = Phase::Terminated;

@@ -148,7 +148,7 @@ impl Env for CartPoleSwingUp {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step> {
-        self.action_space().check(action)?;
+        crate::classic::check_box1(action, -1.0, 1.0)?;
         self.phase.check()?;
         let a = scalar_action(action);
         self.state = cartpole_euler(self.state, a * self.force_mag);

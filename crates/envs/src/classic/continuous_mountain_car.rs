@@ -54,6 +54,7 @@ impl ContinuousMountainCar {
         Action::Continuous(Vector::from([if obs[1] >= 0.0 { 1.0 } else { -1.0 }]))
     }
 
+    #[allow(clippy::manual_clamp)] // Gymnasium's if-chains, kept as written
     /// One step in float32 arithmetic (the state was a float32 array).
     fn step_f32(&self, a: f32) -> (f64, f64, bool) {
         let mut position = self.state[0] as f32;
@@ -81,6 +82,7 @@ impl ContinuousMountainCar {
         (position as f64, velocity as f64, terminated)
     }
 
+    #[allow(clippy::manual_clamp)]
     /// One step from a float64 state (the first after reset); only `a * 0.0015 - ...` is float32.
     fn step_f64(&self, a: f32) -> (f64, f64, bool) {
         let [mut position, mut velocity] = self.state;
@@ -121,7 +123,7 @@ impl Env for ContinuousMountainCar {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step> {
-        self.action_space().check(action)?;
+        crate::classic::check_box1(action, -1.0, 1.0)?;
         self.phase.check()?;
         let a = scalar_action(action) as f32;
         let (position, velocity, terminated) = if self.state_f32 {

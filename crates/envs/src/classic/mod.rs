@@ -114,3 +114,21 @@ pub(crate) fn box_f32(low: &[f64], high: &[f64]) -> crate::Space {
         high: high.iter().map(|&x| f32r(x)).collect(),
     }
 }
+
+/// Fast membership check of a `Discrete(n)` action (no allocation); the error names the space.
+#[inline]
+pub(crate) fn check_discrete(a: &crate::Action, n: usize) -> Result<()> {
+    match a {
+        crate::Action::Discrete(i) if *i < n => Ok(()),
+        _ => crate::Space::Discrete { n }.check(a),
+    }
+}
+
+/// Fast membership check of a 1-D `Box(low, high)` action (no allocation on success).
+#[inline]
+pub(crate) fn check_box1(a: &crate::Action, low: f64, high: f64) -> Result<()> {
+    match a {
+        crate::Action::Continuous(v) if v.len() == 1 && v[0].is_finite() && v[0] >= low && v[0] <= high => Ok(()),
+        _ => crate::Space::Box { low: vec![low], high: vec![high] }.check(a),
+    }
+}

@@ -139,7 +139,7 @@ impl Env for MountainCar {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step> {
-        self.action_space().check(action)?;
+        crate::classic::check_discrete(action, 3)?;
         self.phase.check()?;
         let a = discrete_action(action) as f64;
         let [mut position, mut velocity] = self.state;

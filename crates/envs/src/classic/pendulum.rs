@@ -131,7 +131,7 @@ impl Env for Pendulum {
     }
 
     fn step(&mut self, action: &Action) -> Result<Step> {
-        self.action_space().check(action)?;
+        crate::classic::check_box1(action, -MAX_TORQUE, MAX_TORQUE)?;
         self.phase.check()?;
         let [th, thdot] = self.state;
         let (g, m, l, dt) = (self.g, M, L, DT);

@@ -31,13 +31,13 @@ impl RunningMeanStd {
     pub fn update(&mut self, x: &[f64]) {
         let batch_count = 1.0;
         let tot = self.count + batch_count;
-        for i in 0..self.mean.len().min(x.len()) {
-            let delta = x[i] - self.mean[i];
-            let new_mean = self.mean[i] + delta * batch_count / tot;
-            let m_a = self.var[i] * self.count;
+        for ((mean, var), &xi) in self.mean.iter_mut().zip(self.var.iter_mut()).zip(x) {
+            let delta = xi - *mean;
+            let new_mean = *mean + delta * batch_count / tot;
+            let m_a = *var * self.count;
             let m_2 = m_a + delta * delta * self.count * batch_count / tot;
-            self.mean[i] = new_mean;
-            self.var[i] = m_2 / tot;
+            *mean = new_mean;
+            *var = m_2 / tot;
         }
         self.count = tot;
     }
