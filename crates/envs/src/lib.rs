@@ -11,7 +11,7 @@
 //!   `CartPoleSwingUp-v0` (continuous swing-up with dm_control's reward, for MPC).
 //! - [`lunar_lander`]: `LunarLander-v3` on box2d-rs.
 //! - [`wrappers`]: time limit, SB3-style running observation normalisation, episode statistics.
-//! - [`render`]: the shared drawing canvas and the GIF writer; [`rollout`] and [`policy`]: seeded
+//! - [`render`]: the shared drawing canvas and the GIF writer; [`mod@rollout`] and [`mod@policy`]: seeded
 //!   rollouts with random or heuristic policies for the CLI.
 //!
 //! Each env's module documents its action and observation spaces, rewards, starting state,

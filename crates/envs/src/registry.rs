@@ -14,9 +14,11 @@ use crate::wrappers::TimeLimit;
 pub struct EnvInfo {
     /// Registered name, e.g. `"CartPole-v1"`.
     pub name: String,
-    /// Observation space.
+    /// Observation space (in JSON, infinite bounds are the strings `"inf"` / `"-inf"`).
+    #[serde(serialize_with = "ser_space")]
     pub observation_space: Space,
-    /// Action space.
+    /// Action space (as `observation_space`).
+    #[serde(serialize_with = "ser_space")]
     pub action_space: Space,
     /// Time limit applied by [`make`] (Gymnasium's `max_episode_steps`).
     pub max_episode_steps: usize,
@@ -24,6 +26,43 @@ pub struct EnvInfo {
     pub dt: f64,
     /// Whether this is a port of a Gymnasium env (`false`: gprl's own).
     pub gymnasium: bool,
+}
+
+/// A bound as JSON can hold it: a number, or `"inf"` / `"-inf"` / `"nan"`.
+#[derive(serde::Serialize)]
+#[serde(untagged)]
+enum JsonBound {
+    Num(f64),
+    Text(&'static str),
+}
+
+fn json_bounds(v: &[f64]) -> Vec<JsonBound> {
+    v.iter()
+        .map(|&x| match x {
+            x if x.is_finite() => JsonBound::Num(x),
+            x if x == f64::INFINITY => JsonBound::Text("inf"),
+            x if x == f64::NEG_INFINITY => JsonBound::Text("-inf"),
+            _ => JsonBound::Text("nan"),
+        })
+        .collect()
+}
+
+/// [`Space`]'s serde form (`{"type": "box", "low": [...], "high": [...]}`) with infinite bounds as strings.
+fn ser_space<S: serde::Serializer>(space: &Space, s: S) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(None)?;
+    match space {
+        Space::Discrete { n } => {
+            m.serialize_entry("type", "discrete")?;
+            m.serialize_entry("n", n)?;
+        }
+        Space::Box { low, high } => {
+            m.serialize_entry("type", "box")?;
+            m.serialize_entry("low", &json_bounds(low))?;
+            m.serialize_entry("high", &json_bounds(high))?;
+        }
+    }
+    m.end()
 }
 
 struct Entry {

@@ -79,6 +79,10 @@ fn registry_lists_names_spaces_and_limits() {
     }
     let json = serde_json::to_string(&all).unwrap();
     assert!(json.contains("\"type\":\"discrete\"") && json.contains("\"max_episode_steps\":999"));
+    assert!(
+        json.contains("\"high\":[4.800000190734863,\"inf\","),
+        "infinite bounds as strings: {json}"
+    );
     assert_eq!(
         all.iter()
             .find(|i| i.name == "LunarLanderContinuous-v3")

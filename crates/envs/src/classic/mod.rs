@@ -128,7 +128,15 @@ pub(crate) fn check_discrete(a: &crate::Action, n: usize) -> Result<()> {
 #[inline]
 pub(crate) fn check_box1(a: &crate::Action, low: f64, high: f64) -> Result<()> {
     match a {
-        crate::Action::Continuous(v) if v.len() == 1 && v[0].is_finite() && v[0] >= low && v[0] <= high => Ok(()),
-        _ => crate::Space::Box { low: vec![low], high: vec![high] }.check(a),
+        crate::Action::Continuous(v)
+            if v.len() == 1 && v[0].is_finite() && v[0] >= low && v[0] <= high =>
+        {
+            Ok(())
+        }
+        _ => crate::Space::Box {
+            low: vec![low],
+            high: vec![high],
+        }
+        .check(a),
     }
 }
