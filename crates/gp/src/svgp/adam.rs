@@ -1,0 +1,154 @@
+//! Adam (Kingma & Ba 2015) with PyTorch's defaults and update rule, on parameter blocks visited
+//! in a fixed order (so no flat copy of the `M²/2` variational parameters is made per step).
+//!
+//! (Kept here for the SVGP / deep GP until `crate::optim` has its own; the update is exactly
+//! `torch.optim.Adam`'s: `θ ← θ − lr · m̂ / (√v̂ + ε)` with bias-corrected moments.)
+
+use serde::{Deserialize, Serialize};
+
+/// Adam hyperparameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AdamParams {
+    /// Learning rate.
+    pub lr: f64,
+    /// First-moment decay β₁ (0.9).
+    pub beta1: f64,
+    /// Second-moment decay β₂ (0.999).
+    pub beta2: f64,
+    /// ε (1e-8).
+    pub eps: f64,
+}
+
+impl AdamParams {
+    /// PyTorch defaults with the given learning rate.
+    pub fn with_lr(lr: f64) -> Self {
+        AdamParams {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+        }
+    }
+}
+
+/// Persistent Adam state (moments and step count) for a parameter vector of fixed length.
+#[derive(Debug, Clone)]
+pub struct AdamState {
+    /// Hyperparameters.
+    pub hp: AdamParams,
+    m: Vec<f64>,
+    v: Vec<f64>,
+    t: u64,
+    cursor: usize,
+    c1: f64,
+    c2: f64,
+}
+
+impl AdamState {
+    /// Fresh state for `n` parameters.
+    pub fn new(n: usize, hp: AdamParams) -> Self {
+        AdamState {
+            hp,
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            t: 0,
+            cursor: 0,
+            c1: 1.0,
+            c2: 1.0,
+        }
+    }
+
+    /// Number of parameters.
+    pub fn len(&self) -> usize {
+        self.m.len()
+    }
+
+    /// Whether the state is empty.
+    pub fn is_empty(&self) -> bool {
+        self.m.is_empty()
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.t
+    }
+
+    /// Starts a step: increments the counter and rewinds the block cursor.
+    pub fn begin(&mut self) {
+        self.t += 1;
+        self.cursor = 0;
+        self.c1 = 1.0 - self.hp.beta1.powi(self.t as i32);
+        self.c2 = 1.0 - self.hp.beta2.powi(self.t as i32);
+    }
+
+    /// Updates the next block `p` with its gradient of the *minimised* objective `g`.
+    pub fn update_block(&mut self, p: &mut [f64], g: &[f64]) {
+        let AdamParams {
+            lr,
+            beta1,
+            beta2,
+            eps,
+        } = self.hp;
+        let o = self.cursor;
+        let m = &mut self.m[o..o + p.len()];
+        let v = &mut self.v[o..o + p.len()];
+        let step = lr / self.c1;
+        let inv_c2 = 1.0 / self.c2;
+        for i in 0..p.len() {
+            let gi = g[i];
+            m[i] = beta1 * m[i] + (1.0 - beta1) * gi;
+            v[i] = beta2 * v[i] + (1.0 - beta2) * gi * gi;
+            p[i] -= step * m[i] / ((v[i] * inv_c2).sqrt() + eps);
+        }
+        self.cursor += p.len();
+    }
+
+    /// Skips a block of `n` parameters that is held fixed (its moments stay untouched).
+    pub fn skip_block(&mut self, n: usize) {
+        self.cursor += n;
+    }
+
+    /// Updates a block whose gradient is that of a *maximised* objective (e.g. the ELBO).
+    pub fn ascend_block(&mut self, p: &mut [f64], g: &[f64]) {
+        let AdamParams {
+            lr,
+            beta1,
+            beta2,
+            eps,
+        } = self.hp;
+        let o = self.cursor;
+        let m = &mut self.m[o..o + p.len()];
+        let v = &mut self.v[o..o + p.len()];
+        let step = lr / self.c1;
+        let inv_c2 = 1.0 / self.c2;
+        for i in 0..p.len() {
+            let gi = -g[i];
+            m[i] = beta1 * m[i] + (1.0 - beta1) * gi;
+            v[i] = beta2 * v[i] + (1.0 - beta2) * gi * gi;
+            p[i] -= step * m[i] / ((v[i] * inv_c2).sqrt() + eps);
+        }
+        self.cursor += p.len();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adam_minimises_a_quadratic_like_torch() {
+        // torch.optim.Adam([x], lr=0.1) on f = (x - 3)^2 from x = 0: after one step x = 0.1
+        let mut st = AdamState::new(1, AdamParams::with_lr(0.1));
+        let mut x = [0.0];
+        st.begin();
+        let g = [2.0 * (x[0] - 3.0)];
+        st.update_block(&mut x, &g);
+        assert!((x[0] - 0.1).abs() < 1e-9);
+        for _ in 0..2000 {
+            st.begin();
+            let g = [2.0 * (x[0] - 3.0)];
+            st.update_block(&mut x, &g);
+        }
+        assert!((x[0] - 3.0).abs() < 1e-3);
+    }
+}

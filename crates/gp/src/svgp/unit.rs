@@ -1,0 +1,627 @@
+//! One sparse variational GP unit (Hensman, Matthews & Ghahramani 2015; GPflow `SVGP` with
+//! `whiten=True`, GPyTorch `VariationalStrategy` + `CholeskyVariationalDistribution`) as a fused
+//! operation with a hand-derived reverse mode.
+//!
+//! Whitened parametrisation: `u = L v`, `Kzz + jitter·I = L Lᵀ`, `q(v) = N(m, S Sᵀ)` with `S`
+//! lower triangular. Its diagonal has a free sign, as in GPyTorch and GPflow (the KL uses
+//! `log S_ii²`), so no transform is involved.
+//!
+//! Forward, for inputs `X [B, D]`:
+//! ```text
+//! A = L⁻¹ Kzx            [M, B]
+//! C = Sᵀ A               [M, B]
+//! μ = Aᵀ m + μ₀(X)
+//! σ² = kdiag(X) + jitter − Σ_i A_ib² + Σ_i C_ib²
+//! ```
+//! (GPyTorch adds the same jitter to `Kzz` and to the prior variance of the data.)
+//!
+//! Reverse, given `μ̄, σ̄²`:
+//! ```text
+//! m̄ = A μ̄,   Cv = C diag(σ̄²),   S̄ = 2 tril(A Cvᵀ)
+//! Ā = m μ̄ᵀ − 2 A diag(σ̄²) + 2 S Cv
+//! K̄zx = W = L⁻ᵀ Ā,   L̄ = −tril(W Aᵀ),   K̄zz = chol_rev(L, L̄)
+//! ```
+//! then the kernel's own backward for `Kzz`, `Kzx` and `kdiag` (hyperparameters, `Z`, and `X`
+//! when a deep GP needs `∂/∂X`). Every product is a faer level-3 kernel (`Par::Seq`); there is no
+//! `M × M` inverse and no `M × M` triangular solve (the Cholesky reverse is the blocked one of
+//! [`super::cholrev`]). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
+
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::prelude::ReborrowMut;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+
+use super::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
+use crate::error::{GpError, Result};
+use crate::kernels::Kernel;
+use crate::linalg::JITTER_LADDER;
+use crate::mean::MeanFunction;
+
+/// A single-output whitened SVGP unit: kernel, inducing inputs, q(v), prior mean.
+#[derive(Debug, Clone)]
+pub struct SvgpUnit {
+    /// Covariance function.
+    pub kernel: Box<dyn Kernel>,
+    /// Inducing inputs `Z [M, D]`.
+    pub z: Mat<f64>,
+    /// Whitened variational mean `m [M]`.
+    pub q_mu: Vec<f64>,
+    /// Lower-triangular `S [M, M]` with `q(v) = N(m, S Sᵀ)` (strict upper triangle zero).
+    pub q_sqrt: Mat<f64>,
+    /// Prior mean function.
+    pub mean: Box<dyn MeanFunction>,
+    /// Absolute jitter added to `Kzz` and to the prior variance (GPyTorch: 1e-6 in f64).
+    pub jitter: f64,
+}
+
+/// Gradients of a unit, same shapes as its parameters (kernel and mean parameters unconstrained).
+#[derive(Debug, Clone)]
+pub struct UnitGrad {
+    /// `∂/∂θ_kernel` (unconstrained).
+    pub kernel: Vec<f64>,
+    /// `∂/∂Z`.
+    pub z: Mat<f64>,
+    /// `∂/∂m`.
+    pub q_mu: Vec<f64>,
+    /// `∂/∂S` (lower triangle).
+    pub q_sqrt: Mat<f64>,
+    /// `∂/∂θ_mean`.
+    pub mean: Vec<f64>,
+}
+
+impl UnitGrad {
+    /// Zero gradient shaped like `unit`.
+    pub fn zeros_like(unit: &SvgpUnit) -> Self {
+        let m = unit.num_inducing();
+        UnitGrad {
+            kernel: vec![0.0; unit.kernel.n_params()],
+            z: Mat::zeros(m, unit.z.ncols()),
+            q_mu: vec![0.0; m],
+            q_sqrt: Mat::zeros(m, m),
+            mean: vec![0.0; unit.mean.n_params()],
+        }
+    }
+
+    /// Sets every entry to zero (keeps the allocations).
+    pub fn clear(&mut self) {
+        self.kernel.fill(0.0);
+        self.z.fill(0.0);
+        self.q_mu.fill(0.0);
+        self.q_sqrt.fill(0.0);
+        self.mean.fill(0.0);
+    }
+}
+
+/// Forward intermediates of a unit, kept for its backward pass (and reused between calls).
+/// Cloning gives an empty cache (it is scratch space).
+pub struct UnitCache {
+    /// Cholesky factor of `Kzz + jitter·I` (plus any escalation).
+    pub l: Mat<f64>,
+    /// Extra jitter the escalation ladder had to add (0 normally).
+    pub extra_jitter: f64,
+    /// `A = L⁻¹ Kzx [M, B]`.
+    pub a: Mat<f64>,
+    /// `C = Sᵀ A [M, B]`.
+    pub c: Mat<f64>,
+    /// Predictive mean `[B]`.
+    pub mean: Vec<f64>,
+    /// Predictive marginal variance `[B]`.
+    pub var: Vec<f64>,
+    abar: Mat<f64>,
+    cv: Mat<f64>,
+    lbar: Mat<f64>,
+    dz: Mat<f64>,
+    tmp: Mat<f64>,
+    chol_buf: Option<faer::dyn_stack::MemBuffer>,
+    chol_dim: usize,
+}
+
+impl Default for UnitCache {
+    fn default() -> Self {
+        let e = || Mat::zeros(0, 0);
+        UnitCache {
+            l: e(),
+            extra_jitter: 0.0,
+            a: e(),
+            c: e(),
+            mean: Vec::new(),
+            var: Vec::new(),
+            abar: e(),
+            cv: e(),
+            lbar: e(),
+            dz: e(),
+            tmp: e(),
+            chol_buf: None,
+            chol_dim: 0,
+        }
+    }
+}
+
+impl Clone for UnitCache {
+    fn clone(&self) -> Self {
+        UnitCache::default()
+    }
+}
+
+impl std::fmt::Debug for UnitCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UnitCache")
+            .field("batch", &self.mean.len())
+            .field("extra_jitter", &self.extra_jitter)
+            .finish()
+    }
+}
+
+fn ensure(m: &mut Mat<f64>, r: usize, c: usize) {
+    if m.nrows() != r || m.ncols() != c {
+        *m = Mat::zeros(r, c);
+    }
+}
+
+impl SvgpUnit {
+    /// Number of inducing points M.
+    pub fn num_inducing(&self) -> usize {
+        self.z.nrows()
+    }
+
+    /// Input dimension D.
+    pub fn input_dim(&self) -> usize {
+        self.z.ncols()
+    }
+
+    /// Checks shapes and finiteness of the parameters.
+    pub fn validate(&self) -> Result<()> {
+        let m = self.num_inducing();
+        if m == 0 {
+            return Err(GpError::InvalidConfig {
+                what: "an SVGP unit needs at least one inducing point".into(),
+            });
+        }
+        if let Some(kd) = self.kernel.input_dim() {
+            crate::error::check_dim(
+                "SvgpUnit",
+                "kernel input dimension vs columns of Z",
+                kd,
+                self.input_dim(),
+            )?;
+        }
+        if let Some(md) = self.mean.input_dim() {
+            crate::error::check_dim(
+                "SvgpUnit",
+                "mean input dimension vs columns of Z",
+                md,
+                self.input_dim(),
+            )?;
+        }
+        crate::error::check_dim("SvgpUnit", "len(q_mu)", m, self.q_mu.len())?;
+        if self.q_sqrt.nrows() != m || self.q_sqrt.ncols() != m {
+            return Err(GpError::ShapeMismatch {
+                op: "SvgpUnit",
+                expected: format!("q_sqrt [{m}, {m}]"),
+                got: format!("[{}, {}]", self.q_sqrt.nrows(), self.q_sqrt.ncols()),
+            });
+        }
+        if !(self.jitter.is_finite() && self.jitter >= 0.0) {
+            return Err(GpError::InvalidConfig {
+                what: format!("jitter must be finite and >= 0, got {}", self.jitter),
+            });
+        }
+        let mut vals = Vec::with_capacity(m * (m + 3) / 2);
+        for j in 0..m {
+            vals.extend_from_slice(&self.q_sqrt.col_as_slice(j)[j..]);
+        }
+        vals.extend_from_slice(&self.q_mu);
+        super::check_finite("variational parameters", vals)?;
+        super::check_finite(
+            "inducing inputs",
+            (0..self.z.ncols()).flat_map(|d| self.z.col_as_slice(d).to_vec()),
+        )?;
+        Ok(())
+    }
+
+    /// Factorises `Kzz + jitter·I` into `cache.l` (escalating the jitter on failure).
+    pub fn factor_kzz(&self, cache: &mut UnitCache) -> Result<()> {
+        let m = self.num_inducing();
+        let kzz = self.kernel.k(self.z.as_ref(), self.z.as_ref());
+        ensure(&mut cache.l, m, m);
+        if cache.chol_buf.is_none() || cache.chol_dim != m {
+            cache.chol_buf = Some(faer::dyn_stack::MemBuffer::new(
+                faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+                    m,
+                    Par::Seq,
+                    Default::default(),
+                ),
+            ));
+            cache.chol_dim = m;
+        }
+        for j in 0..m {
+            if !kzz.col_as_slice(j)[j..].iter().all(|v| v.is_finite()) {
+                return Err(GpError::NonFinite {
+                    what: "inducing covariance Kzz".into(),
+                });
+            }
+        }
+        let mut scale = (0..m).map(|i| kzz[(i, i)]).sum::<f64>() / m as f64;
+        if !(scale.is_finite() && scale > 0.0) {
+            scale = 1.0;
+        }
+        let mut last = self.jitter;
+        for &rel in JITTER_LADDER.iter() {
+            let extra = rel * scale;
+            let jit = self.jitter + extra;
+            last = jit;
+            for j in 0..m {
+                let src = kzz.col_as_slice(j);
+                let dst = cache.l.col_as_slice_mut(j);
+                dst[..j].fill(0.0);
+                dst[j..].copy_from_slice(&src[j..]);
+                dst[j] += jit;
+            }
+            let buf = cache.chol_buf.as_mut().expect("allocated above");
+            let stack = faer::dyn_stack::MemStack::new(buf);
+            let ok = faer::linalg::cholesky::llt::factor::cholesky_in_place(
+                cache.l.as_mut(),
+                Default::default(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .is_ok();
+            if ok {
+                cache.extra_jitter = extra;
+                return Ok(());
+            }
+        }
+        Err(GpError::NotPositiveDefinite { jitter: last })
+    }
+
+    /// Forward pass at `x [B, D]`: fills `cache` (mean, var and the intermediates).
+    pub fn forward(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) -> Result<()> {
+        crate::error::check_dim(
+            "SvgpUnit::forward",
+            "columns of x",
+            self.input_dim(),
+            x.ncols(),
+        )?;
+        self.factor_kzz(cache)?;
+        self.forward_with_factor(x, cache);
+        Ok(())
+    }
+
+    /// Forward pass reusing the factor already in `cache.l`.
+    pub fn forward_with_factor(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) {
+        let m = self.num_inducing();
+        let b = x.nrows();
+        cache.a = self.kernel.k(self.z.as_ref(), x);
+        solve_lower_triangular_in_place(cache.l.as_ref(), cache.a.as_mut(), Par::Seq);
+        ensure(&mut cache.c, m, b);
+        tri_matmul(
+            cache.c.as_mut(),
+            BlockStructure::Rectangular,
+            Accum::Replace,
+            self.q_sqrt.transpose(),
+            BlockStructure::TriangularUpper,
+            cache.a.as_ref(),
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        cache.mean = self.mean.eval(x);
+        let kdiag = self.kernel.k_diag(x);
+        cache.var.resize(b, 0.0);
+        let jit = self.jitter;
+        for i in 0..b {
+            let ac = cache.a.col_as_slice(i);
+            let cc = cache.c.col_as_slice(i);
+            let mut dot_m = 0.0;
+            let mut sa = 0.0;
+            let mut sc = 0.0;
+            for k in 0..m {
+                dot_m += ac[k] * self.q_mu[k];
+                sa += ac[k] * ac[k];
+                sc += cc[k] * cc[k];
+            }
+            cache.mean[i] += dot_m;
+            cache.var[i] = kdiag[i] + jit - sa + sc;
+        }
+    }
+
+    /// Reverse pass: given `dmu = ∂L/∂μ` and `dvar = ∂L/∂σ²` at the inputs of the last
+    /// [`SvgpUnit::forward`], adds `∂L/∂(parameters)` into `grad` and, when `dx` is given,
+    /// `∂L/∂x` into it.
+    pub fn backward(
+        &self,
+        x: MatRef<'_, f64>,
+        cache: &mut UnitCache,
+        dmu: &[f64],
+        dvar: &[f64],
+        grad: &mut UnitGrad,
+        mut dx: Option<MatMut<'_, f64>>,
+    ) {
+        let m = self.num_inducing();
+        let b = x.nrows();
+        let d = self.input_dim();
+        // m̄ = A μ̄
+        for i in 0..b {
+            let ac = cache.a.col_as_slice(i);
+            let g = dmu[i];
+            for (k, q) in grad.q_mu.iter_mut().enumerate() {
+                *q += ac[k] * g;
+            }
+        }
+        // Cv = C diag(σ̄²); Ā = m μ̄ᵀ − 2 A diag(σ̄²)
+        ensure(&mut cache.cv, m, b);
+        ensure(&mut cache.abar, m, b);
+        for i in 0..b {
+            let dv = dvar[i];
+            let g = dmu[i];
+            let cc = cache.c.col_as_slice(i);
+            let ac = cache.a.col_as_slice(i);
+            let cvc = cache.cv.col_as_slice_mut(i);
+            for k in 0..m {
+                cvc[k] = cc[k] * dv;
+            }
+            let abc = cache.abar.col_as_slice_mut(i);
+            for k in 0..m {
+                abc[k] = self.q_mu[k] * g - 2.0 * dv * ac[k];
+            }
+        }
+        // S̄ += 2 tril(A Cvᵀ)
+        tri_matmul(
+            grad.q_sqrt.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            cache.a.as_ref(),
+            BlockStructure::Rectangular,
+            cache.cv.as_ref().transpose(),
+            BlockStructure::Rectangular,
+            2.0,
+            Par::Seq,
+        );
+        // Ā += 2 S Cv
+        tri_matmul(
+            cache.abar.as_mut(),
+            BlockStructure::Rectangular,
+            Accum::Add,
+            self.q_sqrt.as_ref(),
+            BlockStructure::TriangularLower,
+            cache.cv.as_ref(),
+            BlockStructure::Rectangular,
+            2.0,
+            Par::Seq,
+        );
+        // W = L⁻ᵀ Ā  (= K̄zx)
+        solve_upper_triangular_in_place(
+            cache.l.as_ref().transpose(),
+            cache.abar.as_mut(),
+            Par::Seq,
+        );
+        // L̄ = −tril(W Aᵀ)
+        ensure(&mut cache.lbar, m, m);
+        tri_matmul(
+            cache.lbar.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            cache.abar.as_ref(),
+            BlockStructure::Rectangular,
+            cache.a.as_ref().transpose(),
+            BlockStructure::Rectangular,
+            -1.0,
+            Par::Seq,
+        );
+        cholesky_rev_in_place(cache.l.as_ref(), cache.lbar.as_mut(), &mut cache.tmp);
+        lower_grad_to_symmetric(cache.lbar.as_mut());
+        // kernel backward: Kzz (both arguments are Z: for a symmetric kernel and a symmetric K̄
+        // the two input contributions are equal, so take one and double it)
+        ensure(&mut cache.dz, m, d);
+        cache.dz.fill(0.0);
+        self.kernel.backward(
+            self.z.as_ref(),
+            self.z.as_ref(),
+            cache.lbar.as_ref(),
+            &mut grad.kernel,
+            Some(cache.dz.as_mut()),
+            None,
+        );
+        for j in 0..d {
+            let src = cache.dz.col_as_slice(j);
+            let dst = grad.z.col_as_slice_mut(j);
+            for k in 0..m {
+                dst[k] += 2.0 * src[k];
+            }
+        }
+        // Kzx
+        self.kernel.backward(
+            self.z.as_ref(),
+            x,
+            cache.abar.as_ref(),
+            &mut grad.kernel,
+            Some(grad.z.as_mut()),
+            dx.as_mut().map(|v| v.rb_mut()),
+        );
+        // kdiag
+        self.kernel
+            .backward_diag(x, dvar, &mut grad.kernel, dx.as_mut().map(|v| v.rb_mut()));
+        // prior mean
+        self.mean.backward(x, dmu, &mut grad.mean, dx);
+    }
+
+    /// `KL(q(v) ‖ N(0, I))`.
+    pub fn kl(&self) -> f64 {
+        let m = self.num_inducing();
+        let mut tr = 0.0;
+        let mut logdet = 0.0;
+        for j in 0..m {
+            let col = &self.q_sqrt.col_as_slice(j)[j..];
+            tr += col.iter().map(|v| v * v).sum::<f64>();
+            logdet += (col[0] * col[0]).ln();
+        }
+        let mm: f64 = self.q_mu.iter().map(|v| v * v).sum();
+        0.5 * (tr + mm - m as f64 - logdet)
+    }
+
+    /// Adds `scale · ∂KL/∂(m, S)` into `grad`.
+    pub fn kl_backward(&self, scale: f64, grad: &mut UnitGrad) {
+        let m = self.num_inducing();
+        for (g, &v) in grad.q_mu.iter_mut().zip(&self.q_mu) {
+            *g += scale * v;
+        }
+        for j in 0..m {
+            let src = self.q_sqrt.col_as_slice(j);
+            let dst = grad.q_sqrt.col_as_slice_mut(j);
+            for k in j..m {
+                dst[k] += scale * src[k];
+            }
+            dst[j] -= scale / src[j];
+        }
+    }
+
+    /// Full predictive covariance of `f` at `x` from a cache filled by [`SvgpUnit::forward`] at
+    /// the same `x`: `Kxx + jitter·I − AᵀA + CᵀC`.
+    pub fn full_cov(&self, x: MatRef<'_, f64>, cache: &UnitCache) -> Mat<f64> {
+        let mut k = self.kernel.k(x, x);
+        let n = x.nrows();
+        for i in 0..n {
+            k[(i, i)] += self.jitter;
+        }
+        matmul(
+            k.as_mut(),
+            Accum::Add,
+            cache.a.as_ref().transpose(),
+            cache.a.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+        matmul(
+            k.as_mut(),
+            Accum::Add,
+            cache.c.as_ref().transpose(),
+            cache.c.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        // exact symmetry
+        for j in 0..n {
+            for i in (j + 1)..n {
+                let v = 0.5 * (k[(i, j)] + k[(j, i)]);
+                k[(i, j)] = v;
+                k[(j, i)] = v;
+            }
+        }
+        k
+    }
+
+    /// Number of parameters in the flat layout used by [`SvgpUnit::visit_params`]: kernel,
+    /// Z (column-major), m, the lower triangle of S (column-major), prior mean.
+    pub fn n_params(&self) -> usize {
+        let m = self.num_inducing();
+        self.kernel.n_params() + m * self.input_dim() + m + m * (m + 1) / 2 + self.mean.n_params()
+    }
+
+    /// Parameter names in the flat layout.
+    pub fn param_names(&self, prefix: &str) -> Vec<String> {
+        let m = self.num_inducing();
+        let mut n: Vec<String> = self
+            .kernel
+            .param_names()
+            .into_iter()
+            .map(|s| format!("{prefix}kernel.{s}"))
+            .collect();
+        for d in 0..self.input_dim() {
+            for i in 0..m {
+                n.push(format!("{prefix}inducing[{i},{d}]"));
+            }
+        }
+        for i in 0..m {
+            n.push(format!("{prefix}q_mu[{i}]"));
+        }
+        for j in 0..m {
+            for i in j..m {
+                n.push(format!("{prefix}q_sqrt[{i},{j}]"));
+            }
+        }
+        n.extend(
+            self.mean
+                .param_names()
+                .into_iter()
+                .map(|s| format!("{prefix}mean.{s}")),
+        );
+        n
+    }
+
+    /// Calls `f(params, grads)` on each parameter block with the matching gradient block, in the
+    /// flat layout order. Kernel parameters are copied out and written back.
+    pub fn visit_params(&mut self, grad: &UnitGrad, f: &mut dyn FnMut(&mut [f64], &[f64])) {
+        let mut kp = self.kernel.params();
+        f(&mut kp, &grad.kernel);
+        self.kernel.set_params(&kp);
+        for d in 0..self.input_dim() {
+            f(self.z.col_as_slice_mut(d), grad.z.col_as_slice(d));
+        }
+        f(&mut self.q_mu, &grad.q_mu);
+        let m = self.num_inducing();
+        for j in 0..m {
+            f(
+                &mut self.q_sqrt.col_as_slice_mut(j)[j..],
+                &grad.q_sqrt.col_as_slice(j)[j..],
+            );
+        }
+        let mut mp = self.mean.params();
+        f(&mut mp, &grad.mean);
+        self.mean.set_params(&mp);
+    }
+
+    /// Appends the flat parameters to `out`.
+    pub fn params_into(&self, out: &mut Vec<f64>) {
+        out.extend(self.kernel.params());
+        for d in 0..self.input_dim() {
+            out.extend_from_slice(self.z.col_as_slice(d));
+        }
+        out.extend_from_slice(&self.q_mu);
+        let m = self.num_inducing();
+        for j in 0..m {
+            out.extend_from_slice(&self.q_sqrt.col_as_slice(j)[j..]);
+        }
+        out.extend(self.mean.params());
+    }
+
+    /// Appends the flat gradient to `out`.
+    pub fn grad_into(&self, g: &UnitGrad, out: &mut Vec<f64>) {
+        out.extend_from_slice(&g.kernel);
+        for d in 0..self.input_dim() {
+            out.extend_from_slice(g.z.col_as_slice(d));
+        }
+        out.extend_from_slice(&g.q_mu);
+        let m = self.num_inducing();
+        for j in 0..m {
+            out.extend_from_slice(&g.q_sqrt.col_as_slice(j)[j..]);
+        }
+        out.extend_from_slice(&g.mean);
+    }
+
+    /// Sets the flat parameters from `p`, returning how many were consumed.
+    pub fn set_params_from(&mut self, p: &[f64]) -> usize {
+        let mut o = 0;
+        let nk = self.kernel.n_params();
+        self.kernel.set_params(&p[o..o + nk]);
+        o += nk;
+        let m = self.num_inducing();
+        for d in 0..self.input_dim() {
+            self.z.col_as_slice_mut(d).copy_from_slice(&p[o..o + m]);
+            o += m;
+        }
+        self.q_mu.copy_from_slice(&p[o..o + m]);
+        o += m;
+        for j in 0..m {
+            let len = m - j;
+            self.q_sqrt.col_as_slice_mut(j)[j..].copy_from_slice(&p[o..o + len]);
+            o += len;
+        }
+        let nm = self.mean.n_params();
+        self.mean.set_params(&p[o..o + nm]);
+        o + nm
+    }
+}
