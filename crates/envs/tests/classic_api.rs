@@ -345,6 +345,8 @@ fn heuristics_solve_their_tasks() {
         "{}",
         mean("Pendulum-v1").mean_return
     );
+    let swing = mean("CartPoleSwingUp-v0").mean_return;
+    assert!(swing > 350.0, "swing-up heuristic: {swing}");
 }
 
 #[test]
