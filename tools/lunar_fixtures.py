@@ -4,7 +4,8 @@
 Writes
   crates/envs/tests/fixtures/lunar_steps.json  per seed and config: the raw terrain heights drawn
       in reset, the initial force, the wind/torque indices, every dispersion pair (reset's no-op
-      step first; these draws as exact repr strings), and the first STEPS steps (obs, reward, terminated) under a fixed action list;
+      step first; these draws as exact repr strings), and a controlled landing ("drop": the
+      bodies' state set after reset, then no-op steps until the lander sleeps), and the first STEPS steps (obs, reward, terminated) under a fixed action list;
   crates/envs/tests/fixtures/lunar_stats.json  Gymnasium's heuristic controller over 100 seeded
       episodes (discrete, continuous, discrete with wind) and a uniformly random discrete policy
       over RANDOM_EPISODES episodes (action = int(default_rng(10000 + seed).random() * 4) each step):
@@ -78,6 +79,32 @@ def rollout(seed, continuous, wind):
     return rec
 
 
+def drop(seed=0, lower=9.42, n_steps=100):
+    """A controlled landing: after reset(seed), move the lander and legs down by `lower` (the legs
+    0.05 above the pad), zero their velocities, then step no-ops. Isolates contact and joint
+    behaviour from the engines and the random draws."""
+    env = gym.make("LunarLander-v3")
+    env.reset(seed=seed)
+    u = env.unwrapped
+    state = []
+    for b in [u.lander] + u.legs:
+        b.position = (b.position[0], b.position[1] - lower)
+        b.linearVelocity = (0.0, 0.0)
+        b.angularVelocity = 0.0
+        b.awake = True
+        state += [float(b.position[0]), float(b.position[1]), float(b.angle), 0.0, 0.0, 0.0]
+    rec = {"seed": seed, "state": [repr(x) for x in state], "obs": [], "reward": [], "terminated": []}
+    for _ in range(n_steps):
+        obs, r, term, trunc, _ = env.step(0)
+        rec["obs"].append([float(x) for x in obs])
+        rec["reward"].append(float(r))
+        rec["terminated"].append(bool(term))
+        if term:
+            break
+    env.close()
+    return rec
+
+
 def episodes(continuous, wind, policy, n=100):
     env = gym.make("LunarLander-v3", continuous=continuous, enable_wind=wind)
     rets, lens = [], []
@@ -111,7 +138,7 @@ def main():
     runs += [rollout(s, False, True) for s in (5,)]
     runs += [rollout(s, True, True) for s in (6,)]
     with open(os.path.join(OUT, "lunar_steps.json"), "w") as f:
-        json.dump({"meta": meta, "runs": runs}, f)
+        json.dump({"meta": meta, "runs": runs, "drop": drop()}, f)
     stats = [episodes(False, False, "heuristic"), episodes(True, False, "heuristic"),
              episodes(False, True, "heuristic"), episodes(False, False, "random", RANDOM_EPISODES)]
     for s in stats:

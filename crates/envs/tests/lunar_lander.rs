@@ -202,6 +202,61 @@ fn first_steps_match_gymnasium_with_injected_draws() {
     assert_eq!(oa, ob);
 }
 
+/// A controlled landing (fixture "drop"): the bodies' state set 5 cm above the pad, then no-ops.
+/// Touchdown and the bounce on the legs match Gymnasium to 1e-3 for the first `DROP_MATCHED`
+/// steps; then a leg reaches its joint limit, where Box2D 2.4.1 (speculative limit impulses) and
+/// 2.3.10 (limit state + 3×3 block solve) differ: our lander comes to rest a few steps later.
+#[test]
+fn controlled_landing_matches_gymnasium_until_the_leg_limits() {
+    const DROP_MATCHED: usize = 28;
+    let fx: Value = serde_json::from_str(STEPS_FIXTURE).unwrap();
+    let d = &fx["drop"];
+    let mut env = make(false, false);
+    env.reset(Some(d["seed"].as_u64().unwrap())).unwrap();
+    env.set_state(&exact(&d["state"])).unwrap();
+    let n = d["obs"].as_array().unwrap().len();
+    let mut ours_end = None;
+    for t in 0..DROP_MATCHED.max(n) + 40 {
+        let s = env.step(&Action::Discrete(0)).unwrap();
+        if t < DROP_MATCHED {
+            assert_close(
+                &format!("drop step {t} obs"),
+                &s.obs,
+                &f64s(&d["obs"][t]),
+                1e-3,
+            );
+            if t > 0 {
+                // (step 0's reward depends on the shaping baseline each side set)
+                let r = d["reward"][t].as_f64().unwrap();
+                // (measured ≤ 2.2e-3)
+                assert!(
+                    (s.reward - r).abs() < REWARD_TOL,
+                    "drop step {t} reward {} vs {r}",
+                    s.reward
+                );
+            }
+            assert!(!s.terminated);
+        }
+        if s.terminated {
+            assert_eq!(s.reward, 100.0, "the lander falls asleep: landed");
+            ours_end = Some(t + 1);
+            break;
+        }
+    }
+    let gym_end = d["terminated"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|x| x.as_bool().unwrap())
+        .map(|t| t + 1);
+    eprintln!("controlled landing: asleep after {ours_end:?} steps (gymnasium {gym_end:?})");
+    let (o, g) = (ours_end.unwrap(), gym_end.unwrap());
+    assert!(
+        o + 5 >= g && o <= g + 20,
+        "settling time ours {o} vs gymnasium {g}"
+    );
+}
+
 fn stats(cfg: LunarLanderConfig, policy: &str, episodes: u64) -> (Vec<f64>, Vec<f64>) {
     let mut env = LunarLander::new(cfg.clone()).unwrap();
     let (mut rets, mut lens) = (Vec::new(), Vec::new());
