@@ -1,1 +1,52 @@
-fn main() {}
+//! `gprl`: Gaussian processes for reinforcement learning and control, from the command line.
+//!
+//! The CLI is thin: it parses arguments, calls the library crates, shows progress and writes
+//! results. Every command takes `--json` and then prints one JSON summary object as the last line
+//! of stdout; errors are one readable line on stderr and a non-zero exit.
+
+mod commands;
+mod data;
+mod output;
+
+use clap::{Parser, Subcommand};
+
+use crate::output::Out;
+
+/// Gaussian processes for reinforcement learning and control.
+#[derive(Parser, Debug)]
+#[command(name = "gprl", version, about, long_about = None)]
+struct Cli {
+    /// Print exactly one JSON summary object as the last line of stdout.
+    #[arg(long, global = true)]
+    json: bool,
+    /// No progress bars or human-readable text.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Environments: list, roll out, render.
+    #[command(subcommand)]
+    Env(commands::env::EnvCommand),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let out = Out {
+        json: cli.json,
+        quiet: cli.quiet,
+    };
+    let result = match cli.command {
+        None => commands::default::run(out),
+        Some(Command::Env(c)) => commands::env::run(c, out),
+    };
+    if let Err(e) = result {
+        // One readable line: the error and its causes, joined.
+        let msg = format!("{e:#}").replace('\n', " ");
+        eprintln!("error: {msg}");
+        std::process::exit(1);
+    }
+}

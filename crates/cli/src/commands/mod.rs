@@ -1,0 +1,3 @@
+//! One module per command group.
+pub mod default;
+pub mod env;

@@ -1,0 +1,81 @@
+//! Output conventions shared by every command: human-readable text on stderr/stdout, and with
+//! `--json` exactly one JSON object (the command's summary) as the last line of stdout.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+/// Where a command's messages go.
+#[derive(Clone, Copy, Debug)]
+pub struct Out {
+    /// `--json`: machine-readable summary as the last stdout line.
+    pub json: bool,
+    /// `--quiet`: no progress or human text.
+    pub quiet: bool,
+}
+
+impl Out {
+    /// Human-readable line (stdout without `--json`, stderr with it, so stdout stays parseable).
+    pub fn say(&self, msg: impl AsRef<str>) {
+        if self.quiet {
+            return;
+        }
+        if self.json {
+            eprintln!("{}", msg.as_ref());
+        } else {
+            println!("{}", msg.as_ref());
+        }
+    }
+
+    /// Progress / diagnostics: always stderr.
+    pub fn progress(&self, msg: impl AsRef<str>) {
+        if !self.quiet {
+            eprintln!("{}", msg.as_ref());
+        }
+    }
+
+    /// With `--json`, print the summary as one line on stdout.
+    pub fn summary<T: Serialize>(&self, value: &T) -> Result<()> {
+        if self.json {
+            let s = serde_json::to_string(value).context("serialising the summary")?;
+            let mut out = std::io::stdout().lock();
+            writeln!(out, "{s}")?;
+        }
+        Ok(())
+    }
+
+    /// A progress bar (hidden when quiet or with `--json` and stderr not a terminal).
+    pub fn bar(&self, len: u64, what: &str) -> indicatif::ProgressBar {
+        if self.quiet {
+            return indicatif::ProgressBar::hidden();
+        }
+        let pb = indicatif::ProgressBar::new(len);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix:>10} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        pb.set_prefix(what.to_string());
+        pb
+    }
+}
+
+/// Write pretty JSON to a file, creating parent folders.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let s = serde_json::to_string_pretty(value)?;
+    std::fs::write(path, s).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Create the parent folder of an output path.
+pub fn ensure_parent(path: &Path) -> Result<PathBuf> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    Ok(path.to_path_buf())
+}
