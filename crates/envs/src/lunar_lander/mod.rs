@@ -1,6 +1,25 @@
 //! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto
 //! box2d-rs 0.0.4, with Gymnasium's `heuristic` controller.
 //!
+//! ```
+//! use gprl_envs::lunar_lander::{heuristic, LunarLander, LunarLanderConfig};
+//! use gprl_envs::Env;
+//! let mut env = LunarLander::new(LunarLanderConfig::default())?;
+//! let mut obs = env.reset(Some(0))?; // Gymnasium's terrain and initial push for seed 0
+//! let (mut ret, mut steps) = (0.0, 0);
+//! loop {
+//!     let s = env.step(&heuristic(&obs, false))?;
+//!     ret += s.reward;
+//!     steps += 1;
+//!     obs = s.obs;
+//!     if s.terminated || steps == 1000 {
+//!         break;
+//!     }
+//! }
+//! assert!(ret > 200.0, "the heuristic lands: {ret}");
+//! # Ok::<(), gprl_envs::EnvError>(())
+//! ```
+//!
 //! ## Description
 //! A rocket trajectory optimisation problem: land the lander on the pad at (0, 0). Discrete
 //! (engine on/off) or continuous (throttle) actions; fuel is infinite.
@@ -47,10 +66,23 @@
 //! only when rendering, they draw no random numbers and do not collide with the lander.
 //!
 //! ## Physics engine
-//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). The 2.4 revolute
-//! joint and the edge–polygon collision were rewritten, so trajectories agree closely in flight
-//! (the fixture test: 1e-3 for the first steps) but diverge after ground contact, as any two
-//! Box2D versions do; episode statistics agree (tests/lunar_lander.rs).
+//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). Measured against
+//! Gymnasium (tests/lunar_lander.rs, fixtures from tools/lunar_fixtures.py):
+//! - in flight, the same seed gives the same terrain, force and dispersion bit for bit, and the
+//!   observations agree to ≤ 3.5e-5 over the first 20 steps (rewards, 100× shaping differences,
+//!   to ≤ 4.1e-3);
+//! - touchdown and the bounce on the legs agree to 1e-3 (a controlled landing);
+//! - the two engines part where a leg reaches its joint limit: 2.4.1 rewrote the revolute-joint
+//!   limit (speculative lower/upper impulses instead of 2.3's limit state and 3×3 block solve).
+//!   Our lander settles (falls asleep) ~13 steps later after touchdown, so heuristic episodes are
+//!   ~7% longer with the same return (±2%), and on hard leg-first crashes a leg can swing past
+//!   its limit and spin the lander instead of letting the body touch, which lowers the random
+//!   policy's mean return by ~13%. Matching those would need 2.3's revolute joint in box2d-rs.
+//!
+//! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
+//! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the
+//! smoothing wraps to the last height; the reward uses the float64 state, the observation is its
+//! float32 rounding.
 //!
 //! ## Snapshots
 //! [`Env::boxed_clone`] must copy the full state, but a Box2D world holds solver state (contact
@@ -58,8 +90,14 @@
 //! box2d-rs does not expose. The env therefore records the episode's inputs — terrain heights,
 //! initial force, wind indices, each step's action and dispersion, and any `set_state` — and a
 //! clone rebuilds the world and replays them. Box2D is deterministic, so the clone is bit-for-bit
-//! the same state and evolves identically; the cost is one replayed step per step since reset
-//! (≈ milliseconds at the 1000-step limit).
+//! the same state and evolves identically (tested). The cost is one replayed step per step since
+//! reset: ~3–5 ms for a clone at step 150 on this machine (~30k steps/s), so planners that clone
+//! thousands of times per decision should clone early in an episode or batch their rollouts.
+//!
+//! ## Thread safety
+//! box2d-rs is built on `Rc<RefCell<..>>`; the world lives in a private wrapper that owns every
+//! handle into it and is `Send` by a documented `unsafe impl` (see `physics.rs`): the `Rc` graph is
+//! self-contained and moves between threads as a whole. The env is `Send`, not `Sync`.
 //!
 //! ## Version notes
 //! v3 semantics (wind offsets re-drawn every reset; a fresh world every reset; v3 bounds).
