@@ -1,0 +1,269 @@
+//! Matrix-normal action prior over a horizon, `vec(A) ~ N(vec(mean_fn + M), C(h) ⊗ Σ_out)`, with a
+//! time (row) covariance from a [`TimeKernel`] over continuous time and a fixed diagonal output
+//! covariance `Σ_out` (CoRL 2022, `ppi/policies.py::BaseKernel`). The white-noise kernel gives the
+//! independent Gaussian prior in the same machinery.
+//!
+//! * Sampling: `X = mean_fn + M + L_in Z L_outᵀ`, `Z` standard normal `[T, d]`.
+//! * M-step (`m_projection_mavn` with `Σ_out` fixed): `M = Σ w̄ X`,
+//!   `Σ_in = Σ w̄ (X − M) diag(Σ_out)⁻¹ (X − M)ᵀ / d`; when `Σ_in` is not positive definite the
+//!   previous one is kept with `1e-6 I` added.
+//! * Time shift (slides' appendix; `update_timesteps`): with `K_pp = k(t_old, t_old)`,
+//!   `K_np = k(t_new, t_old)`: `M_new = K_np K_pp⁻¹ M_old` (clipped to the action bounds),
+//!   `Σ_new = k(t_new, t_new) − anneal · K_np K_pp⁻¹ (K_pp − Σ_old) K_pp⁻¹ K_pn + ε σ I`.
+
+use faer::Mat;
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+use super::gaussian::MSTEP_JITTER;
+use super::kernel::TimeKernel;
+use crate::error::{ControlError, Result};
+use crate::linalg;
+
+/// Matrix-normal policy over `[T, d]` action sequences.
+#[derive(Debug, Clone)]
+pub struct MatrixNormal {
+    /// Row (time) kernel.
+    pub kernel: TimeKernel,
+    /// Times of the rows, seconds.
+    pub t: Vec<f64>,
+    /// Action dimension d.
+    pub d: usize,
+    /// Constant mean function (the centre of the action box in MPC), length d.
+    pub mean_fn: Vec<f64>,
+    /// Mean offset from `mean_fn`, `[T, d]` row-major.
+    pub mean: Vec<f64>,
+    /// Row covariance `[T, T]`.
+    pub cov_in: Mat<f64>,
+    chol_in: Mat<f64>,
+    /// Diagonal of the output covariance, length d.
+    pub cov_out: Vec<f64>,
+    sqrt_out: Vec<f64>,
+    /// Keep only the diagonal of fitted row covariances (independent-in-time posterior).
+    pub diagonal: bool,
+    /// Relative jitter `ε` of the time shift (1e-5 in the reference code).
+    pub shift_jitter: f64,
+}
+
+impl MatrixNormal {
+    /// Prior at times `t` with zero mean offset and `Σ_in = k(t, t)`.
+    pub fn new(kernel: TimeKernel, t: Vec<f64>, mean_fn: Vec<f64>, cov_out: Vec<f64>, diagonal: bool) -> Result<Self> {
+        let d = mean_fn.len();
+        if cov_out.len() != d {
+            return Err(ControlError::ShapeMismatch { op: "MatrixNormal::new (cov_out)", expected: d, got: cov_out.len() });
+        }
+        let cov_in = kernel.gram(&t);
+        let (chol_in, _) = linalg::cholesky_jitter(cov_in.as_ref())
+            .ok_or(ControlError::NotPositiveDefinite { what: "time-kernel Gram matrix", jitter: 1e-2 })?;
+        let n = t.len();
+        Ok(Self {
+            kernel,
+            mean: vec![0.0; n * d],
+            sqrt_out: cov_out.iter().map(|v| v.sqrt()).collect(),
+            t,
+            d,
+            mean_fn,
+            cov_in,
+            chol_in,
+            cov_out,
+            diagonal,
+            shift_jitter: 1e-5,
+        })
+    }
+
+    /// Horizon T (rows).
+    pub fn horizon(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Flat dimension `T · d`.
+    pub fn dim(&self) -> usize {
+        self.t.len() * self.d
+    }
+
+    /// Lower Cholesky factor of the row covariance.
+    pub fn chol_in(&self) -> &Mat<f64> {
+        &self.chol_in
+    }
+
+    /// Replace the row covariance (re-factorised with a jitter ladder).
+    pub fn set_cov_in(&mut self, cov: Mat<f64>) -> Result<()> {
+        let (l, _) = linalg::cholesky_jitter(cov.as_ref())
+            .ok_or(ControlError::NotPositiveDefinite { what: "row covariance", jitter: 1e-2 })?;
+        self.cov_in = cov;
+        self.chol_in = l;
+        Ok(())
+    }
+
+    /// One draw into `out` (`[T, d]` row-major); `z` (same length) is scratch.
+    pub fn sample_into<R: Rng>(&self, rng: &mut R, out: &mut [f64], z: &mut [f64]) {
+        let (n, d) = (self.t.len(), self.d);
+        for zi in z.iter_mut().take(n * d) {
+            *zi = rng.sample(StandardNormal);
+        }
+        for i in 0..n {
+            for j in 0..d {
+                let mut s = 0.0;
+                for k in 0..=i {
+                    s += self.chol_in[(i, k)] * z[k * d + j];
+                }
+                out[i * d + j] = self.mean_fn[j] + self.mean[i * d + j] + s * self.sqrt_out[j];
+            }
+        }
+    }
+
+    /// Mean action sequence `mean_fn + M`, `[T, d]`.
+    pub fn full_mean(&self) -> Vec<f64> {
+        let d = self.d;
+        self.mean.iter().enumerate().map(|(i, m)| m + self.mean_fn[i % d]).collect()
+    }
+
+    /// Marginal standard deviations `sqrt(Σ_in[t,t] Σ_out[j])`, `[T, d]`.
+    pub fn std(&self) -> Vec<f64> {
+        let d = self.d;
+        (0..self.dim()).map(|i| (self.cov_in[(i / d, i / d)] * self.cov_out[i % d]).sqrt()).collect()
+    }
+
+    /// Weighted M-step on `samples` (`[K, T·d]`, actions including `mean_fn`) with normalised
+    /// weights `w`. Returns `true` when the row-covariance fit failed and the fallback was used.
+    pub fn m_step(&mut self, samples: &[f64], w: &[f64], update_cov: bool) -> bool {
+        let (n, d) = (self.t.len(), self.d);
+        let nd = n * d;
+        let mut m = vec![0.0; nd];
+        for (s, &ws) in w.iter().enumerate() {
+            if ws == 0.0 {
+                continue;
+            }
+            let x = &samples[s * nd..(s + 1) * nd];
+            for i in 0..nd {
+                m[i] += ws * (x[i] - self.mean_fn[i % d]);
+            }
+        }
+        self.mean = m;
+        if !update_cov {
+            return false;
+        }
+        let inv_out: Vec<f64> = self.cov_out.iter().map(|v| 1.0 / v).collect();
+        let mut cov = Mat::<f64>::zeros(n, n);
+        let mut diff = vec![0.0; nd];
+        for (s, &ws) in w.iter().enumerate() {
+            if ws == 0.0 {
+                continue;
+            }
+            let x = &samples[s * nd..(s + 1) * nd];
+            for i in 0..nd {
+                diff[i] = x[i] - self.mean_fn[i % d] - self.mean[i];
+            }
+            for a in 0..n {
+                let lo = if self.diagonal { a } else { 0 };
+                for b in lo..=a {
+                    let mut acc = 0.0;
+                    for j in 0..d {
+                        acc += diff[a * d + j] * inv_out[j] * diff[b * d + j];
+                    }
+                    cov[(a, b)] += ws * acc / d as f64;
+                }
+            }
+        }
+        for a in 0..n {
+            for b in 0..a {
+                cov[(b, a)] = cov[(a, b)];
+            }
+        }
+        match linalg::cholesky(cov.as_ref()) {
+            Some(l) => {
+                self.cov_in = cov;
+                self.chol_in = l;
+                false
+            }
+            None => {
+                for a in 0..n {
+                    self.cov_in[(a, a)] += MSTEP_JITTER;
+                }
+                if let Some((l, _)) = linalg::cholesky_jitter(self.cov_in.as_ref()) {
+                    self.chol_in = l;
+                }
+                true
+            }
+        }
+    }
+
+    /// Reset the row covariance to the prior `k(t, t)`.
+    pub fn reset_covariance(&mut self) {
+        let g = self.kernel.gram(&self.t);
+        if let Some((l, _)) = linalg::cholesky_jitter(g.as_ref()) {
+            self.cov_in = g;
+            self.chol_in = l;
+        }
+    }
+
+    /// The GP time shift to `t_new` (any length): condition the time-extended prior on the
+    /// current posterior as an (unknown) likelihood over `t_old = self.t`. `bounds` clips the
+    /// shifted mean (`mean_fn + M_new`). See the module docs for the equations.
+    pub fn shift_to(&mut self, t_new: &[f64], anneal: f64, bounds: Option<(&[f64], &[f64])>) -> Result<()> {
+        let (m_new, cov_new) = self.shifted_moments(t_new, anneal, bounds)?;
+        self.t = t_new.to_vec();
+        self.mean = m_new;
+        self.set_cov_in(cov_new)
+    }
+
+    /// The shifted moments `(M_new [T_new, d], Σ_new [T_new, T_new])` without changing `self`.
+    pub fn shifted_moments(&self, t_new: &[f64], anneal: f64, bounds: Option<(&[f64], &[f64])>) -> Result<(Vec<f64>, Mat<f64>)> {
+        let d = self.d;
+        let k_pp = self.kernel.gram(&self.t);
+        let (l_pp, _) = linalg::cholesky_jitter(k_pp.as_ref())
+            .ok_or(ControlError::NotPositiveDefinite { what: "time shift K_pp", jitter: 1e-2 })?;
+        let k_np = self.kernel.cross(t_new, &self.t);
+        // Aᵀ = K_pp⁻¹ K_pn, A = K_np K_pp⁻¹  [T_new, T_old]
+        let a_t = linalg::chol_solve(l_pp.as_ref(), k_np.transpose());
+        let a = a_t.transpose().to_owned();
+        let n_old = self.t.len();
+        let m_old = Mat::from_fn(n_old, d, |i, j| self.mean[i * d + j]);
+        let m_new = &a * &m_old;
+        let mut mean = vec![0.0; t_new.len() * d];
+        for i in 0..t_new.len() {
+            for j in 0..d {
+                let mut v = m_new[(i, j)] + self.mean_fn[j];
+                if let Some((lo, hi)) = bounds {
+                    v = v.clamp(lo[j], hi[j]);
+                }
+                mean[i * d + j] = v - self.mean_fn[j];
+            }
+        }
+        let diff = &k_pp - &self.cov_in;
+        let mut cov = self.kernel.gram(t_new) - (&a * &diff * a.transpose()) * faer::Scale(anneal);
+        for i in 0..t_new.len() {
+            cov[(i, i)] += self.shift_jitter * self.kernel.variance;
+        }
+        linalg::symmetrize(&mut cov);
+        Ok((mean, cov))
+    }
+
+    /// GP regression of the prior on noisy observations `y` (`[len(t_obs), d]` row-major, actions
+    /// including `mean_fn`) at times `t_obs` with noise variance `noise` (in units of the row
+    /// covariance): sets `M` and `Σ_in` to the posterior at `self.t`. Used to build reference
+    /// posteriors (tests, figures) and to warm-start from a given action sequence.
+    pub fn condition(&mut self, t_obs: &[f64], y: &[f64], noise: f64) -> Result<()> {
+        let d = self.d;
+        let m = t_obs.len();
+        if y.len() != m * d {
+            return Err(ControlError::ShapeMismatch { op: "MatrixNormal::condition", expected: m * d, got: y.len() });
+        }
+        let mut k_oo = self.kernel.gram(t_obs);
+        for i in 0..m {
+            k_oo[(i, i)] += noise;
+        }
+        let (l, _) = linalg::cholesky_jitter(k_oo.as_ref())
+            .ok_or(ControlError::NotPositiveDefinite { what: "conditioning Gram", jitter: 1e-2 })?;
+        let k_to = self.kernel.cross(&self.t, t_obs);
+        let yc = Mat::from_fn(m, d, |i, j| y[i * d + j] - self.mean_fn[j]);
+        let alpha = linalg::chol_solve(l.as_ref(), yc.as_ref());
+        let mean = &k_to * &alpha;
+        let v = linalg::chol_solve(l.as_ref(), k_to.transpose());
+        let mut cov = self.kernel.gram(&self.t) - &k_to * &v;
+        linalg::symmetrize(&mut cov);
+        let n = self.t.len();
+        self.mean = (0..n * d).map(|i| mean[(i / d, i % d)]).collect();
+        self.set_cov_in(cov)
+    }
+}
