@@ -12,11 +12,11 @@ const STEPS_FIXTURE: &str = include_str!("fixtures/lunar_steps.json");
 const STATS_FIXTURE: &str = include_str!("fixtures/lunar_stats.json");
 /// Steps compared (the issue asks for 20).
 const MATCHED_STEPS: usize = 20;
-/// Observation tolerance over those steps (measured: ≤ 3.5e-5 in all 7 runs).
+/// Observation tolerance over those steps (measured: ≤ 3.4e-5 in all 7 runs).
 const OBS_TOL: f64 = 1e-3;
 /// Reward tolerance. The reward is a difference of shaping terms that are 100× observation-level
 /// quantities, so the ~3e-5 observation differences (Box2D 2.4.1 vs 2.3.10 solving reset's large
-/// leg-joint correction) show up ×100: measured ≤ 4.1e-3 (step 0), ≤ 1.3e-3 from step 2 on.
+/// leg-joint correction) show up ×100: measured ≤ 2.7e-3.
 const REWARD_TOL: f64 = 5e-3;
 
 fn f64s(v: &Value) -> Vec<f64> {
@@ -204,11 +204,11 @@ fn first_steps_match_gymnasium_with_injected_draws() {
 
 /// A controlled landing (fixture "drop"): the bodies' state set 5 cm above the pad, then no-ops.
 /// Touchdown and the bounce on the legs match Gymnasium to 1e-3 for the first `DROP_MATCHED`
-/// steps; then a leg reaches its joint limit, where Box2D 2.4.1 (speculative limit impulses) and
-/// 2.3.10 (limit state + 3×3 block solve) differ: our lander comes to rest a few steps later.
+/// steps; then a leg hits its joint limit, where Box2D 2.4.1's sequential joint solve and
+/// 2.3.10's 3×3 block solve differ: our lander comes to rest 8 steps later (76 vs 68).
 #[test]
 fn controlled_landing_matches_gymnasium_until_the_leg_limits() {
-    const DROP_MATCHED: usize = 28;
+    const DROP_MATCHED: usize = 31;
     let fx: Value = serde_json::from_str(STEPS_FIXTURE).unwrap();
     let d = &fx["drop"];
     let mut env = make(false, false);
@@ -298,23 +298,23 @@ fn paired_se(a: &[f64], b: &[f64]) -> f64 {
 
 /// Allowed relative gap of our mean from Gymnasium's (return, length) per configuration.
 ///
-/// The issue asks for 5%. It holds for the heuristic's returns and the random policy's length.
-/// Three figures differ by more, consistently across seeds (paired by seed: the same terrain,
-/// force and dispersion, so the gap is the physics engine, not sampling noise):
-/// - heuristic episode lengths are ~7% longer: first ground contact happens at the same step
-///   (±1 on average), but box2d-rs (Box2D 2.4.1) takes ~13 steps longer than Box2D 2.3.10 to put
-///   the lander to sleep after touchdown (the legs bounce longer);
-/// - the random policy's return is ~13% lower (paired difference −24 ± 4 over 1000 episodes):
-///   on hard leg-first impacts 2.4.1's revolute-joint limit lets a leg rotate past its limit and
-///   the correction can spin the lander up instead of letting the body touch (a few episodes
-///   then run on for tens of steps at large negative shaping).
+/// Episodes are paired by seed (the same terrain, force and dispersion draws), so a gap is the
+/// physics engine, not sampling noise. The issue asks for 5%; measured (see the test's output):
+/// - discrete heuristic: return +4.1% (paired se 2.4%), length +0.2%;
+/// - continuous heuristic: return −0.0%, length **+7.5%** (paired se 0.6%): our lander lands at
+///   the same step but comes to rest (falls asleep) ~15 steps later;
+/// - random policy (1000 episodes): return −4.97% (paired −9.0 ± 1.9), length +0.5%.
 ///
-/// Those three are asserted at the gap measured plus a margin, so a regression still fails.
-/// Wind episodes (sd of the return ≈ 170) are reported only.
+/// The remaining gap is Box2D 2.4.1's sequential revolute-joint solve (2.3.10 solves the point
+/// and limit constraints together, a 3×3 block): when a leg hits its limit, ours overshoots it
+/// slightly and settles later. The continuous length is asserted at 10% and the random return
+/// at 6% (a margin over −4.97% for platform `libm` differences in chaotic crash episodes), so a
+/// regression still fails. Wind episodes (sd of the return ≈ 170) are reported only.
 fn tolerance(policy: &str, continuous: bool) -> (f64, f64) {
     match (policy, continuous) {
-        ("heuristic", _) => (0.05, 0.10),
-        _ => (0.20, 0.05),
+        ("heuristic", false) => (0.05, 0.05),
+        ("heuristic", true) => (0.05, 0.10),
+        _ => (0.06, 0.05),
     }
 }
 

@@ -66,18 +66,22 @@
 //! only when rendering, they draw no random numbers and do not collide with the lander.
 //!
 //! ## Physics engine
-//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). Measured against
-//! Gymnasium (tests/lunar_lander.rs, fixtures from tools/lunar_fixtures.py):
-//! - in flight, the same seed gives the same terrain, force and dispersion bit for bit, and the
-//!   observations agree to ≤ 3.5e-5 over the first 20 steps (rewards, 100× shaping differences,
-//!   to ≤ 4.1e-3);
-//! - touchdown and the bounce on the legs agree to 1e-3 (a controlled landing);
-//! - the two engines part where a leg reaches its joint limit: 2.4.1 rewrote the revolute-joint
-//!   limit (speculative lower/upper impulses instead of 2.3's limit state and 3×3 block solve).
-//!   Our lander settles (falls asleep) ~13 steps later after touchdown, so heuristic episodes are
-//!   ~7% longer with the same return (±2%), and on hard leg-first crashes a leg can swing past
-//!   its limit and spin the lander instead of letting the body touch, which lowers the random
-//!   policy's mean return by ~13%. Matching those would need 2.3's revolute joint in box2d-rs.
+//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). 2.4.1 rewrote
+//! the revolute-joint limit: it applies speculative impulses that stop a leg *before* its limit,
+//! where 2.3 activates a limit only when the joint angle is at or past it at the start of the
+//! step. The env reproduces 2.3's activation rule on box2d-rs's solver by enabling each leg's
+//! limit per step exactly when 2.3 would (`physics.rs`). Measured against Gymnasium
+//! (tests/lunar_lander.rs, fixtures from tools/lunar_fixtures.py):
+//! - the same seed gives the same terrain, force and dispersion bit for bit; observations agree
+//!   to ≤ 3.4e-5 over the first 20 steps (rewards, 100× shaping differences, to ≤ 2.7e-3), and in
+//!   5 of the 7 recorded runs over all 40 steps;
+//! - a controlled landing agrees to 1e-3 through touchdown and the bounce (31 steps);
+//! - what remains is 2.4.1's sequential joint solve (2.3 solves a leg's point and limit
+//!   constraints as one 3×3 block): when a leg hits its limit ours overshoots it slightly and
+//!   the lander comes to rest a few steps later. Over 100 paired seeds the heuristic's mean return
+//!   is within 4.1% (discrete) and 0.1% (continuous) of Gymnasium's and the discrete mean length
+//!   within 0.2%, but continuous episodes are 7.5% longer; the random policy's mean return is
+//!   4.97% lower (1000 episodes).
 //!
 //! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
 //! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the

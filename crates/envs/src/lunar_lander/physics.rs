@@ -10,7 +10,7 @@ use std::rc::Rc;
 use box2d_rs::b2_body::{B2body, B2bodyDef, B2bodyType, BodyPtr};
 use box2d_rs::b2_contact::B2contactDynTrait;
 use box2d_rs::b2_fixture::{B2filter, B2fixtureDef};
-use box2d_rs::b2_joint::{B2JointDefEnum, B2jointDef};
+use box2d_rs::b2_joint::{B2JointDefEnum, B2jointDef, B2jointPtr, JointAsDerivedMut};
 use box2d_rs::b2_math::B2vec2;
 use box2d_rs::b2_world::{B2world, B2worldPtr};
 use box2d_rs::b2_world_callbacks::B2contactListener;
@@ -20,6 +20,9 @@ use box2d_rs::shapes::b2_edge_shape::B2edgeShape;
 use box2d_rs::shapes::b2_polygon_shape::B2polygonShape;
 
 use super::consts::*;
+
+/// Apply Box2D 2.3's joint-limit activation rule ([`Physics::apply_23_limit_rule`]).
+const EMULATE_23_LIMITS: bool = true;
 
 /// Fixture tags (fixture user data): which body a contact touches.
 const TAG_MOON: u8 = 0;
@@ -114,6 +117,7 @@ pub(crate) struct Physics {
     world: B2worldPtr<Ud>,
     lander: BodyPtr<Ud>,
     legs: [BodyPtr<Ud>; 2],
+    joints: Vec<B2jointPtr<Ud>>,
     contacts: Rc<Cell<Contacts>>,
     /// Terrain polyline (chunk_x, smooth_y), 11 points.
     pub terrain: Vec<[f64; 2]>,
@@ -212,6 +216,7 @@ impl Physics {
 
         // Legs, i = -1 then +1.
         let mut legs = Vec::with_capacity(2);
+        let mut joints = Vec::with_capacity(2);
         for (k, i) in [-1.0f64, 1.0].into_iter().enumerate() {
             let leg = B2world::create_body(
                 world.clone(),
@@ -260,9 +265,10 @@ impl Physics {
                 lower_angle: lower as f32,
                 upper_angle: upper as f32,
             };
-            world
+            let joint = world
                 .borrow_mut()
                 .create_joint(&B2JointDefEnum::RevoluteJoint(rjd));
+            joints.push(joint);
             legs.push(leg);
         }
         let legs = [legs[0].clone(), legs[1].clone()];
@@ -270,6 +276,7 @@ impl Physics {
             world,
             lander,
             legs,
+            joints,
             contacts,
             terrain,
         }
@@ -296,8 +303,34 @@ impl Physics {
         );
     }
 
+    /// Box2D 2.3's revolute-limit activation rule on box2d-rs's (2.4.1) solver.
+    ///
+    /// 2.3 (`b2RevoluteJoint::InitVelocityConstraints`) makes a limit active for a step only when
+    /// the joint angle at the start of the step is at or beyond it (`<= lower` / `>= upper`), and
+    /// otherwise applies no limit impulse at all; 2.4.1 always applies speculative impulses that
+    /// stop a leg *before* it reaches a limit. Enabling the box2d-rs limit exactly when 2.3 would
+    /// reproduces 2.3's landings (a leg comes to rest on its limit as in Gymnasium instead of
+    /// chattering against it). Toggling a limit zeroes its accumulated impulse, as 2.3 does on a
+    /// limit-state change (it also wakes the two bodies, which 2.3 does not; that only happens
+    /// when a leg crosses its limit, i.e. while it moves).
+    fn apply_23_limit_rule(&self) {
+        for j in &self.joints {
+            let mut j = j.borrow_mut();
+            if let JointAsDerivedMut::ERevoluteJoint(r) = j.as_derived_mut() {
+                let a = r.get_joint_angle();
+                let active = a <= r.get_lower_limit() || a >= r.get_upper_limit();
+                if active != r.is_limit_enabled() {
+                    r.enable_limit(active);
+                }
+            }
+        }
+    }
+
     /// `world.Step(1/FPS, 6*30, 2*30)`.
     pub fn step(&self) {
+        if EMULATE_23_LIMITS {
+            self.apply_23_limit_rule();
+        }
         self.world
             .borrow_mut()
             .step((1.0 / FPS) as f32, 6 * 30, 2 * 30);
