@@ -428,6 +428,13 @@ fn errors_and_spaces() {
         .is_err());
     assert!(env.set_state(&[0.0; 5]).is_err());
     assert!(env.reset_with(None, Some(&[1.0; 3]), None).is_err());
+    assert!(env.reset_with(None, Some(&[1e9; 12]), None).is_err());
+    assert!(env.reset_with(None, None, Some([f64::NAN, 0.0])).is_err());
+    env.reset(Some(0)).unwrap();
+    assert!(env.set_state(&[1e9; 18]).is_err());
+    assert!(env
+        .step_with_dispersion(&Action::Discrete(2), [5.0, 0.0])
+        .is_err());
     let mut c = make(true, false);
     c.reset(None).unwrap();
     assert!(c

@@ -403,6 +403,29 @@ impl Episode {
     }
 }
 
+/// Bounds on injected values (Box2D is f32; far larger values overflow its arithmetic).
+/// Gymnasium's draws: heights in `[0, H/2]` (H ≈ 13.3), force components in `[-1000, 1000]`,
+/// dispersion in `[-1/30, 1/30]`.
+const MAX_HEIGHT: f64 = 1e3;
+const MAX_FORCE: f64 = 1e6;
+const MAX_DISPERSION: f64 = 1.0;
+/// Bound on every [`Env::set_state`] value (positions, angles, velocities).
+const MAX_STATE: f64 = 1e4;
+
+fn check_range(what: &'static str, v: &[f64], max: f64) -> Result<()> {
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(EnvError::NonFinite { what });
+    }
+    if let Some(x) = v.iter().find(|x| x.abs() > max) {
+        return Err(EnvError::InvalidOption {
+            name: what,
+            value: x.to_string(),
+            why: format!("|value| must be <= {max}"),
+        });
+    }
+    Ok(())
+}
+
 /// Random inputs of [`LunarLander::reset_with_options`] given explicitly (`None`: drawn).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ResetOptions {
@@ -473,19 +496,13 @@ impl LunarLander {
                     got: h.len(),
                 });
             }
-            if h.iter().any(|v| !v.is_finite()) {
-                return Err(EnvError::NonFinite {
-                    what: "terrain heights",
-                });
-            }
+            check_range("terrain heights", h, MAX_HEIGHT)?;
         }
-        for (what, v) in [
-            ("initial force", opts.force),
-            ("dispersion", opts.dispersion),
-        ] {
-            if v.is_some_and(|f| f.iter().any(|x| !x.is_finite())) {
-                return Err(EnvError::NonFinite { what });
-            }
+        if let Some(f) = &opts.force {
+            check_range("initial force", f, MAX_FORCE)?;
+        }
+        if let Some(d) = &opts.dispersion {
+            check_range("dispersion", d, MAX_DISPERSION)?;
         }
         if let Some(s) = seed {
             self.rng = NumpyPcg64::new(s);
@@ -529,9 +546,7 @@ impl LunarLander {
     /// `step` with the two dispersion values (`U(−1, 1)/SCALE` in Gymnasium) given explicitly; the
     /// generator still advances past the two draws.
     pub fn step_with_dispersion(&mut self, action: &Action, dispersion: [f64; 2]) -> Result<Step> {
-        if dispersion.iter().any(|v| !v.is_finite()) {
-            return Err(EnvError::NonFinite { what: "dispersion" });
-        }
+        check_range("dispersion", &dispersion, MAX_DISPERSION)?;
         self.check_step(action)?;
         self.draw_dispersion();
         Ok(self.advance(action, dispersion))
@@ -677,11 +692,7 @@ impl Env for LunarLander {
                 got: state.len(),
             });
         }
-        if state.iter().any(|v| !v.is_finite()) {
-            return Err(EnvError::NonFinite {
-                what: "LunarLander state",
-            });
-        }
+        check_range("LunarLander state", state, MAX_STATE)?;
         let ep = self.ep.as_mut().ok_or(EnvError::NeedsReset {
             when: "before reset (set_state)",
         })?;
