@@ -83,6 +83,12 @@
 //!   within 0.2%, but continuous episodes are 7.5% longer; the random policy's mean return is
 //!   4.97% lower (1000 episodes).
 //!
+//! The step keeps Gymnasium's `Step(1/50, 180, 60)`. With 360 velocity iterations the split
+//! joint solve converges closer to 2.3's block solve and all six asserted means fall within 3% of
+//! Gymnasium's, but the contacts — not converged at 180 iterations in either engine — then part
+//! from Gymnasium's at the first touchdown step (8.7e-2 in the observation), so the source's
+//! iteration counts are kept.
+//!
 //! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
 //! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the
 //! smoothing wraps to the last height; the reward uses the float64 state, the observation is its
