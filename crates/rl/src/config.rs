@@ -125,6 +125,15 @@ impl RunConfig {
                 ));
             }
         }
+        if let (Some(_), AgentConfig::Dqn(d)) = (&self.normalize, &self.agent) {
+            if d.normalize.is_some() {
+                return Err(RlError::invalid(
+                    "normalize",
+                    "set twice",
+                    "use either the run's [normalize] or agent.normalize, not both",
+                ));
+            }
+        }
         self.agent.validate()
     }
 

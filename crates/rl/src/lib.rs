@@ -24,7 +24,9 @@ pub mod exploration;
 pub mod gpq;
 pub mod gpq_models;
 pub mod nn;
+pub mod presets;
 pub mod random;
+pub mod results;
 pub mod runner;
 pub mod stats;
 

@@ -250,8 +250,12 @@ impl Adam {
             .zip(self.m.iter_mut())
             .zip(self.v.iter_mut())
         {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
+            // Flush to zero below 1e-30: moments of parameters with zero gradient (dead ReLU
+            // units) otherwise decay into f32 subnormals, which made this loop ~50x slower.
+            let mm = b1 * *m + (1.0 - b1) * g;
+            let vv = b2 * *v + (1.0 - b2) * g * g;
+            *m = if mm.abs() < 1e-30 { 0.0 } else { mm };
+            *v = if vv < 1e-30 { 0.0 } else { vv };
             *p -= step * *m / (v.sqrt() / bc2s + eps);
         }
     }

@@ -12,6 +12,13 @@
 //! * after `total_timesteps` the agent stops learning and acts with the final ε (the thesis ran
 //!   the RL-Zoo step budget, then the remaining episodes without training).
 //!
+//! Observation normalisation (`normalize`, SB3 `VecNormalize(norm_reward=False)` semantics): the
+//! replay buffer stores **raw** observations and minibatches are normalised at sampling time
+//! with the current running statistics (as SB3's `ReplayBuffer.sample(env=vec_normalize)`),
+//! statistics are updated on every reset and step observation during training and frozen after.
+//! Normalising at storage time instead (stale statistics for early transitions) measured much
+//! worse on CartPole (evaluation 12 vs 125 at 5e4 steps, seed 0).
+//!
 //! The target network is fixed during one `train` call (as in SB3), so the targets of all its
 //! minibatches are computed in one large batched forward pass — the same numbers, fewer calls.
 
@@ -20,7 +27,8 @@ use crate::buffer::{Batch, ReplayBuffer};
 use crate::error::{Result, RlError};
 use crate::exploration::LinearSchedule;
 use crate::nn::{clip_grad_norm, smooth_l1, Adam, Cache, Mlp};
-use gprl_envs::{Action, Obs, Space};
+use gprl_envs::wrappers::RunningMeanStd;
+use gprl_envs::{Action, NormalizeConfig, Obs, Space};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -58,6 +66,9 @@ pub struct DqnConfig {
     pub net_arch: Vec<usize>,
     /// ε in evaluation; `None` = `exploration_final_eps` (what the thesis did).
     pub eval_epsilon: Option<f64>,
+    /// Running observation normalisation inside the agent (SB3 `VecNormalize` semantics, see
+    /// the module docs); `None` = raw observations. Do not combine with the run's `normalize`.
+    pub normalize: Option<NormalizeConfig>,
 }
 
 impl Default for DqnConfig {
@@ -78,6 +89,7 @@ impl Default for DqnConfig {
             total_timesteps: 50_000,
             net_arch: vec![64, 64],
             eval_epsilon: None,
+            normalize: None,
         }
     }
 }
@@ -165,6 +177,15 @@ impl DqnConfig {
                 "must be >= 1",
             ));
         }
+        if let Some(n) = &self.normalize {
+            if !(n.clip > 0.0) || !(n.epsilon >= 0.0) {
+                return Err(RlError::invalid(
+                    f("normalize.clip/epsilon"),
+                    format!("{}/{}", n.clip, n.epsilon),
+                    "clip must be > 0, epsilon >= 0",
+                ));
+            }
+        }
         if self.net_arch.contains(&0) {
             return Err(RlError::invalid(
                 f("net_arch"),
@@ -190,6 +211,8 @@ pub struct Dqn {
     epsilon: f64,
     schedule: LinearSchedule,
     n_updates: u64,
+    rms: Option<RunningMeanStd>,
+    expect_reset: bool,
     // scratch
     batch: Batch,
     cache: Cache,
@@ -213,7 +236,9 @@ impl Dqn {
             fraction: cfg.exploration_fraction,
         };
         let grad = vec![0.0; q.num_params()];
+        let rms = cfg.normalize.as_ref().map(|_| RunningMeanStd::new(obs_dim));
         Ok(Self {
+            rms,
             epsilon: cfg.exploration_initial_eps,
             cfg,
             n_actions,
@@ -226,6 +251,7 @@ impl Dqn {
             num_timesteps: 0,
             schedule,
             n_updates: 0,
+            expect_reset: true,
             batch: Batch::default(),
             cache: Cache::default(),
             tcache: Cache::default(),
@@ -243,8 +269,39 @@ impl Dqn {
         self.num_timesteps
     }
 
+    /// Normalise rows of `x` (`[n, obs_dim]`) in place with the current statistics.
+    fn normalize_rows(&self, x: &mut [f32]) {
+        if let (Some(rms), Some(nc)) = (&self.rms, &self.cfg.normalize) {
+            let d = self.obs_dim;
+            let inv: Vec<f32> = (0..d)
+                .map(|k| (1.0 / (rms.var[k] + nc.epsilon).sqrt()) as f32)
+                .collect();
+            let mean: Vec<f32> = rms.mean.iter().map(|m| *m as f32).collect();
+            let skip: Vec<bool> = (0..d).map(|k| nc.skip.contains(&k)).collect();
+            let c = nc.clip as f32;
+            for row in x.chunks_mut(d) {
+                for k in 0..d {
+                    if !skip[k] {
+                        row[k] = ((row[k] - mean[k]) * inv[k]).clamp(-c, c);
+                    }
+                }
+            }
+        }
+    }
+
+    fn input(&self, obs: &Obs) -> Vec<f32> {
+        let mut x: Vec<f32> = obs.iter().map(|v| *v as f32).collect();
+        self.normalize_rows(&mut x);
+        x
+    }
+
+    /// Running observation statistics (when normalising).
+    pub fn obs_stats(&self) -> Option<&RunningMeanStd> {
+        self.rms.as_ref()
+    }
+
     fn greedy(&self, obs: &Obs) -> usize {
-        let x: Vec<f32> = obs.iter().map(|v| *v as f32).collect();
+        let x = self.input(obs);
         let q = self.q.predict_one(&x);
         argmax_f32(&q)
     }
@@ -259,6 +316,8 @@ impl Dqn {
             .sample_indices(gradient_steps * b, &mut self.rng);
         let mut batch = std::mem::take(&mut self.batch);
         self.buffer.gather(&idx, &mut batch);
+        self.normalize_rows(&mut batch.obs);
+        self.normalize_rows(&mut batch.next_obs);
         // Targets for all minibatches at once (target net is fixed during this call).
         let gamma = self.cfg.gamma as f32;
         let tq = self
@@ -317,6 +376,8 @@ struct DqnState {
     num_timesteps: u64,
     epsilon: f64,
     n_updates: u64,
+    #[serde(default)]
+    rms: Option<RunningMeanStd>,
 }
 
 impl Agent for Dqn {
@@ -335,6 +396,15 @@ impl Agent for Dqn {
                 expected: self.obs_dim,
                 got: obs.len(),
             });
+        }
+        let learning = self.num_timesteps < self.cfg.total_timesteps;
+        if mode == Mode::Explore && self.expect_reset && learning {
+            if let Some(rms) = self.rms.as_mut() {
+                rms.update(obs); // the first observation of an episode (VecNormalize on reset)
+            }
+        }
+        if mode == Mode::Explore {
+            self.expect_reset = false;
         }
         let eps = match mode {
             Mode::Explore if self.num_timesteps < self.cfg.learning_starts => 1.0,
@@ -365,6 +435,11 @@ impl Agent for Dqn {
         };
         self.buffer.push(t, a);
         self.num_timesteps += 1;
+        if t.done() {
+            self.expect_reset = true;
+        } else if let Some(rms) = self.rms.as_mut() {
+            rms.update(&t.next_obs);
+        }
         if self.num_timesteps % self.cfg.target_update_interval == 0 {
             self.target.params.copy_from_slice(&self.q.params);
         }
@@ -417,6 +492,7 @@ impl Agent for Dqn {
             num_timesteps: self.num_timesteps,
             epsilon: self.epsilon,
             n_updates: self.n_updates,
+            rms: self.rms.clone(),
         })?)
     }
 
@@ -436,11 +512,17 @@ impl Agent for Dqn {
         self.num_timesteps = s.num_timesteps;
         self.epsilon = s.epsilon;
         self.n_updates = s.n_updates;
+        if s.rms.is_some() != self.rms.is_some() {
+            return Err(RlError::Checkpoint(
+                "DQN checkpoint normalisation does not match the config".into(),
+            ));
+        }
+        self.rms = s.rms;
         Ok(())
     }
 
     fn q_values(&self, obs: &Obs) -> Result<Option<Vec<(f64, f64)>>> {
-        let x: Vec<f32> = obs.iter().map(|v| *v as f32).collect();
+        let x = self.input(obs);
         Ok(Some(
             self.q
                 .predict_one(&x)

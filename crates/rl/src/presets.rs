@@ -1,0 +1,74 @@
+//! Presets: the TOML files of `configs/`, embedded in the binary.
+
+use crate::config::RunConfig;
+use crate::error::{Result, RlError};
+
+macro_rules! presets {
+    ($($name:literal),* $(,)?) => {
+        /// (name, TOML text) of every preset.
+        pub const PRESETS: &[(&str, &str)] = &[
+            $(($name, include_str!(concat!("../../../configs/", $name, ".toml")))),*
+        ];
+    };
+}
+
+presets!(
+    "cartpole-gpq-svgp",
+    "cartpole-gpq-dgp",
+    "cartpole-dqn-mlp",
+    "cartpole-dqn-linear",
+    "cartpole-random",
+    "lunarlander-gpq-svgp",
+    "lunarlander-gpq-dgp",
+    "lunarlander-gpsarsa-dgp",
+    "lunarlander-dqn-mlp",
+    "lunarlander-dqn-linear",
+    "lunarlander-random",
+    "chain-gpq-exact",
+);
+
+/// The TOML text of preset `name`; [`RlError::UnknownPreset`] lists the known ones.
+pub fn preset(name: &str) -> Result<&'static str> {
+    PRESETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| RlError::UnknownPreset {
+            name: name.to_string(),
+            known: list_presets().join(", "),
+        })
+}
+
+/// Names of all presets.
+pub fn list_presets() -> Vec<&'static str> {
+    PRESETS.iter().map(|(n, _)| *n).collect()
+}
+
+/// Parse and validate preset `name`.
+pub fn preset_config(name: &str) -> Result<RunConfig> {
+    RunConfig::from_toml(preset(name)?)
+}
+
+/// The first comment line of a preset (its one-line description, for `gprl presets`).
+pub fn describe(name: &str) -> Result<&'static str> {
+    let t = preset(name)?;
+    Ok(t.lines()
+        .next()
+        .and_then(|l| l.strip_prefix("# "))
+        .unwrap_or(""))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_parses_validates_and_is_named_after_its_file() {
+        for name in list_presets() {
+            let c = preset_config(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(c.name, name);
+            assert!(!describe(name).unwrap().is_empty());
+        }
+        assert!(matches!(preset("nope"), Err(RlError::UnknownPreset { .. })));
+    }
+}
