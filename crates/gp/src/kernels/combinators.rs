@@ -108,10 +108,15 @@ impl Kernel for Scale {
         let v = self.variance();
         let ki = self.inner.k(x1, x2);
         let mut gv = 0.0;
-        let scaled = Mat::from_fn(dk.nrows(), dk.ncols(), |i, j| {
-            gv += dk[(i, j)] * ki[(i, j)];
-            v * dk[(i, j)]
-        });
+        let mut scaled = Mat::<f64>::zeros(dk.nrows(), dk.ncols());
+        for j in 0..dk.ncols() {
+            let (dc, kc) = (dk.col(j), ki.col_as_slice(j));
+            for (i, s) in scaled.col_as_slice_mut(j).iter_mut().enumerate() {
+                let g = dc[i];
+                gv += g * kc[i];
+                *s = v * g;
+            }
+        }
         grad[0] += gv * T.derivative(self.theta_var);
         self.inner
             .backward(x1, x2, scaled.as_ref(), &mut grad[1..], dx1, dx2);

@@ -70,6 +70,7 @@ impl Kernel for Periodic {
     fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
         let ls = self.lengthscales();
         let (v, p) = (self.variance(), self.period());
+        crate::linalg::clear_simd_upper();
         Mat::from_fn(x1.nrows(), x2.nrows(), |i, j| {
             let mut s = 0.0;
             for (d, l) in ls.iter().enumerate() {
@@ -131,6 +132,7 @@ impl Kernel for Periodic {
         let (v, p) = (self.variance(), self.period());
         let mut gls = vec![0.0; dim];
         let (mut gvar, mut gp) = (0.0, 0.0);
+        crate::linalg::clear_simd_upper();
         let mut sin2 = vec![0.0; dim];
         let mut sin_2u = vec![0.0; dim];
         let mut u = vec![0.0; dim];

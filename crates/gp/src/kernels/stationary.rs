@@ -223,6 +223,7 @@ impl<P: Profile> Kernel for Stationary<P> {
         let a = self.scaled(x1, &ls);
         let b = self.scaled(x2, &ls);
         let mut s = Self::sqdist(a.as_ref(), b.as_ref());
+        crate::linalg::clear_simd_upper();
         for j in 0..s.ncols() {
             for v in s.col_as_slice_mut(j) {
                 *v = var * P::eval(*v).0;
@@ -287,6 +288,7 @@ impl<P: Profile> Kernel for Stationary<P> {
         let a = self.scaled(x1, &ls);
         let b = self.scaled(x2, &ls);
         let s = Self::sqdist(a.as_ref(), b.as_ref());
+        crate::linalg::clear_simd_upper();
         // W = dL/dK ∘ σ² f'(s) (the gradient wrt s), and Σ dL/dK ∘ f for the variance
         let mut w = Mat::<f64>::zeros(n, m);
         let mut gvar = 0.0;
@@ -340,7 +342,12 @@ impl<P: Profile> Kernel for Stationary<P> {
                 gls[d] = acc;
             }
         } else {
-            let rows: Vec<f64> = (0..n).map(|i| (0..m).map(|j| w[(i, j)]).sum()).collect();
+            let mut rows = vec![0.0; n];
+            for j in 0..m {
+                for (r, v) in rows.iter_mut().zip(w.col_as_slice(j)) {
+                    *r += v;
+                }
+            }
             let cols: Vec<f64> = (0..m).map(|j| w.col_as_slice(j).iter().sum()).collect();
             let mut wb = Mat::<f64>::zeros(n, dim);
             matmul(wb.as_mut(), Accum::Replace, w.as_ref(), b.as_ref(), 1.0);

@@ -39,14 +39,16 @@ pub fn cholesky_with_ladder(k: MatRef<'_, f64>, ladder: &[f64]) -> Result<(Mat<f
 /// Tries a plain in-place LLᵀ of `a` (lower triangle). `Ok(())` when all pivots are positive.
 fn llt_in_place(mut a: MatMut<'_, f64>, buf: &mut MemBuffer) -> bool {
     let stack = MemStack::new(buf);
-    cholesky_in_place(
+    let ok = cholesky_in_place(
         a.as_mut(),
         LltRegularization::default(),
         Par::Seq,
         stack,
         Default::default(),
     )
-    .is_ok()
+    .is_ok();
+    super::clear_simd_upper();
+    ok
 }
 
 impl Cholesky {
@@ -174,6 +176,7 @@ impl Cholesky {
             Par::Seq,
             stack,
         );
+        super::clear_simd_upper();
         super::symmetrize_from_lower(out.as_mut());
         out
     }

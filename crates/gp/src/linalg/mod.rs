@@ -18,7 +18,7 @@ mod triangular;
 pub use backward::{cholesky_backward, solve_lower_backward, solve_lower_transpose_backward};
 pub use cholesky::{cholesky, cholesky_with_ladder, Cholesky, JITTER_LADDER};
 pub use triangular::{
-    log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
+    clear_simd_upper, log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
     solve_lower_transpose_in_place, symmetrize_from_lower,
 };
 
