@@ -99,7 +99,12 @@ impl FromStr for TestFunction {
             "rastrigin" => TestFunction::Rastrigin,
             "styblinski-tang" | "styblinski" | "styblinskitang" => TestFunction::StyblinskiTang,
             "noisy-sphere" | "sphere" | "noisysphere" => TestFunction::NoisySphere,
-            _ => return Err(ControlError::UnknownFunction { name: s.to_string(), expected: FUNCTION_NAMES }),
+            _ => {
+                return Err(ControlError::UnknownFunction {
+                    name: s.to_string(),
+                    expected: FUNCTION_NAMES,
+                })
+            }
         };
         Ok(k)
     }
@@ -131,7 +136,12 @@ impl Objective {
                 }
             }
         }
-        Self { function, dim, noise_std: 0.01, a }
+        Self {
+            function,
+            dim,
+            noise_std: 0.01,
+            a,
+        }
     }
 
     /// Noise-free value `f(x) − f*`.
@@ -148,10 +158,15 @@ impl Objective {
                 .sum(),
             TestFunction::Rastrigin => {
                 10.0 * x.len() as f64
-                    + x.iter().map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos()).sum::<f64>()
+                    + x.iter()
+                        .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
+                        .sum::<f64>()
             }
             TestFunction::StyblinskiTang => {
-                0.5 * x.iter().map(|v| v.powi(4) - 16.0 * v * v + 5.0 * v).sum::<f64>()
+                0.5 * x
+                    .iter()
+                    .map(|v| v.powi(4) - 16.0 * v * v + 5.0 * v)
+                    .sum::<f64>()
                     - STYBLINSKI_MIN_PER_DIM * x.len() as f64
             }
             TestFunction::NoisySphere => {
@@ -233,7 +248,17 @@ impl OptimizeConfig {
     pub fn new(function: TestFunction, method: Method, seed: u64) -> Self {
         let mut m = MethodConfig::new(method);
         m.lbps_delta = 0.5;
-        Self { function, dim: 5, method: m, samples: 100, iters: 50, seed, init_mean: 1.0, init_var: 0.5, diagonal: None }
+        Self {
+            function,
+            dim: 5,
+            method: m,
+            samples: 100,
+            iters: 50,
+            seed,
+            init_mean: 1.0,
+            init_var: 0.5,
+            diagonal: None,
+        }
     }
 
     /// Range checks.
@@ -246,7 +271,11 @@ impl OptimizeConfig {
             });
         }
         if self.iters == 0 {
-            return Err(ControlError::InvalidConfig { field: "iters", value: "0".into(), reason: "must be at least 1" });
+            return Err(ControlError::InvalidConfig {
+                field: "iters",
+                value: "0".into(),
+                reason: "must be at least 1",
+            });
         }
         if !(self.init_var.is_finite() && self.init_var > 0.0) {
             return Err(ControlError::InvalidConfig {
@@ -297,8 +326,14 @@ pub fn optimize(cfg: &OptimizeConfig) -> Result<OptimizeResult> {
     cfg.validate()?;
     let d = cfg.dim;
     let obj = Objective::new(cfg.function, d);
-    let diagonal = cfg.diagonal.unwrap_or(matches!(cfg.method.method, Method::Cem | Method::Icem));
-    let mut policy = Policy::Gaussian(Gaussian::isotropic(vec![cfg.init_mean; d], cfg.init_var, diagonal)?);
+    let diagonal = cfg
+        .diagonal
+        .unwrap_or(matches!(cfg.method.method, Method::Cem | Method::Icem));
+    let mut policy = Policy::Gaussian(Gaussian::isotropic(
+        vec![cfg.init_mean; d],
+        cfg.init_var,
+        diagonal,
+    )?);
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut noise_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x9e37_79b9_7f4a_7c15);
     let mut ws = Workspace::default();
@@ -313,7 +348,16 @@ pub fn optimize(cfg: &OptimizeConfig) -> Result<OptimizeResult> {
                 best = best.min(obj.value(x));
             }
         };
-        let st = iterate(&mut policy, &cfg.method, k, it, &mut rng, None, &mut ws, &mut eval)?;
+        let st = iterate(
+            &mut policy,
+            &cfg.method,
+            k,
+            it,
+            &mut rng,
+            None,
+            &mut ws,
+            &mut eval,
+        )?;
         trace.push(st);
         cost_trace.push(obj.value(&policy.mean()));
     }
@@ -347,7 +391,11 @@ mod tests {
         }
         // Himmelblau's other minima
         let h = Objective::new(TestFunction::Himmelblau, 2);
-        for x in [[-2.805118, 3.131312], [-3.779310, -3.283186], [3.584428, -1.848126]] {
+        for x in [
+            [-2.805118, 3.131312],
+            [-3.779310, -3.283186],
+            [3.584428, -1.848126],
+        ] {
             assert!(h.value(&x) < 1e-9);
         }
     }
@@ -357,6 +405,9 @@ mod tests {
         for f in TestFunction::ALL {
             assert_eq!(f.name().parse::<TestFunction>().unwrap(), f);
         }
-        assert!(matches!("sphere9".parse::<TestFunction>(), Err(ControlError::UnknownFunction { .. })));
+        assert!(matches!(
+            "sphere9".parse::<TestFunction>(),
+            Err(ControlError::UnknownFunction { .. })
+        ));
     }
 }

@@ -22,6 +22,8 @@
 pub mod blackbox;
 pub mod error;
 pub mod linalg;
+pub mod metrics;
+pub mod mpc;
 pub mod priors;
 pub mod solver;
 pub mod weights;

@@ -49,14 +49,24 @@ pub fn cholesky_jitter(a: MatRef<'_, f64>) -> Option<(Mat<f64>, f64)> {
 pub fn chol_solve(l: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     let mut x = b.to_owned();
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(l, x.as_mut(), faer::Par::Seq);
-    faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), x.as_mut(), faer::Par::Seq);
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+        l.transpose(),
+        x.as_mut(),
+        faer::Par::Seq,
+    );
     x
 }
 
 /// `out[i] = Σ_j L[i, j] z[j]` for lower-triangular `L` (`n × n`), `z` and `out` of length `n`,
 /// each with stride `stride` (so a column of a row-major `[n, stride]` block can be used).
 #[inline]
-pub fn lower_matvec_strided(l: MatRef<'_, f64>, z: &[f64], out: &mut [f64], stride: usize, col: usize) {
+pub fn lower_matvec_strided(
+    l: MatRef<'_, f64>,
+    z: &[f64],
+    out: &mut [f64],
+    stride: usize,
+    col: usize,
+) {
     let n = l.nrows();
     for i in 0..n {
         let mut s = 0.0;
@@ -90,7 +100,13 @@ mod tests {
 
     #[test]
     fn cholesky_and_solve_round_trip() {
-        let a = Mat::from_fn(3, 3, |i, j| if i == j { 4.0 } else { 1.0 / (1.0 + (i + j) as f64) });
+        let a = Mat::from_fn(3, 3, |i, j| {
+            if i == j {
+                4.0
+            } else {
+                1.0 / (1.0 + (i + j) as f64)
+            }
+        });
         let l = cholesky(a.as_ref()).expect("pd");
         let llt = &l * l.transpose();
         for i in 0..3 {

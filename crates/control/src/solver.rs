@@ -39,8 +39,15 @@ pub const METHOD_NAMES: &str = "cem, icem, mppi, ais, reps, lbps, essps";
 
 impl Method {
     /// All methods, in table order.
-    pub const ALL: [Method; 7] =
-        [Method::Cem, Method::Icem, Method::Mppi, Method::Ais, Method::Reps, Method::Lbps, Method::Essps];
+    pub const ALL: [Method; 7] = [
+        Method::Cem,
+        Method::Icem,
+        Method::Mppi,
+        Method::Ais,
+        Method::Reps,
+        Method::Lbps,
+        Method::Essps,
+    ];
 
     /// Lower-case name.
     pub fn name(&self) -> &'static str {
@@ -63,7 +70,10 @@ impl FromStr for Method {
             .iter()
             .copied()
             .find(|m| m.name() == s.to_ascii_lowercase())
-            .ok_or(ControlError::UnknownMethod { name: s.to_string(), expected: METHOD_NAMES })
+            .ok_or(ControlError::UnknownMethod {
+                name: s.to_string(),
+                expected: METHOD_NAMES,
+            })
     }
 }
 
@@ -146,12 +156,24 @@ impl MethodConfig {
     /// The E-step rule (iCEM weighs like CEM).
     pub fn rule(&self) -> WeightRule {
         match self.method {
-            Method::Cem | Method::Icem => WeightRule::Cem { elites: self.elites },
-            Method::Mppi => WeightRule::Mppi { alpha: self.mppi_alpha },
-            Method::Ais => WeightRule::Ais { alpha: self.ais_alpha },
-            Method::Reps => WeightRule::Reps { epsilon: self.reps_epsilon },
-            Method::Lbps => WeightRule::Lbps { delta: self.lbps_delta },
-            Method::Essps => WeightRule::Essps { target: self.essps_target.unwrap_or(self.elites as f64) },
+            Method::Cem | Method::Icem => WeightRule::Cem {
+                elites: self.elites,
+            },
+            Method::Mppi => WeightRule::Mppi {
+                alpha: self.mppi_alpha,
+            },
+            Method::Ais => WeightRule::Ais {
+                alpha: self.ais_alpha,
+            },
+            Method::Reps => WeightRule::Reps {
+                epsilon: self.reps_epsilon,
+            },
+            Method::Lbps => WeightRule::Lbps {
+                delta: self.lbps_delta,
+            },
+            Method::Essps => WeightRule::Essps {
+                target: self.essps_target.unwrap_or(self.elites as f64),
+            },
         }
     }
 
@@ -182,7 +204,11 @@ impl MethodConfig {
     /// Range checks; `samples` is the population K the method will be run with.
     pub fn validate(&self, samples: usize) -> Result<()> {
         let bad = |field: &'static str, v: f64, reason: &'static str| {
-            Err(ControlError::InvalidConfig { field, value: v.to_string(), reason })
+            Err(ControlError::InvalidConfig {
+                field,
+                value: v.to_string(),
+                reason,
+            })
         };
         if samples < 2 {
             return bad("samples", samples as f64, "need at least 2 samples");
@@ -193,7 +219,10 @@ impl MethodConfig {
         let uses_elites = matches!(self.method, Method::Cem | Method::Icem)
             || (self.method == Method::Essps && self.essps_target.is_none());
         if uses_elites && samples < self.elites {
-            return Err(ControlError::TooFewSamples { samples, elites: self.elites });
+            return Err(ControlError::TooFewSamples {
+                samples,
+                elites: self.elites,
+            });
         }
         if !(self.mppi_alpha.is_finite() && self.mppi_alpha > 0.0) {
             return bad("mppi_alpha", self.mppi_alpha, "must be positive");
@@ -263,7 +292,9 @@ impl Workspace {
     /// The best sample of the last iteration and its cost.
     pub fn best(&self, n: usize) -> Option<(&[f64], f64)> {
         let k = self.costs.len();
-        let i = (0..k).filter(|&i| self.costs[i].is_finite()).min_by(|&a, &b| self.costs[a].total_cmp(&self.costs[b]))?;
+        let i = (0..k)
+            .filter(|&i| self.costs[i].is_finite())
+            .min_by(|&a, &b| self.costs[a].total_cmp(&self.costs[b]))?;
         Some((&self.samples[i * n..(i + 1) * n], self.costs[i]))
     }
 
@@ -346,5 +377,14 @@ pub fn iterate<R: Rng>(
             ws.carry.extend_from_slice(&ws.samples[i * n..(i + 1) * n]);
         }
     }
-    Ok(IterStats { iteration, alpha: wts.alpha, ess: wts.ess, mean_cost, min_cost, samples: total, valid: nv, fallback })
+    Ok(IterStats {
+        iteration,
+        alpha: wts.alpha,
+        ess: wts.ess,
+        mean_cost,
+        min_cost,
+        samples: total,
+        valid: nv,
+        fallback,
+    })
 }

@@ -42,7 +42,9 @@ impl Coloured {
         let t = horizon.max(1);
         let nf = t / 2 + 1;
         let fmin = 1.0 / t as f64;
-        let amp: Vec<f64> = (0..nf).map(|k| (k as f64 / t as f64).max(fmin).powf(-beta / 2.0)).collect();
+        let amp: Vec<f64> = (0..nf)
+            .map(|k| (k as f64 / t as f64).max(fmin).powf(-beta / 2.0))
+            .collect();
         let mut cos = vec![0.0; t * nf];
         let mut sin = vec![0.0; t * nf];
         for n in 0..t {
@@ -62,7 +64,19 @@ impl Coloured {
         var /= (t * t) as f64;
         let std: Vec<f64> = (0..horizon * d).map(|i| std0[i % d]).collect();
         let mean: Vec<f64> = (0..horizon * d).map(|i| mean_fn[i % d]).collect();
-        Self { horizon, d, beta, mean, std_init: std.clone(), std, mean_fn, amp, cos, sin, norm: var.sqrt() }
+        Self {
+            horizon,
+            d,
+            beta,
+            mean,
+            std_init: std.clone(),
+            std,
+            mean_fn,
+            amp,
+            cos,
+            sin,
+            norm: var.sqrt(),
+        }
     }
 
     /// Flat dimension `T · d`.
@@ -85,7 +99,8 @@ impl Coloured {
             let mut s = coef[0];
             for k in 1..nf {
                 let mult = if t % 2 == 0 && k == nf - 1 { 1.0 } else { 2.0 };
-                s += mult * (coef[2 * k] * self.cos[n * nf + k] - coef[2 * k + 1] * self.sin[n * nf + k]);
+                s += mult
+                    * (coef[2 * k] * self.cos[n * nf + k] - coef[2 * k + 1] * self.sin[n * nf + k]);
             }
             *o = s / (t as f64 * self.norm);
         }

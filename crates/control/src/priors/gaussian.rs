@@ -38,11 +38,23 @@ impl Gaussian {
     /// `N(mean, cov)`; errors when `cov` is not positive definite or shapes disagree.
     pub fn new(mean: Vec<f64>, cov: Mat<f64>, diagonal: bool) -> Result<Self> {
         if cov.nrows() != mean.len() || cov.ncols() != mean.len() {
-            return Err(ControlError::ShapeMismatch { op: "Gaussian::new", expected: mean.len(), got: cov.nrows() });
+            return Err(ControlError::ShapeMismatch {
+                op: "Gaussian::new",
+                expected: mean.len(),
+                got: cov.nrows(),
+            });
         }
-        let chol = linalg::cholesky(cov.as_ref())
-            .ok_or(ControlError::NotPositiveDefinite { what: "Gaussian covariance", jitter: 0.0 })?;
-        Ok(Self { mean, cov_init: cov.clone(), cov, chol, diagonal })
+        let chol = linalg::cholesky(cov.as_ref()).ok_or(ControlError::NotPositiveDefinite {
+            what: "Gaussian covariance",
+            jitter: 0.0,
+        })?;
+        Ok(Self {
+            mean,
+            cov_init: cov.clone(),
+            cov,
+            chol,
+            diagonal,
+        })
     }
 
     /// Dimension n.
@@ -101,7 +113,12 @@ impl Gaussian {
 
 /// Weighted mean `Σ w_k x_k` and biased weighted covariance `Σ w_k (x_k − μ)(x_k − μ)ᵀ`
 /// (symmetrised; diagonal only when `diagonal`), for `samples` `[K, n]` row-major.
-pub fn weighted_moments(samples: &[f64], w: &[f64], n: usize, diagonal: bool) -> (Vec<f64>, Mat<f64>) {
+pub fn weighted_moments(
+    samples: &[f64],
+    w: &[f64],
+    n: usize,
+    diagonal: bool,
+) -> (Vec<f64>, Mat<f64>) {
     let k = w.len();
     let mut mean = vec![0.0; n];
     for s in 0..k {

@@ -51,7 +51,13 @@ impl TimeKernel {
             TimeKernelKind::Se | TimeKernelKind::Periodic => 1e-3,
             _ => 1e-6,
         };
-        Self { kind, lengthscale, variance, period, jitter }
+        Self {
+            kind,
+            lengthscale,
+            variance,
+            period,
+            jitter,
+        }
     }
 
     /// `k(t, t')` for one pair.

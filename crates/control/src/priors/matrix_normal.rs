@@ -43,18 +43,87 @@ pub struct MatrixNormal {
     pub diagonal: bool,
     /// Relative jitter `ε` of the time shift (1e-5 in the reference code).
     pub shift_jitter: f64,
+    /// `chol_in` copied row-major (dense `[T, T]`) for the sampling loop.
+    l_rows: Vec<f64>,
+    /// Cached `(key, A = K_np K_pp⁻¹, K_pp, K_nn)` of the last time shift: the kernels are
+    /// stationary, so a shift by the same offset on an equally spaced grid reuses them.
+    shift_cache: Option<(ShiftKey, Mat<f64>, Mat<f64>, Mat<f64>)>,
+}
+
+/// What a cached time shift depends on: old / new lengths, spacing and offset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ShiftKey {
+    n_old: usize,
+    n_new: usize,
+    spacing_old: f64,
+    spacing_new: f64,
+    offset: f64,
+}
+
+impl ShiftKey {
+    fn of(t_old: &[f64], t_new: &[f64]) -> Option<Self> {
+        let spacing = |t: &[f64]| -> Option<f64> {
+            if t.len() < 2 {
+                return Some(0.0);
+            }
+            let h = t[1] - t[0];
+            t.windows(2)
+                .all(|w| ((w[1] - w[0]) - h).abs() <= 1e-9 * h.abs().max(1e-12))
+                .then_some(h)
+        };
+        Some(Self {
+            n_old: t_old.len(),
+            n_new: t_new.len(),
+            spacing_old: spacing(t_old)?,
+            spacing_new: spacing(t_new)?,
+            offset: t_new.first().copied().unwrap_or(0.0) - t_old.first().copied().unwrap_or(0.0),
+        })
+    }
+
+    fn matches(&self, o: &Self) -> bool {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs());
+        self.n_old == o.n_old
+            && self.n_new == o.n_new
+            && close(self.spacing_old, o.spacing_old)
+            && close(self.spacing_new, o.spacing_new)
+            && close(self.offset, o.offset)
+    }
+}
+
+fn rows_of(l: &Mat<f64>) -> Vec<f64> {
+    let n = l.nrows();
+    let mut v = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            v[i * n + j] = l[(i, j)];
+        }
+    }
+    v
 }
 
 impl MatrixNormal {
     /// Prior at times `t` with zero mean offset and `Σ_in = k(t, t)`.
-    pub fn new(kernel: TimeKernel, t: Vec<f64>, mean_fn: Vec<f64>, cov_out: Vec<f64>, diagonal: bool) -> Result<Self> {
+    pub fn new(
+        kernel: TimeKernel,
+        t: Vec<f64>,
+        mean_fn: Vec<f64>,
+        cov_out: Vec<f64>,
+        diagonal: bool,
+    ) -> Result<Self> {
         let d = mean_fn.len();
         if cov_out.len() != d {
-            return Err(ControlError::ShapeMismatch { op: "MatrixNormal::new (cov_out)", expected: d, got: cov_out.len() });
+            return Err(ControlError::ShapeMismatch {
+                op: "MatrixNormal::new (cov_out)",
+                expected: d,
+                got: cov_out.len(),
+            });
         }
         let cov_in = kernel.gram(&t);
-        let (chol_in, _) = linalg::cholesky_jitter(cov_in.as_ref())
-            .ok_or(ControlError::NotPositiveDefinite { what: "time-kernel Gram matrix", jitter: 1e-2 })?;
+        let (chol_in, _) =
+            linalg::cholesky_jitter(cov_in.as_ref()).ok_or(ControlError::NotPositiveDefinite {
+                what: "time-kernel Gram matrix",
+                jitter: 1e-2,
+            })?;
         let n = t.len();
         Ok(Self {
             kernel,
@@ -64,10 +133,12 @@ impl MatrixNormal {
             d,
             mean_fn,
             cov_in,
-            chol_in,
             cov_out,
             diagonal,
             shift_jitter: 1e-5,
+            l_rows: rows_of(&chol_in),
+            chol_in,
+            shift_cache: None,
         })
     }
 
@@ -88,11 +159,19 @@ impl MatrixNormal {
 
     /// Replace the row covariance (re-factorised with a jitter ladder).
     pub fn set_cov_in(&mut self, cov: Mat<f64>) -> Result<()> {
-        let (l, _) = linalg::cholesky_jitter(cov.as_ref())
-            .ok_or(ControlError::NotPositiveDefinite { what: "row covariance", jitter: 1e-2 })?;
+        let (l, _) =
+            linalg::cholesky_jitter(cov.as_ref()).ok_or(ControlError::NotPositiveDefinite {
+                what: "row covariance",
+                jitter: 1e-2,
+            })?;
         self.cov_in = cov;
-        self.chol_in = l;
+        self.set_chol(l);
         Ok(())
+    }
+
+    fn set_chol(&mut self, l: Mat<f64>) {
+        self.l_rows = rows_of(&l);
+        self.chol_in = l;
     }
 
     /// One draw into `out` (`[T, d]` row-major); `z` (same length) is scratch.
@@ -102,10 +181,17 @@ impl MatrixNormal {
             *zi = rng.sample(StandardNormal);
         }
         for i in 0..n {
+            let li = &self.l_rows[i * n..i * n + i + 1];
             for j in 0..d {
                 let mut s = 0.0;
-                for k in 0..=i {
-                    s += self.chol_in[(i, k)] * z[k * d + j];
+                if d == 1 {
+                    for (l, zk) in li.iter().zip(&z[..=i]) {
+                        s += l * zk;
+                    }
+                } else {
+                    for (k, l) in li.iter().enumerate() {
+                        s += l * z[k * d + j];
+                    }
                 }
                 out[i * d + j] = self.mean_fn[j] + self.mean[i * d + j] + s * self.sqrt_out[j];
             }
@@ -115,13 +201,19 @@ impl MatrixNormal {
     /// Mean action sequence `mean_fn + M`, `[T, d]`.
     pub fn full_mean(&self) -> Vec<f64> {
         let d = self.d;
-        self.mean.iter().enumerate().map(|(i, m)| m + self.mean_fn[i % d]).collect()
+        self.mean
+            .iter()
+            .enumerate()
+            .map(|(i, m)| m + self.mean_fn[i % d])
+            .collect()
     }
 
     /// Marginal standard deviations `sqrt(Σ_in[t,t] Σ_out[j])`, `[T, d]`.
     pub fn std(&self) -> Vec<f64> {
         let d = self.d;
-        (0..self.dim()).map(|i| (self.cov_in[(i / d, i / d)] * self.cov_out[i % d]).sqrt()).collect()
+        (0..self.dim())
+            .map(|i| (self.cov_in[(i / d, i / d)] * self.cov_out[i % d]).sqrt())
+            .collect()
     }
 
     /// Weighted M-step on `samples` (`[K, T·d]`, actions including `mean_fn`) with normalised
@@ -173,7 +265,7 @@ impl MatrixNormal {
         match linalg::cholesky(cov.as_ref()) {
             Some(l) => {
                 self.cov_in = cov;
-                self.chol_in = l;
+                self.set_chol(l);
                 false
             }
             None => {
@@ -181,7 +273,7 @@ impl MatrixNormal {
                     self.cov_in[(a, a)] += MSTEP_JITTER;
                 }
                 if let Some((l, _)) = linalg::cholesky_jitter(self.cov_in.as_ref()) {
-                    self.chol_in = l;
+                    self.set_chol(l);
                 }
                 true
             }
@@ -193,35 +285,80 @@ impl MatrixNormal {
         let g = self.kernel.gram(&self.t);
         if let Some((l, _)) = linalg::cholesky_jitter(g.as_ref()) {
             self.cov_in = g;
-            self.chol_in = l;
+            self.set_chol(l);
         }
     }
 
     /// The GP time shift to `t_new` (any length): condition the time-extended prior on the
     /// current posterior as an (unknown) likelihood over `t_old = self.t`. `bounds` clips the
     /// shifted mean (`mean_fn + M_new`). See the module docs for the equations.
-    pub fn shift_to(&mut self, t_new: &[f64], anneal: f64, bounds: Option<(&[f64], &[f64])>) -> Result<()> {
-        let (m_new, cov_new) = self.shifted_moments(t_new, anneal, bounds)?;
+    pub fn shift_to(
+        &mut self,
+        t_new: &[f64],
+        anneal: f64,
+        bounds: Option<(&[f64], &[f64])>,
+    ) -> Result<()> {
+        let key = ShiftKey::of(&self.t, t_new);
+        let cached = match (&self.shift_cache, key) {
+            (Some((k, ..)), Some(key)) => k.matches(&key),
+            _ => false,
+        };
+        if !cached {
+            let (a, k_pp, k_nn) = self.shift_operators(t_new)?;
+            self.shift_cache = key.map(|k| (k, a, k_pp, k_nn));
+        }
+        let (m_new, cov_new) = match &self.shift_cache {
+            Some((_, a, k_pp, k_nn)) => {
+                self.apply_shift(a, k_pp, k_nn, t_new.len(), anneal, bounds)
+            }
+            None => self.shifted_moments(t_new, anneal, bounds)?,
+        };
         self.t = t_new.to_vec();
         self.mean = m_new;
         self.set_cov_in(cov_new)
     }
 
     /// The shifted moments `(M_new [T_new, d], Σ_new [T_new, T_new])` without changing `self`.
-    pub fn shifted_moments(&self, t_new: &[f64], anneal: f64, bounds: Option<(&[f64], &[f64])>) -> Result<(Vec<f64>, Mat<f64>)> {
-        let d = self.d;
+    pub fn shifted_moments(
+        &self,
+        t_new: &[f64],
+        anneal: f64,
+        bounds: Option<(&[f64], &[f64])>,
+    ) -> Result<(Vec<f64>, Mat<f64>)> {
+        let (a, k_pp, k_nn) = self.shift_operators(t_new)?;
+        Ok(self.apply_shift(&a, &k_pp, &k_nn, t_new.len(), anneal, bounds))
+    }
+
+    /// `(A = K_np K_pp⁻¹, K_pp, K_nn)` for a shift from `self.t` to `t_new`.
+    fn shift_operators(&self, t_new: &[f64]) -> Result<(Mat<f64>, Mat<f64>, Mat<f64>)> {
         let k_pp = self.kernel.gram(&self.t);
-        let (l_pp, _) = linalg::cholesky_jitter(k_pp.as_ref())
-            .ok_or(ControlError::NotPositiveDefinite { what: "time shift K_pp", jitter: 1e-2 })?;
+        let (l_pp, _) =
+            linalg::cholesky_jitter(k_pp.as_ref()).ok_or(ControlError::NotPositiveDefinite {
+                what: "time shift K_pp",
+                jitter: 1e-2,
+            })?;
         let k_np = self.kernel.cross(t_new, &self.t);
         // Aᵀ = K_pp⁻¹ K_pn, A = K_np K_pp⁻¹  [T_new, T_old]
         let a_t = linalg::chol_solve(l_pp.as_ref(), k_np.transpose());
-        let a = a_t.transpose().to_owned();
+        Ok((a_t.transpose().to_owned(), k_pp, self.kernel.gram(t_new)))
+    }
+
+    fn apply_shift(
+        &self,
+        a: &Mat<f64>,
+        k_pp: &Mat<f64>,
+        k_nn: &Mat<f64>,
+        n_new: usize,
+        anneal: f64,
+        bounds: Option<(&[f64], &[f64])>,
+    ) -> (Vec<f64>, Mat<f64>) {
+        let d = self.d;
+        let t_new_len = n_new;
         let n_old = self.t.len();
         let m_old = Mat::from_fn(n_old, d, |i, j| self.mean[i * d + j]);
-        let m_new = &a * &m_old;
-        let mut mean = vec![0.0; t_new.len() * d];
-        for i in 0..t_new.len() {
+        let m_new = a * &m_old;
+        let mut mean = vec![0.0; t_new_len * d];
+        for i in 0..t_new_len {
             for j in 0..d {
                 let mut v = m_new[(i, j)] + self.mean_fn[j];
                 if let Some((lo, hi)) = bounds {
@@ -230,13 +367,13 @@ impl MatrixNormal {
                 mean[i * d + j] = v - self.mean_fn[j];
             }
         }
-        let diff = &k_pp - &self.cov_in;
-        let mut cov = self.kernel.gram(t_new) - (&a * &diff * a.transpose()) * faer::Scale(anneal);
-        for i in 0..t_new.len() {
+        let diff = k_pp - &self.cov_in;
+        let mut cov = k_nn - (a * &diff * a.transpose()) * faer::Scale(anneal);
+        for i in 0..t_new_len {
             cov[(i, i)] += self.shift_jitter * self.kernel.variance;
         }
         linalg::symmetrize(&mut cov);
-        Ok((mean, cov))
+        (mean, cov)
     }
 
     /// GP regression of the prior on noisy observations `y` (`[len(t_obs), d]` row-major, actions
@@ -247,14 +384,21 @@ impl MatrixNormal {
         let d = self.d;
         let m = t_obs.len();
         if y.len() != m * d {
-            return Err(ControlError::ShapeMismatch { op: "MatrixNormal::condition", expected: m * d, got: y.len() });
+            return Err(ControlError::ShapeMismatch {
+                op: "MatrixNormal::condition",
+                expected: m * d,
+                got: y.len(),
+            });
         }
         let mut k_oo = self.kernel.gram(t_obs);
         for i in 0..m {
             k_oo[(i, i)] += noise;
         }
-        let (l, _) = linalg::cholesky_jitter(k_oo.as_ref())
-            .ok_or(ControlError::NotPositiveDefinite { what: "conditioning Gram", jitter: 1e-2 })?;
+        let (l, _) =
+            linalg::cholesky_jitter(k_oo.as_ref()).ok_or(ControlError::NotPositiveDefinite {
+                what: "conditioning Gram",
+                jitter: 1e-2,
+            })?;
         let k_to = self.kernel.cross(&self.t, t_obs);
         let yc = Mat::from_fn(m, d, |i, j| y[i * d + j] - self.mean_fn[j]);
         let alpha = linalg::chol_solve(l.as_ref(), yc.as_ref());

@@ -48,7 +48,8 @@ pub enum PriorKind {
 }
 
 /// Accepted prior names (for error messages and CLI help).
-pub const PRIOR_NAMES: &str = "independent, coloured, gp-se, gp-matern12, gp-matern32, gp-matern52, gp-periodic";
+pub const PRIOR_NAMES: &str =
+    "independent, coloured, gp-se, gp-matern12, gp-matern32, gp-matern52, gp-periodic";
 
 impl PriorKind {
     /// All kinds, in table order.
@@ -100,7 +101,12 @@ impl FromStr for PriorKind {
             "gp-matern32" | "matern32" | "gp-m32" => PriorKind::GpMatern32,
             "gp-matern52" | "matern52" | "gp-m52" => PriorKind::GpMatern52,
             "gp-periodic" | "periodic" => PriorKind::GpPeriodic,
-            _ => return Err(ControlError::UnknownPrior { name: s.to_string(), expected: PRIOR_NAMES }),
+            _ => {
+                return Err(ControlError::UnknownPrior {
+                    name: s.to_string(),
+                    expected: PRIOR_NAMES,
+                })
+            }
         };
         Ok(k)
     }
@@ -167,7 +173,10 @@ impl PriorConfig {
 
     /// A default config of the given kind.
     pub fn of(kind: PriorKind) -> Self {
-        Self { kind, ..Self::default() }
+        Self {
+            kind,
+            ..Self::default()
+        }
     }
 
     /// Check ranges: lengthscale, period, scale > 0 and finite, β ≥ 0, noise_std > 0.
@@ -176,7 +185,11 @@ impl PriorConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(ControlError::InvalidConfig { field, value: v.to_string(), reason: "must be positive and finite" })
+                Err(ControlError::InvalidConfig {
+                    field,
+                    value: v.to_string(),
+                    reason: "must be positive and finite",
+                })
             }
         };
         pos("prior.lengthscale", self.lengthscale)?;
@@ -197,18 +210,35 @@ impl PriorConfig {
 
     /// The MPC prior over `horizon` steps of length `dt` starting at time index `start`, for an
     /// action box `[lo, hi]`.
-    pub fn build(&self, horizon: usize, dt: f64, start: usize, lo: &[f64], hi: &[f64]) -> Result<Policy> {
+    pub fn build(
+        &self,
+        horizon: usize,
+        dt: f64,
+        start: usize,
+        lo: &[f64],
+        hi: &[f64],
+    ) -> Result<Policy> {
         self.validate()?;
         let d = lo.len();
         let mean_fn: Vec<f64> = (0..d).map(|j| 0.5 * (lo[j] + hi[j])).collect();
-        let std0: Vec<f64> = (0..d).map(|j| self.noise_std.unwrap_or(0.5 * (hi[j] - lo[j]))).collect();
+        let std0: Vec<f64> = (0..d)
+            .map(|j| self.noise_std.unwrap_or(0.5 * (hi[j] - lo[j])))
+            .collect();
         match self.kind.kernel_kind() {
-            None => Ok(Policy::Coloured(Coloured::new(horizon, mean_fn, std0, self.beta))),
+            None => Ok(Policy::Coloured(Coloured::new(
+                horizon, mean_fn, std0, self.beta,
+            ))),
             Some(kk) => {
                 let kernel = TimeKernel::new(kk, self.lengthscale, self.kernel_scale, self.period);
                 let t: Vec<f64> = (0..horizon).map(|i| dt * (start + i) as f64).collect();
                 let cov_out: Vec<f64> = std0.iter().map(|s| s * s / self.kernel_scale).collect();
-                Ok(Policy::MatrixNormal(MatrixNormal::new(kernel, t, mean_fn, cov_out, self.diagonal)?))
+                Ok(Policy::MatrixNormal(MatrixNormal::new(
+                    kernel,
+                    t,
+                    mean_fn,
+                    cov_out,
+                    self.diagonal,
+                )?))
             }
         }
     }
@@ -290,7 +320,13 @@ impl Policy {
 
     /// Receding-horizon shift by `steps` control steps of length `dt`: the GP time shift for
     /// matrix-normal priors (with `anneal`), a plain shift for the others. `bounds` clips means.
-    pub fn shift(&mut self, steps: usize, dt: f64, anneal: f64, bounds: Option<(&[f64], &[f64])>) -> Result<()> {
+    pub fn shift(
+        &mut self,
+        steps: usize,
+        dt: f64,
+        anneal: f64,
+        bounds: Option<(&[f64], &[f64])>,
+    ) -> Result<()> {
         match self {
             Policy::MatrixNormal(m) => {
                 let t_new: Vec<f64> = m.t.iter().map(|t| t + dt * steps as f64).collect();

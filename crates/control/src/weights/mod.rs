@@ -46,7 +46,11 @@ pub struct Weights {
 
 /// `(c − min)/(max − min)`; all zeros when the costs are equal.
 pub fn normalise_costs(c: &[f64]) -> Vec<f64> {
-    let (mn, mx) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let (mn, mx) = c
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let range = mx - mn;
     if !(range > 0.0) || !range.is_finite() {
         return vec![0.0; c.len()];
@@ -88,7 +92,12 @@ pub fn lbps_objective(alpha: f64, c: &[f64], lambda: f64) -> f64 {
 /// The REPS dual `g(α) = ε/α + log mean exp(−α c̃) / α` (convex in the temperature 1/α).
 pub fn reps_dual(alpha: f64, c: &[f64], epsilon: f64) -> f64 {
     let mn = c.iter().cloned().fold(f64::INFINITY, f64::min);
-    let lse = c.iter().map(|ci| (-alpha * (ci - mn)).exp()).sum::<f64>().ln() - alpha * mn;
+    let lse = c
+        .iter()
+        .map(|ci| (-alpha * (ci - mn)).exp())
+        .sum::<f64>()
+        .ln()
+        - alpha * mn;
     (epsilon + lse - (c.len() as f64).ln()) / alpha
 }
 
@@ -99,22 +108,33 @@ pub fn lbps_alpha(c: &[f64], delta: f64) -> f64 {
         |la| lbps_objective(la.exp(), c, lambda),
         ALPHA_MIN.ln(),
         ALPHA_MAX.ln(),
-        41,
-        1e-8,
+        25,
+        1e-6,
     );
     la.exp().clamp(ALPHA_MIN, ALPHA_MAX)
 }
 
 /// REPS inverse temperature: bounded search of the dual on `log α`.
 pub fn reps_alpha(c: &[f64], epsilon: f64) -> f64 {
-    let (la, _) = search::minimize_bounded(|la| reps_dual(la.exp(), c, epsilon), ALPHA_MIN.ln(), ALPHA_MAX.ln(), 41, 1e-8);
+    let (la, _) = search::minimize_bounded(
+        |la| reps_dual(la.exp(), c, epsilon),
+        ALPHA_MIN.ln(),
+        ALPHA_MAX.ln(),
+        41,
+        1e-8,
+    );
     la.exp().clamp(ALPHA_MIN, ALPHA_MAX)
 }
 
 /// ESSPS inverse temperature: ESS is non-increasing in `α`, so bisection on `log α` for
 /// `ESS_α = target`, clamped to the bounds when the target is out of reach.
 pub fn essps_alpha(c: &[f64], target: f64) -> f64 {
-    let la = search::bisect_bounded(|la| ess_at(la.exp(), c) - target, ALPHA_MIN.ln(), ALPHA_MAX.ln(), 1e-10);
+    let la = search::bisect_bounded(
+        |la| ess_at(la.exp(), c) - target,
+        ALPHA_MIN.ln(),
+        ALPHA_MAX.ln(),
+        1e-10,
+    );
     la.exp().clamp(ALPHA_MIN, ALPHA_MAX)
 }
 
@@ -131,34 +151,58 @@ impl WeightRule {
                 for &i in &idx[..e] {
                     w[i] = 1.0 / e as f64;
                 }
-                Weights { w, alpha: None, ess: e as f64 }
+                Weights {
+                    w,
+                    alpha: None,
+                    ess: e as f64,
+                }
             }
             WeightRule::Mppi { alpha } => {
                 let ess = softmax_neg(alpha, c, &mut w);
-                Weights { w, alpha: Some(alpha), ess }
+                Weights {
+                    w,
+                    alpha: Some(alpha),
+                    ess,
+                }
             }
             WeightRule::Ais { alpha } => {
                 let ct = normalise_costs(c);
                 let ess = softmax_neg(alpha, &ct, &mut w);
-                Weights { w, alpha: Some(alpha), ess }
+                Weights {
+                    w,
+                    alpha: Some(alpha),
+                    ess,
+                }
             }
             WeightRule::Reps { epsilon } => {
                 let ct = normalise_costs(c);
                 let a = reps_alpha(&ct, epsilon);
                 let ess = softmax_neg(a, &ct, &mut w);
-                Weights { w, alpha: Some(a), ess }
+                Weights {
+                    w,
+                    alpha: Some(a),
+                    ess,
+                }
             }
             WeightRule::Lbps { delta } => {
                 let ct = normalise_costs(c);
                 let a = lbps_alpha(&ct, delta);
                 let ess = softmax_neg(a, &ct, &mut w);
-                Weights { w, alpha: Some(a), ess }
+                Weights {
+                    w,
+                    alpha: Some(a),
+                    ess,
+                }
             }
             WeightRule::Essps { target } => {
                 let ct = normalise_costs(c);
                 let a = essps_alpha(&ct, target);
                 let ess = softmax_neg(a, &ct, &mut w);
-                Weights { w, alpha: Some(a), ess }
+                Weights {
+                    w,
+                    alpha: Some(a),
+                    ess,
+                }
             }
         }
     }
@@ -171,7 +215,9 @@ mod tests {
 
     fn costs(seed: u64, n: usize) -> Vec<f64> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        (0..n).map(|_| rng.random::<f64>().powi(3) * 50.0 - 10.0).collect()
+        (0..n)
+            .map(|_| rng.random::<f64>().powi(3) * 50.0 - 10.0)
+            .collect()
     }
 
     #[test]
@@ -188,7 +234,11 @@ mod tests {
             let w = rule.weigh(&c);
             let s: f64 = w.w.iter().sum();
             assert!((s - 1.0).abs() < 1e-12, "{rule:?}");
-            assert!(w.ess >= 1.0 - 1e-9 && w.ess <= 64.0 + 1e-9, "{rule:?} {}", w.ess);
+            assert!(
+                w.ess >= 1.0 - 1e-9 && w.ess <= 64.0 + 1e-9,
+                "{rule:?} {}",
+                w.ess
+            );
             let direct = 1.0 / w.w.iter().map(|x| x * x).sum::<f64>();
             assert!((direct - w.ess).abs() < 1e-8 * direct);
             if let Some(a) = w.alpha {
@@ -209,11 +259,15 @@ mod tests {
                 let fa = lbps_objective(a, &ct, lambda);
                 let grid_min = (0..4000)
                     .map(|i| {
-                        let la = ALPHA_MIN.ln() + (ALPHA_MAX.ln() - ALPHA_MIN.ln()) * i as f64 / 3999.0;
+                        let la =
+                            ALPHA_MIN.ln() + (ALPHA_MAX.ln() - ALPHA_MIN.ln()) * i as f64 / 3999.0;
                         lbps_objective(la.exp(), &ct, lambda)
                     })
                     .fold(f64::INFINITY, f64::min);
-                assert!(fa <= grid_min + 1e-9, "seed {seed} delta {delta}: {fa} vs grid {grid_min}");
+                assert!(
+                    fa <= grid_min + 1e-9,
+                    "seed {seed} delta {delta}: {fa} vs grid {grid_min}"
+                );
             }
         }
     }
@@ -230,7 +284,11 @@ mod tests {
         // REPS: the optimal dual makes KL(w || uniform) = ε (when the bound is active)
         for eps in [0.1, 0.5, 1.0] {
             let w = WeightRule::Reps { epsilon: eps }.weigh(&c);
-            let kl: f64 = w.w.iter().filter(|x| **x > 0.0).map(|x| x * (x * 100.0).ln()).sum();
+            let kl: f64 =
+                w.w.iter()
+                    .filter(|x| **x > 0.0)
+                    .map(|x| x * (x * 100.0).ln())
+                    .sum();
             assert!((kl - eps).abs() < 1e-4, "eps {eps}: kl {kl}");
         }
     }

@@ -6,7 +6,13 @@
 /// Minimise `f` over `x ∈ [lo, hi]`: a coarse grid of `grid` points locates the best basin (so a
 /// multimodal objective does not trap the search at an edge), then golden-section search refines
 /// it between the neighbouring grid points. Returns `(x*, f(x*))`; `x*` always lies in `[lo, hi]`.
-pub fn minimize_bounded(f: impl Fn(f64) -> f64, lo: f64, hi: f64, grid: usize, tol: f64) -> (f64, f64) {
+pub fn minimize_bounded(
+    f: impl Fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    grid: usize,
+    tol: f64,
+) -> (f64, f64) {
     let grid = grid.max(3);
     let h = (hi - lo) / (grid - 1) as f64;
     let mut best_i = 0;

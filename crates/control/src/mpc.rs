@@ -1,0 +1,610 @@
+//! Receding-horizon model predictive control with Monte Carlo posterior policy iteration
+//! (CoRL 2022, `mpc/mpc.py`), on true-dynamics models: every candidate action sequence is rolled
+//! out on a snapshot ([`Env::boxed_clone`]) of the real environment.
+//!
+//! Per episode: build the prior over the first `horizon` steps, run `warmstart_iters` iterations
+//! at t = 0, then at every step shift the solution in time (the GP time shift for matrix-normal
+//! priors, with `anneal`), run `iters_per_step` iterations, execute the first action of the mean
+//! (iCEM: of the best sample), clipped to the action bounds. CEM and iCEM restart their
+//! covariance each step, MPPI never refits it. The cost of a sequence is minus the sum of its
+//! rewards, stopping at termination or truncation (so the horizon shrinks at the episode's end,
+//! as the reference code's `time_sequence` does).
+
+use std::time::Instant;
+
+use gprl_envs::{Action, Env, Frame, Space, Vector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ControlError, Result};
+use crate::metrics;
+use crate::priors::{MatrixNormal, Policy, PriorConfig, PriorKind, TimeKernel};
+use crate::solver::{iterate, Method, MethodConfig, Workspace};
+
+/// Configuration of `gprl plan`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanConfig {
+    /// Registered environment name (default `Pendulum-v1`).
+    #[serde(default = "PlanConfig::d_env")]
+    pub env: String,
+    /// Method and hyperparameters.
+    pub method: MethodConfig,
+    /// Action prior.
+    #[serde(default)]
+    pub prior: PriorConfig,
+    /// Samples per iteration K (default 64).
+    #[serde(default = "PlanConfig::d_samples")]
+    pub samples: usize,
+    /// Planning horizon H in steps (default 30).
+    #[serde(default = "PlanConfig::d_horizon")]
+    pub horizon: usize,
+    /// Episodes (seeds `seed, seed + 1, …`; default 1).
+    #[serde(default = "PlanConfig::d_episodes")]
+    pub episodes: usize,
+    /// First seed (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// Episode length cap (default: the env's registered time limit).
+    #[serde(default)]
+    pub max_steps: Option<usize>,
+    /// Iterations at t = 0 before the first action (default 50).
+    #[serde(default = "PlanConfig::d_warm")]
+    pub warmstart_iters: usize,
+    /// Iterations per control step (default 1; 2 for LBPS).
+    #[serde(default)]
+    pub iters_per_step: Option<usize>,
+    /// Time-shift anneal factor in [0, 1] (default 1; 0.5 for LBPS).
+    #[serde(default)]
+    pub anneal: Option<f64>,
+    /// Threads for the rollouts (default 1: sequential, no thread pool).
+    #[serde(default = "PlanConfig::d_threads")]
+    pub threads: usize,
+    /// Explicit initial states, one per episode (e.g. recorded from Gymnasium), applied after
+    /// `reset(seed)`.
+    #[serde(default)]
+    pub initial_states: Option<Vec<Vec<f64>>>,
+    /// Keep an RGB frame of every step (for a GIF; frames are not serialised).
+    #[serde(default)]
+    pub render: bool,
+}
+
+impl PlanConfig {
+    fn d_env() -> String {
+        "Pendulum-v1".into()
+    }
+    fn d_samples() -> usize {
+        64
+    }
+    fn d_horizon() -> usize {
+        30
+    }
+    fn d_episodes() -> usize {
+        1
+    }
+    fn d_warm() -> usize {
+        50
+    }
+    fn d_threads() -> usize {
+        1
+    }
+
+    /// Defaults (K = 64, H = 30, 50 warm-start iterations) for `method` with `prior`.
+    pub fn new(env: &str, method: Method, prior: PriorKind) -> Self {
+        Self {
+            env: env.to_string(),
+            method: MethodConfig::new(method),
+            prior: PriorConfig::of(prior),
+            samples: 64,
+            horizon: 30,
+            episodes: 1,
+            seed: 0,
+            max_steps: None,
+            warmstart_iters: 50,
+            iters_per_step: None,
+            anneal: None,
+            threads: 1,
+            initial_states: None,
+            render: false,
+        }
+    }
+
+    /// Iterations per step after defaults (LBPS 2, others 1).
+    pub fn iters(&self) -> usize {
+        self.iters_per_step
+            .unwrap_or(if self.method.method == Method::Lbps {
+                2
+            } else {
+                1
+            })
+    }
+
+    /// Anneal factor after defaults (LBPS 0.5, others 1).
+    pub fn anneal_factor(&self) -> f64 {
+        self.anneal
+            .unwrap_or(if self.method.method == Method::Lbps {
+                0.5
+            } else {
+                1.0
+            })
+    }
+
+    /// Range checks (method, prior, K ≥ elites, H ≥ 1, anneal in [0, 1], threads ≥ 1, …).
+    pub fn validate(&self) -> Result<()> {
+        self.method.validate(self.samples)?;
+        self.prior.validate()?;
+        let bad = |field: &'static str, v: String, reason: &'static str| {
+            Err(ControlError::InvalidConfig {
+                field,
+                value: v,
+                reason,
+            })
+        };
+        if self.horizon == 0 {
+            return bad("horizon", "0".into(), "must be at least 1");
+        }
+        if self.episodes == 0 {
+            return bad("episodes", "0".into(), "must be at least 1");
+        }
+        if self.threads == 0 {
+            return bad("threads", "0".into(), "must be at least 1");
+        }
+        if self.iters() == 0 {
+            return bad("iters_per_step", "0".into(), "must be at least 1");
+        }
+        let a = self.anneal_factor();
+        if !(0.0..=1.0).contains(&a) {
+            return bad("anneal", a.to_string(), "must lie in [0, 1]");
+        }
+        if let Some(s) = &self.initial_states {
+            if s.len() < self.episodes {
+                return bad(
+                    "initial_states",
+                    s.len().to_string(),
+                    "need one state per episode",
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One MPC episode.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    /// Seed passed to `reset`.
+    pub seed: u64,
+    /// Undiscounted return.
+    pub episode_return: f64,
+    /// Steps taken.
+    pub length: usize,
+    /// Smoothness Sm of the executed actions ([`metrics::smoothness`]).
+    pub smoothness: f64,
+    /// Power (mean ‖a_t‖).
+    pub power: f64,
+    /// Mean wall time per planning step (shift + iterations + action choice), milliseconds,
+    /// excluding the warm start.
+    pub step_ms: f64,
+    /// Wall time of the warm start, milliseconds.
+    pub warmstart_ms: f64,
+    /// Executed actions, one row per step.
+    pub actions: Vec<Vec<f64>>,
+    /// Inverse temperature of each step's last iteration (`None` for CEM / iCEM).
+    pub alpha: Vec<Option<f64>>,
+    /// ESS of each step's last iteration.
+    pub ess: Vec<f64>,
+    /// Count of M-steps that needed the jitter fallback.
+    pub fallbacks: usize,
+    /// Frames (when `render`), not serialised.
+    #[serde(skip)]
+    pub frames: Vec<Frame>,
+}
+
+/// Result of `gprl plan`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlanResult {
+    /// Environment.
+    pub env: String,
+    /// Method name.
+    pub method: String,
+    /// Prior name.
+    pub prior: String,
+    /// Lengthscale of the prior (seconds).
+    pub lengthscale: f64,
+    /// Samples K.
+    pub samples: usize,
+    /// Horizon H.
+    pub horizon: usize,
+    /// Rollout threads.
+    pub threads: usize,
+    /// Seconds per env step.
+    pub dt: f64,
+    /// Per-episode results.
+    pub episodes: Vec<EpisodeResult>,
+    /// Mean return over episodes.
+    pub mean_return: f64,
+    /// Standard deviation of the return over episodes.
+    pub std_return: f64,
+    /// Mean smoothness.
+    pub mean_smoothness: f64,
+    /// Mean power.
+    pub mean_power: f64,
+    /// Mean time per planning step, milliseconds.
+    pub mean_step_ms: f64,
+}
+
+/// Cost (−return) of one action sequence `x` (`[H, d]`) rolled out on `env` (consumed state).
+#[inline]
+pub fn rollout_cost(env: &mut dyn Env, x: &[f64], d: usize) -> f64 {
+    let mut ret = 0.0;
+    for row in x.chunks(d) {
+        let a = match Vector::from_slice(row) {
+            Ok(v) => Action::Continuous(v),
+            Err(_) => return f64::NAN,
+        };
+        match env.step(&a) {
+            Ok(s) => {
+                ret += s.reward;
+                if s.terminated || s.truncated {
+                    break;
+                }
+            }
+            Err(_) => return f64::NAN,
+        }
+    }
+    -ret
+}
+
+/// Evaluates batches of action sequences on snapshots of an env, sequentially or on a private
+/// rayon pool.
+pub struct Rollouts {
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+impl Rollouts {
+    /// `threads == 1`: sequential; otherwise a pool of that many threads.
+    pub fn new(threads: usize) -> Self {
+        let pool = if threads > 1 {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .ok()
+        } else {
+            None
+        };
+        Self { pool, threads }
+    }
+
+    /// Costs of `samples` (`[K, H·d]`) from the state of `snapshot`.
+    pub fn evaluate(
+        &self,
+        snapshot: &dyn Env,
+        samples: &[f64],
+        n: usize,
+        d: usize,
+        costs: &mut [f64],
+    ) {
+        match &self.pool {
+            None => {
+                for (x, c) in samples.chunks(n).zip(costs.iter_mut()) {
+                    let mut e = snapshot.boxed_clone();
+                    *c = rollout_cost(&mut *e, x, d);
+                }
+            }
+            Some(pool) => {
+                let k = costs.len();
+                let chunk = k.div_ceil(self.threads);
+                let mut bases: Vec<Box<dyn Env>> = (0..k.div_ceil(chunk))
+                    .map(|_| snapshot.boxed_clone())
+                    .collect();
+                pool.install(|| {
+                    bases
+                        .par_iter_mut()
+                        .zip(samples.par_chunks(chunk * n))
+                        .zip(costs.par_chunks_mut(chunk))
+                        .for_each(|((base, xs), cs)| {
+                            for (x, c) in xs.chunks(n).zip(cs.iter_mut()) {
+                                let mut e = base.boxed_clone();
+                                *c = rollout_cost(&mut *e, x, d);
+                            }
+                        })
+                });
+            }
+        }
+    }
+}
+
+fn action_box(env: &dyn Env) -> Result<(Vec<f64>, Vec<f64>)> {
+    match env.action_space() {
+        Space::Box { low, high } if low.iter().chain(&high).all(|v| v.is_finite()) => {
+            Ok((low, high))
+        }
+        _ => Err(ControlError::UnsupportedActionSpace {
+            env: env.id().to_string(),
+        }),
+    }
+}
+
+/// Run `gprl plan`: `cfg.episodes` MPC episodes on `gprl_envs::make(cfg.env)`.
+pub fn plan(cfg: &PlanConfig) -> Result<PlanResult> {
+    let name = cfg.env.clone();
+    plan_with(cfg, &move || {
+        gprl_envs::make(&name).map_err(ControlError::from)
+    })
+}
+
+/// [`plan`] with a custom env constructor (the env is both the plant and, through snapshots,
+/// the model).
+pub fn plan_with(
+    cfg: &PlanConfig,
+    make_env: &dyn Fn() -> Result<Box<dyn Env>>,
+) -> Result<PlanResult> {
+    cfg.validate()?;
+    let rollouts = Rollouts::new(cfg.threads);
+    let mut episodes = Vec::with_capacity(cfg.episodes);
+    let mut dt = 0.0;
+    for e in 0..cfg.episodes {
+        let seed = cfg.seed + e as u64;
+        let mut env = make_env()?;
+        dt = env.dt();
+        env.reset(Some(seed))?;
+        if let Some(states) = &cfg.initial_states {
+            env.set_state(&states[e])?;
+        }
+        episodes.push(run_episode(cfg, &mut *env, seed, &rollouts)?);
+    }
+    let n = episodes.len() as f64;
+    let mean = |f: &dyn Fn(&EpisodeResult) -> f64| episodes.iter().map(f).sum::<f64>() / n;
+    let mean_return = mean(&|r| r.episode_return);
+    let var = episodes
+        .iter()
+        .map(|r| (r.episode_return - mean_return).powi(2))
+        .sum::<f64>()
+        / n;
+    Ok(PlanResult {
+        env: cfg.env.clone(),
+        method: cfg.method.method.name().to_string(),
+        prior: cfg.prior.kind.name().to_string(),
+        lengthscale: cfg.prior.lengthscale,
+        samples: cfg.samples,
+        horizon: cfg.horizon,
+        threads: cfg.threads,
+        dt,
+        mean_return,
+        std_return: var.sqrt(),
+        mean_smoothness: mean(&|r| r.smoothness),
+        mean_power: mean(&|r| r.power),
+        mean_step_ms: mean(&|r| r.step_ms),
+        episodes,
+    })
+}
+
+/// One episode of receding-horizon control from the env's current state.
+pub fn run_episode(
+    cfg: &PlanConfig,
+    env: &mut dyn Env,
+    seed: u64,
+    rollouts: &Rollouts,
+) -> Result<EpisodeResult> {
+    let (lo, hi) = action_box(env)?;
+    let d = lo.len();
+    let dt = env.dt();
+    let h = cfg.horizon;
+    let n = h * d;
+    let mut policy = cfg.prior.build(h, dt, 0, &lo, &hi)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x00c0_ffee);
+    let mut ws = Workspace::default();
+    let bounds = Some((lo.as_slice(), hi.as_slice()));
+    let restart_cov = matches!(cfg.method.method, Method::Cem | Method::Icem);
+    let anneal = cfg.anneal_factor();
+    let iters = cfg.iters();
+    let max_steps = cfg.max_steps.unwrap_or(usize::MAX);
+    let mut fallbacks = 0;
+
+    let t0 = Instant::now();
+    for i in 0..cfg.warmstart_iters {
+        let k = cfg.method.population(cfg.samples, i);
+        let snap: &dyn Env = env;
+        let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(snap, xs, n, d, cs);
+        let st = iterate(
+            &mut policy,
+            &cfg.method,
+            k,
+            i,
+            &mut rng,
+            bounds,
+            &mut ws,
+            &mut eval,
+        )?;
+        fallbacks += st.fallback as usize;
+    }
+    let warmstart_ms = t0.elapsed().as_secs_f64() * 1e3;
+
+    let mut actions = Vec::new();
+    let (mut alpha, mut ess) = (Vec::new(), Vec::new());
+    let mut frames = Vec::new();
+    let mut ret = 0.0;
+    let mut plan_time = 0.0;
+    let mut t = 0;
+    while t < max_steps {
+        let tic = Instant::now();
+        if t > 0 {
+            policy.shift(1, dt, anneal, bounds)?;
+            ws.shift_carry(n, d, 1);
+            if restart_cov {
+                policy.reset_covariance();
+            }
+        }
+        let mut last = None;
+        for i in 0..iters {
+            let k = cfg.method.population(cfg.samples, i);
+            let snap: &dyn Env = env;
+            let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(snap, xs, n, d, cs);
+            let st = iterate(
+                &mut policy,
+                &cfg.method,
+                k,
+                i,
+                &mut rng,
+                bounds,
+                &mut ws,
+                &mut eval,
+            )?;
+            fallbacks += st.fallback as usize;
+            last = Some(st);
+        }
+        let mut a: Vec<f64> = if cfg.method.method == Method::Icem {
+            ws.best(n)
+                .map(|(x, _)| x[..d].to_vec())
+                .unwrap_or_else(|| policy.mean()[..d].to_vec())
+        } else {
+            match &policy {
+                Policy::MatrixNormal(m) => (0..d).map(|j| m.mean_fn[j] + m.mean[j]).collect(),
+                _ => policy.mean()[..d].to_vec(),
+            }
+        };
+        for j in 0..d {
+            a[j] = a[j].clamp(lo[j], hi[j]);
+        }
+        plan_time += tic.elapsed().as_secs_f64();
+        if let Some(st) = last {
+            alpha.push(st.alpha);
+            ess.push(st.ess);
+        }
+        let step = env.step(&Action::Continuous(Vector::from_slice(&a)?))?;
+        ret += step.reward;
+        actions.push(a);
+        if cfg.render {
+            frames.push(env.render());
+        }
+        t += 1;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    let flat: Vec<f64> = actions.iter().flatten().copied().collect();
+    Ok(EpisodeResult {
+        seed,
+        episode_return: ret,
+        length: t,
+        smoothness: metrics::smoothness(&flat, d, dt),
+        power: metrics::power(&flat, d),
+        step_ms: plan_time * 1e3 / t.max(1) as f64,
+        warmstart_ms,
+        actions,
+        alpha,
+        ess,
+        fallbacks,
+        frames,
+    })
+}
+
+/// Data for the time-shift figure: a GP posterior (the prior conditioned on a few noisy
+/// observations of a smooth action signal) over the old window, and its time shift by
+/// `shift_steps` steps.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TimeShiftFigure {
+    /// Kernel used.
+    pub kernel: TimeKernel,
+    /// Old window times.
+    pub t_old: Vec<f64>,
+    /// Old posterior mean.
+    pub mean_old: Vec<f64>,
+    /// Old posterior marginal standard deviation.
+    pub std_old: Vec<f64>,
+    /// New (shifted) window times.
+    pub t_new: Vec<f64>,
+    /// Shifted mean.
+    pub mean_new: Vec<f64>,
+    /// Shifted marginal standard deviation.
+    pub std_new: Vec<f64>,
+    /// Pseudo-observation times.
+    pub t_obs: Vec<f64>,
+    /// Pseudo-observations.
+    pub y_obs: Vec<f64>,
+}
+
+/// Configuration of the time-shift figure.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TimeShiftConfig {
+    /// Prior (a GP kind; default SE with lengthscale 0.5 s).
+    pub prior: PriorConfig,
+    /// Step length (default 0.05 s).
+    pub dt: f64,
+    /// Window length in steps (default 30).
+    pub horizon: usize,
+    /// Shift in steps (default 10).
+    pub shift_steps: usize,
+    /// Anneal factor (default 1).
+    pub anneal: f64,
+}
+
+impl Default for TimeShiftConfig {
+    fn default() -> Self {
+        let mut prior = PriorConfig::of(PriorKind::GpSe);
+        prior.lengthscale = 0.5;
+        prior.kernel_scale = 1.0;
+        Self {
+            prior,
+            dt: 0.05,
+            horizon: 30,
+            shift_steps: 10,
+            anneal: 1.0,
+        }
+    }
+}
+
+/// Build the time-shift figure data (1-D actions in `[-2, 2]`).
+pub fn time_shift_figure(cfg: &TimeShiftConfig) -> Result<TimeShiftFigure> {
+    cfg.prior.validate()?;
+    if cfg.prior.kind.kernel_kind().is_none() {
+        return Err(ControlError::InvalidConfig {
+            field: "prior.kind",
+            value: cfg.prior.kind.name().into(),
+            reason: "the time shift needs a GP (or independent) prior",
+        });
+    }
+    if !(cfg.dt > 0.0) || cfg.horizon == 0 {
+        return Err(ControlError::InvalidConfig {
+            field: "dt/horizon",
+            value: format!("{} / {}", cfg.dt, cfg.horizon),
+            reason: "must be positive",
+        });
+    }
+    let policy = cfg.prior.build(cfg.horizon, cfg.dt, 0, &[-2.0], &[2.0])?;
+    let Policy::MatrixNormal(mut m) = policy else {
+        unreachable!("GP kinds build matrix-normal priors")
+    };
+    let t_obs: Vec<f64> = (0..cfg.horizon)
+        .step_by(4)
+        .map(|i| cfg.dt * i as f64)
+        .collect();
+    let y_obs: Vec<f64> = t_obs
+        .iter()
+        .map(|t| 1.5 * (2.0 * std::f64::consts::PI * t / 1.2).sin())
+        .collect();
+    m.condition(&t_obs, &y_obs, 0.01 * m.kernel.variance)?;
+    let out = |m: &MatrixNormal| (m.t.clone(), m.full_mean(), m.std());
+    let (t_old, mean_old, std_old) = out(&m);
+    let mut shifted = m.clone();
+    let t_new: Vec<f64> =
+        m.t.iter()
+            .map(|t| t + cfg.dt * cfg.shift_steps as f64)
+            .collect();
+    shifted.shift_to(&t_new, cfg.anneal, Some((&[-2.0], &[2.0])))?;
+    let (t_new, mean_new, std_new) = out(&shifted);
+    Ok(TimeShiftFigure {
+        kernel: m.kernel,
+        t_old,
+        mean_old,
+        std_old,
+        t_new,
+        mean_new,
+        std_new,
+        t_obs,
+        y_obs,
+    })
+}
