@@ -12,11 +12,11 @@ const STEPS_FIXTURE: &str = include_str!("fixtures/lunar_steps.json");
 const STATS_FIXTURE: &str = include_str!("fixtures/lunar_stats.json");
 /// Steps compared (the issue asks for 20).
 const MATCHED_STEPS: usize = 20;
-/// Observation tolerance over those steps (measured: ≤ 3.4e-5 in all 7 runs).
+/// Observation tolerance over those steps (measured: ≤ 8.7e-5 in all 7 runs).
 const OBS_TOL: f64 = 1e-3;
 /// Reward tolerance. The reward is a difference of shaping terms that are 100× observation-level
 /// quantities, so the ~3e-5 observation differences (Box2D 2.4.1 vs 2.3.10 solving reset's large
-/// leg-joint correction) show up ×100: measured ≤ 2.7e-3.
+/// leg-joint correction) show up ×100: measured ≤ 4.0e-3.
 const REWARD_TOL: f64 = 5e-3;
 
 fn f64s(v: &Value) -> Vec<f64> {
@@ -205,7 +205,8 @@ fn first_steps_match_gymnasium_with_injected_draws() {
 /// A controlled landing (fixture "drop"): the bodies' state set 5 cm above the pad, then no-ops.
 /// Touchdown and the bounce on the legs match Gymnasium to 1e-3 for the first `DROP_MATCHED`
 /// steps; then a leg hits its joint limit, where Box2D 2.4.1's sequential joint solve and
-/// 2.3.10's 3×3 block solve differ: our lander comes to rest 8 steps later (76 vs 68).
+/// 2.3.10's 3×3 block solve differ (emulated only approximately, see `physics.rs`): our lander
+/// comes to rest 4 steps later (72 vs 68).
 #[test]
 fn controlled_landing_matches_gymnasium_until_the_leg_limits() {
     const DROP_MATCHED: usize = 31;
@@ -296,27 +297,14 @@ fn paired_se(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// Allowed relative gap of our mean from Gymnasium's (return, length) per configuration.
+/// Allowed relative gap of our mean from Gymnasium's (return, length): the issue's 5%.
 ///
 /// Episodes are paired by seed (the same terrain, force and dispersion draws), so a gap is the
-/// physics engine, not sampling noise. The issue asks for 5%; measured (see the test's output):
-/// - discrete heuristic: return +4.1% (paired se 2.4%), length +0.2%;
-/// - continuous heuristic: return −0.0%, length **+7.5%** (paired se 0.6%): our lander lands at
-///   the same step but comes to rest (falls asleep) ~15 steps later;
-/// - random policy (1000 episodes): return −4.97% (paired −9.0 ± 1.9), length +0.5%.
-///
-/// The remaining gap is Box2D 2.4.1's sequential revolute-joint solve (2.3.10 solves the point
-/// and limit constraints together, a 3×3 block): when a leg hits its limit, ours overshoots it
-/// slightly and settles later. The continuous length is asserted at 10% and the random return
-/// at 6% (a margin over −4.97% for platform `libm` differences in chaotic crash episodes), so a
-/// regression still fails. Wind episodes (sd of the return ≈ 170) are reported only.
-fn tolerance(policy: &str, continuous: bool) -> (f64, f64) {
-    match (policy, continuous) {
-        ("heuristic", false) => (0.05, 0.05),
-        ("heuristic", true) => (0.05, 0.10),
-        _ => (0.06, 0.05),
-    }
-}
+/// physics engine, not sampling noise. Measured (the test prints them): discrete heuristic
+/// return +0.5% (paired se 2.6%), length +3.5% (se 6.0%); continuous heuristic +0.2%, +0.4%;
+/// random policy over 1000 episodes −3.5% (se 0.9%), +0.4%. Wind episodes (sd of the return
+/// ≈ 170; +14.6% ± 7.6%, +9.2% ± 5.0%) are reported, not asserted.
+const TOLERANCE: (f64, f64) = (0.05, 0.05);
 
 #[test]
 fn episode_statistics_match_gymnasium() {
@@ -351,7 +339,7 @@ fn episode_statistics_match_gymnasium() {
         if cfg.enable_wind {
             continue;
         }
-        let (tr, tl) = tolerance(policy, cfg.continuous);
+        let (tr, tl) = TOLERANCE;
         if (mr - gr).abs() > tr * gr.abs() || (ml - gl).abs() > tl * gl {
             failures.push(line);
         }

@@ -67,27 +67,28 @@
 //!
 //! ## Physics engine
 //! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). 2.4.1 rewrote
-//! the revolute-joint limit: it applies speculative impulses that stop a leg *before* its limit,
-//! where 2.3 activates a limit only when the joint angle is at or past it at the start of the
-//! step. The env reproduces 2.3's activation rule on box2d-rs's solver by enabling each leg's
-//! limit per step exactly when 2.3 would (`physics.rs`). Measured against Gymnasium
-//! (tests/lunar_lander.rs, fixtures from tools/lunar_fixtures.py):
+//! the revolute-joint limit: speculative impulses that stop a leg *before* its limit, solved one
+//! constraint after the other, where 2.3 activates a limit only when the joint angle is at or
+//! past it and then solves the point and limit constraints as one exact 3×3 block. The env
+//! emulates 2.3 on box2d-rs's solver (`physics.rs`): each leg's limit is enabled exactly when 2.3
+//! would make it active, and while it is active three motor-less copies of the joint add
+//! Gauss–Seidel passes that approximate the block solve. The step keeps Gymnasium's
+//! `Step(1/50, 180, 60)`. Measured against Gymnasium (tests/lunar_lander.rs, fixtures from
+//! tools/lunar_fixtures.py):
 //! - the same seed gives the same terrain, force and dispersion bit for bit; observations agree
-//!   to ≤ 3.4e-5 over the first 20 steps (rewards, 100× shaping differences, to ≤ 2.7e-3), and in
+//!   to ≤ 8.7e-5 over the first 20 steps (rewards, 100× shaping differences, to ≤ 4.0e-3), and in
 //!   5 of the 7 recorded runs over all 40 steps;
-//! - a controlled landing agrees to 1e-3 through touchdown and the bounce (31 steps);
-//! - what remains is 2.4.1's sequential joint solve (2.3 solves a leg's point and limit
-//!   constraints as one 3×3 block): when a leg hits its limit ours overshoots it slightly and
-//!   the lander comes to rest a few steps later. Over 100 paired seeds the heuristic's mean return
-//!   is within 4.1% (discrete) and 0.1% (continuous) of Gymnasium's and the discrete mean length
-//!   within 0.2%, but continuous episodes are 7.5% longer; the random policy's mean return is
-//!   4.97% lower (1000 episodes).
+//! - a controlled landing agrees to 1e-3 through touchdown and the bounce (31 steps) and comes to
+//!   rest 4 steps after Gymnasium's (72 vs 68);
+//! - over 100 paired seeds the heuristic's mean return / length are within +0.5% / +3.5%
+//!   (discrete) and +0.2% / +0.4% (continuous) of Gymnasium's; a uniformly random policy's within
+//!   −3.5% / +0.4% (1000 episodes). Without the emulation: +4.1% / +0.2%, −0.0% / +7.5% and
+//!   −5.0% / +0.5%.
 //!
-//! The step keeps Gymnasium's `Step(1/50, 180, 60)`. With 360 velocity iterations the split
-//! joint solve converges closer to 2.3's block solve and all six asserted means fall within 3% of
-//! Gymnasium's, but the contacts — not converged at 180 iterations in either engine — then part
-//! from Gymnasium's at the first touchdown step (8.7e-2 in the observation), so the source's
-//! iteration counts are kept.
+//! With 360 velocity iterations instead of the emulation, all those means also fall within 3%,
+//! but the contacts — not converged at 180 iterations in either engine — then part from
+//! Gymnasium's at the first touchdown step (8.7e-2 in the observation), so the iteration counts
+//! stay the source's.
 //!
 //! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
 //! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the

@@ -21,8 +21,13 @@ use box2d_rs::shapes::b2_polygon_shape::B2polygonShape;
 
 use super::consts::*;
 
-/// Apply Box2D 2.3's joint-limit activation rule ([`Physics::apply_23_limit_rule`]).
-const EMULATE_23_LIMITS: bool = true;
+/// Motor-less copies of a leg joint present while its limit is active
+/// ([`Physics::apply_23_limit_rule`]): each adds one Gauss–Seidel pass over the joint per velocity
+/// iteration, approximating Box2D 2.3's exact 3×3 block solve of an active limit. Measured against
+/// Gymnasium (paired by seed) for 0 / 1 / 2 / 3 copies: continuous-heuristic mean length
+/// +7.5 / +1.8 / +2.5 / +0.4 %, random-policy mean return −5.0 / −4.3 / −4.1 / −3.5 %,
+/// discrete-heuristic return +4.1 / +3.9 / −1.5 / +0.5 % (paired se ≈ 2.6 %).
+const LIMIT_TWINS: usize = 3;
 
 /// Fixture tags (fixture user data): which body a contact touches.
 const TAG_MOON: u8 = 0;
@@ -118,6 +123,10 @@ pub(crate) struct Physics {
     lander: BodyPtr<Ud>,
     legs: [BodyPtr<Ud>; 2],
     joints: Vec<B2jointPtr<Ud>>,
+    /// Per leg: a motor-less copy of its joint's definition, and the copies while its limit is
+    /// active (see [`Physics::apply_23_limit_rule`]).
+    twin_defs: Vec<B2revoluteJointDef<Ud>>,
+    twins: RefCell<Vec<Vec<B2jointPtr<Ud>>>>,
     contacts: Rc<Cell<Contacts>>,
     /// Terrain polyline (chunk_x, smooth_y), 11 points.
     pub terrain: Vec<[f64; 2]>,
@@ -217,6 +226,7 @@ impl Physics {
         // Legs, i = -1 then +1.
         let mut legs = Vec::with_capacity(2);
         let mut joints = Vec::with_capacity(2);
+        let mut twin_defs = Vec::with_capacity(2);
         for (k, i) in [-1.0f64, 1.0].into_iter().enumerate() {
             let leg = B2world::create_body(
                 world.clone(),
@@ -265,6 +275,11 @@ impl Physics {
                 lower_angle: lower as f32,
                 upper_angle: upper as f32,
             };
+            twin_defs.push(B2revoluteJointDef::<Ud> {
+                enable_motor: false,
+                max_motor_torque: 0.0,
+                ..rjd.clone()
+            });
             let joint = world
                 .borrow_mut()
                 .create_joint(&B2JointDefEnum::RevoluteJoint(rjd));
@@ -277,6 +292,8 @@ impl Physics {
             lander,
             legs,
             joints,
+            twin_defs,
+            twins: RefCell::new(vec![Vec::new(), Vec::new()]),
             contacts,
             terrain,
         }
@@ -303,34 +320,56 @@ impl Physics {
         );
     }
 
-    /// Box2D 2.3's revolute-limit activation rule on box2d-rs's (2.4.1) solver.
+    /// Box2D 2.3's revolute-limit handling, emulated on box2d-rs's (2.4.1) solver.
     ///
-    /// 2.3 (`b2RevoluteJoint::InitVelocityConstraints`) makes a limit active for a step only when
-    /// the joint angle at the start of the step is at or beyond it (`<= lower` / `>= upper`), and
-    /// otherwise applies no limit impulse at all; 2.4.1 always applies speculative impulses that
-    /// stop a leg *before* it reaches a limit. Enabling the box2d-rs limit exactly when 2.3 would
-    /// reproduces 2.3's landings (a leg comes to rest on its limit as in Gymnasium instead of
-    /// chattering against it). Toggling a limit zeroes its accumulated impulse, as 2.3 does on a
-    /// limit-state change (it also wakes the two bodies, which 2.3 does not; that only happens
-    /// when a leg crosses its limit, i.e. while it moves).
+    /// 1. Activation. 2.3 (`b2RevoluteJoint::InitVelocityConstraints`) makes a limit active for a
+    ///    step only when the joint angle at the start of the step is at or beyond it (`<= lower`
+    ///    / `>= upper`), and otherwise applies no limit impulse; 2.4.1 always applies speculative
+    ///    impulses that stop a leg *before* it reaches a limit. The box2d-rs limit is enabled
+    ///    exactly when 2.3's would be active. Toggling zeroes the limit's accumulated impulse, as
+    ///    2.3 does on a limit-state change (box2d-rs also wakes the two bodies, which 2.3 does not;
+    ///    it happens only when a leg crosses its limit, i.e. while it moves).
+    /// 2. Stiffness. With the limit active, 2.3 solves the point and limit constraints together
+    ///    (one 3×3 block), exactly in each iteration; 2.4.1 solves them one after the other, which
+    ///    converges slowly for a light leg on a heavy lander (a leg hitting its limit overshoots
+    ///    it). While the limit is active, [`LIMIT_TWINS`] motor-less copies of the joint are
+    ///    added (and removed when it is not), each one more pass per velocity iteration. Inactive
+    ///    limits and everything else (contacts, the motor) keep Gymnasium's 180 iterations, so
+    ///    flight and touchdown still match Gymnasium step by step.
     fn apply_23_limit_rule(&self) {
-        for j in &self.joints {
-            let mut j = j.borrow_mut();
-            if let JointAsDerivedMut::ERevoluteJoint(r) = j.as_derived_mut() {
-                let a = r.get_joint_angle();
-                let active = a <= r.get_lower_limit() || a >= r.get_upper_limit();
-                if active != r.is_limit_enabled() {
-                    r.enable_limit(active);
+        let mut twins = self.twins.borrow_mut();
+        for (k, j) in self.joints.iter().enumerate() {
+            let mut active = false;
+            {
+                let mut j = j.borrow_mut();
+                if let JointAsDerivedMut::ERevoluteJoint(r) = j.as_derived_mut() {
+                    let a = r.get_joint_angle();
+                    active = a <= r.get_lower_limit() || a >= r.get_upper_limit();
+                    if active != r.is_limit_enabled() {
+                        r.enable_limit(active);
+                    }
                 }
+            }
+            match (active, twins[k].is_empty()) {
+                (true, true) => {
+                    for _ in 0..LIMIT_TWINS {
+                        let def = B2JointDefEnum::RevoluteJoint(self.twin_defs[k].clone());
+                        twins[k].push(self.world.borrow_mut().create_joint(&def));
+                    }
+                }
+                (false, false) => {
+                    for t in twins[k].drain(..) {
+                        self.world.borrow_mut().destroy_joint(t);
+                    }
+                }
+                _ => {}
             }
         }
     }
 
     /// `world.Step(1/FPS, 6*30, 2*30)`.
     pub fn step(&self) {
-        if EMULATE_23_LIMITS {
-            self.apply_23_limit_rule();
-        }
+        self.apply_23_limit_rule();
         self.world
             .borrow_mut()
             .step((1.0 / FPS) as f32, 6 * 30, 2 * 30);
