@@ -304,3 +304,52 @@ fn invalid_specs_are_errors() {
     .build()
     .is_err());
 }
+
+#[test]
+fn backward_with_k_equals_backward() {
+    let d = 3;
+    for spec in specs(d) {
+        let k = spec.build().unwrap();
+        let x1 = inputs(6, d, 4);
+        let x2 = inputs(5, d, 5);
+        let w = weights(6, 5);
+        let kk = k.k(x1.as_ref(), x2.as_ref());
+        let mut g1 = vec![0.0; k.n_params()];
+        let mut g2 = vec![0.0; k.n_params()];
+        let (mut a1, mut b1) = (Mat::<f64>::zeros(6, d), Mat::<f64>::zeros(5, d));
+        let (mut a2, mut b2) = (Mat::<f64>::zeros(6, d), Mat::<f64>::zeros(5, d));
+        k.backward(
+            x1.as_ref(),
+            x2.as_ref(),
+            w.as_ref(),
+            &mut g1,
+            Some(a1.as_mut()),
+            Some(b1.as_mut()),
+        );
+        k.backward_with_k(
+            x1.as_ref(),
+            x2.as_ref(),
+            kk.as_ref(),
+            w.as_ref(),
+            &mut g2,
+            Some(a2.as_mut()),
+            Some(b2.as_mut()),
+        );
+        for (p, q) in g1.iter().zip(&g2) {
+            assert!(
+                (p - q).abs() < 1e-10 * (1.0 + p.abs()),
+                "{spec:?}: {p} vs {q}"
+            );
+        }
+        for i in 0..6 {
+            for c in 0..d {
+                assert!((a1[(i, c)] - a2[(i, c)]).abs() < 1e-10);
+            }
+        }
+        for i in 0..5 {
+            for c in 0..d {
+                assert!((b1[(i, c)] - b2[(i, c)]).abs() < 1e-10);
+            }
+        }
+    }
+}

@@ -28,9 +28,16 @@ impl ExactGp {
     /// `K⁻¹` from the Cholesky factor, pushed through the kernel's backward,
     /// `∂NLL/∂σ²_n = tr(∂NLL/∂K)`, `∂NLL/∂m(X) = −α`. Also refreshes the posterior cache.
     pub fn objective(&self) -> Result<(f64, Vec<f64>)> {
-        let k = self.train_cov();
+        let s2 = self.likelihood.variance();
+        let mut k = self.kernel.k(self.x.as_ref(), self.x.as_ref());
+        for i in 0..k.nrows() {
+            k[(i, i)] += s2;
+        }
         let chol = Cholesky::factor(k.as_ref())?;
-        drop(k);
+        // back to K_XX (kept for the kernel's backward pass)
+        for i in 0..k.nrows() {
+            k[(i, i)] -= s2;
+        }
         let r = self.residual();
         let alpha = chol.solve_vec(&r);
         let n = r.len();
@@ -51,9 +58,10 @@ impl ExactGp {
         let nk = self.kernel.n_params();
         let nm = self.mean.n_params();
         let mut grad = vec![0.0; nk + nm + self.likelihood.n_params()];
-        self.kernel.backward(
+        self.kernel.backward_with_k(
             self.x.as_ref(),
             self.x.as_ref(),
+            k.as_ref(),
             g.as_ref(),
             &mut grad[..nk],
             None,

@@ -121,6 +121,45 @@ impl Kernel for Scale {
         self.inner
             .backward(x1, x2, scaled.as_ref(), &mut grad[1..], dx1, dx2);
     }
+    fn backward_with_k(
+        &self,
+        x1: MatRef<'_, f64>,
+        x2: MatRef<'_, f64>,
+        k: MatRef<'_, f64>,
+        dk: MatRef<'_, f64>,
+        grad: &mut [f64],
+        dx1: Option<MatMut<'_, f64>>,
+        dx2: Option<MatMut<'_, f64>>,
+    ) {
+        // K = σ² K_inner: recover K_inner instead of recomputing it
+        let v = self.variance();
+        let inv = 1.0 / v;
+        let (n, m) = (dk.nrows(), dk.ncols());
+        let mut ki = Mat::<f64>::zeros(n, m);
+        let mut scaled = Mat::<f64>::zeros(n, m);
+        let mut gv = 0.0;
+        for j in 0..m {
+            let (dc, kc) = (dk.col(j), k.col(j));
+            let kic = ki.col_as_slice_mut(j);
+            for i in 0..n {
+                kic[i] = kc[i] * inv;
+                gv += dc[i] * kic[i];
+            }
+            for (i, sv) in scaled.col_as_slice_mut(j).iter_mut().enumerate() {
+                *sv = v * dc[i];
+            }
+        }
+        grad[0] += gv * T.derivative(self.theta_var);
+        self.inner.backward_with_k(
+            x1,
+            x2,
+            ki.as_ref(),
+            scaled.as_ref(),
+            &mut grad[1..],
+            dx1,
+            dx2,
+        );
+    }
     fn backward_diag(
         &self,
         x: MatRef<'_, f64>,

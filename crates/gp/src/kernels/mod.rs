@@ -84,6 +84,23 @@ pub trait Kernel: Send + Sync + std::fmt::Debug {
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
     );
+    /// As [`Kernel::backward`] when the caller already holds `k = self.k(x1, x2)`: kernels that
+    /// can reuse it (squared exponential, `Scale`) skip recomputing distances and exponentials.
+    /// The default ignores `k`.
+    #[allow(clippy::too_many_arguments)]
+    fn backward_with_k(
+        &self,
+        x1: MatRef<'_, f64>,
+        x2: MatRef<'_, f64>,
+        k: MatRef<'_, f64>,
+        dk: MatRef<'_, f64>,
+        grad: &mut [f64],
+        dx1: Option<MatMut<'_, f64>>,
+        dx2: Option<MatMut<'_, f64>>,
+    ) {
+        let _ = k;
+        self.backward(x1, x2, dk, grad, dx1, dx2);
+    }
     /// Reverse mode through `k_diag(x)`: `dkdiag` is `dL/d diag [N]`.
     fn backward_diag(
         &self,

@@ -26,6 +26,12 @@ pub trait Profile: Send + Sync + std::fmt::Debug + Clone + Copy + Default + 'sta
     const EXACT_DISTANCE: bool;
     /// `(f(s), df/ds)`.
     fn eval(s: f64) -> (f64, f64);
+    /// `df/ds` as a function of `f` alone, when it is one (SE: `−f/2`), so that a backward pass
+    /// given `K` skips recomputing distances ([`Kernel::backward_with_k`]).
+    #[inline]
+    fn g_from_f(_f: f64) -> Option<f64> {
+        None
+    }
     /// The spec variant for these values.
     fn spec(lengthscales: Vec<f64>, variance: Option<f64>) -> KernelSpec;
 }
@@ -49,6 +55,10 @@ impl Profile for Se {
     fn eval(s: f64) -> (f64, f64) {
         let f = (-0.5 * s).exp();
         (f, -0.5 * f)
+    }
+    #[inline]
+    fn g_from_f(f: f64) -> Option<f64> {
+        Some(-0.5 * f)
     }
     fn spec(lengthscales: Vec<f64>, variance: Option<f64>) -> KernelSpec {
         KernelSpec::SquaredExponential {
@@ -281,26 +291,95 @@ impl<P: Profile> Kernel for Stationary<P> {
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
     ) {
+        self.backward_impl(x1, x2, None, dk, grad, dx1, dx2);
+    }
+
+    fn backward_with_k(
+        &self,
+        x1: MatRef<'_, f64>,
+        x2: MatRef<'_, f64>,
+        k: MatRef<'_, f64>,
+        dk: MatRef<'_, f64>,
+        grad: &mut [f64],
+        dx1: Option<MatMut<'_, f64>>,
+        dx2: Option<MatMut<'_, f64>>,
+    ) {
+        self.backward_impl(x1, x2, Some(k), dk, grad, dx1, dx2);
+    }
+
+    fn backward_diag(
+        &self,
+        _x: MatRef<'_, f64>,
+        dkdiag: &[f64],
+        grad: &mut [f64],
+        _dx: Option<MatMut<'_, f64>>,
+    ) {
+        if let Some(tv) = self.theta_var {
+            let s: f64 = dkdiag.iter().sum();
+            grad[self.theta_ls.len()] += s * T.derivative(tv);
+        }
+    }
+
+    fn spec(&self) -> KernelSpec {
+        P::spec(self.lengthscales(), self.theta_var.map(|t| T.forward(t)))
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Kernel> {
+        Box::new(self.clone())
+    }
+}
+
+impl<P: Profile> Stationary<P> {
+    /// Backward through `K`; with `k = Some(K)` and a profile with [`Profile::g_from_f`] the
+    /// distances and exponentials are not recomputed.
+    #[allow(clippy::too_many_arguments)]
+    fn backward_impl(
+        &self,
+        x1: MatRef<'_, f64>,
+        x2: MatRef<'_, f64>,
+        k: Option<MatRef<'_, f64>>,
+        dk: MatRef<'_, f64>,
+        grad: &mut [f64],
+        dx1: Option<MatMut<'_, f64>>,
+        dx2: Option<MatMut<'_, f64>>,
+    ) {
         let ls = self.lengthscales();
         let var = self.variance();
         let dim = ls.len();
         let (n, m) = (x1.nrows(), x2.nrows());
         let a = self.scaled(x1, &ls);
         let b = self.scaled(x2, &ls);
-        let s = Self::sqdist(a.as_ref(), b.as_ref());
-        crate::linalg::clear_simd_upper();
         // W = dL/dK ∘ σ² f'(s) (the gradient wrt s), and Σ dL/dK ∘ f for the variance
         let mut w = Mat::<f64>::zeros(n, m);
         let mut gvar = 0.0;
-        for j in 0..m {
-            let sc = s.col_as_slice(j);
-            let wc = w.col_as_slice_mut(j);
-            let gc = dk.col(j);
-            for i in 0..n {
-                let (f, g) = P::eval(sc[i]);
-                let gij = gc[i];
-                gvar += gij * f;
-                wc[i] = gij * var * g;
+        match k {
+            Some(k) if P::g_from_f(1.0).is_some() => {
+                let inv_var = 1.0 / var;
+                for j in 0..m {
+                    let (kc, gc) = (k.col(j), dk.col(j));
+                    let wc = w.col_as_slice_mut(j);
+                    for i in 0..n {
+                        let f = kc[i] * inv_var;
+                        let gij = gc[i];
+                        gvar += gij * f;
+                        wc[i] = gij * var * P::g_from_f(f).unwrap_or(0.0);
+                    }
+                }
+            }
+            _ => {
+                let s = Self::sqdist(a.as_ref(), b.as_ref());
+                crate::linalg::clear_simd_upper();
+                for j in 0..m {
+                    let sc = s.col_as_slice(j);
+                    let wc = w.col_as_slice_mut(j);
+                    let gc = dk.col(j);
+                    for i in 0..n {
+                        let (f, g) = P::eval(sc[i]);
+                        let gij = gc[i];
+                        gvar += gij * f;
+                        wc[i] = gij * var * g;
+                    }
+                }
             }
         }
         // per-dimension sums Σ_ij W_ij Δ̃_ijd² and the input gradients (Δ̃ = a_i − b_j)
@@ -394,26 +473,5 @@ impl<P: Profile> Kernel for Stationary<P> {
                 }
             }
         }
-    }
-
-    fn backward_diag(
-        &self,
-        _x: MatRef<'_, f64>,
-        dkdiag: &[f64],
-        grad: &mut [f64],
-        _dx: Option<MatMut<'_, f64>>,
-    ) {
-        if let Some(tv) = self.theta_var {
-            let s: f64 = dkdiag.iter().sum();
-            grad[self.theta_ls.len()] += s * T.derivative(tv);
-        }
-    }
-
-    fn spec(&self) -> KernelSpec {
-        P::spec(self.lengthscales(), self.theta_var.map(|t| T.forward(t)))
-    }
-
-    fn boxed_clone(&self) -> Box<dyn Kernel> {
-        Box::new(self.clone())
     }
 }
