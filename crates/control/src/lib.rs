@@ -20,10 +20,12 @@
 //! # Ok::<(), gprl_control::ControlError>(())
 //! ```
 pub mod blackbox;
+pub mod compare;
 pub mod error;
 pub mod linalg;
 pub mod metrics;
 pub mod mpc;
+pub mod policy_search;
 pub mod priors;
 pub mod solver;
 pub mod weights;
