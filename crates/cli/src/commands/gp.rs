@@ -1,0 +1,302 @@
+//! `gprl gp fit | predict | step-function`: the GP library on CSV data, and the thesis's
+//! step-function experiment (appendix B.5 of the GP value-RL document).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Subcommand, ValueEnum};
+use faer::Mat;
+use gprl_gp::dgp::{DeepGp, DeepGpConfig};
+use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
+use gprl_gp::model::GpModel;
+use gprl_gp::svgp::{Svgp, SvgpConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::data::Table;
+use crate::kernel_expr;
+use crate::output::{ensure_parent, write_json, Out};
+
+/// Which model `gp fit` trains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// Exact GP, hyperparameters by maximising the log marginal likelihood.
+    Exact,
+    /// Sparse variational GP (Hensman et al. 2015), Adam on the ELBO.
+    Svgp,
+    /// Deep GP (Salimbeni & Deisenroth 2017), doubly stochastic ELBO.
+    Dgp,
+}
+
+/// GP commands.
+#[derive(Subcommand, Debug)]
+pub enum GpCommand {
+    /// Fit a GP to a CSV file (header row; numeric cells) and save it as JSON.
+    Fit {
+        /// Training data (CSV with a header).
+        #[arg(long)]
+        data: PathBuf,
+        /// Target column.
+        #[arg(long)]
+        target: String,
+        /// Input columns, comma separated (default: every column but the target).
+        #[arg(long, value_delimiter = ',')]
+        inputs: Option<Vec<String>>,
+        /// Model.
+        #[arg(long, value_enum, default_value = "exact")]
+        model: ModelKind,
+        /// Kernel expression (se, matern12/32/52, periodic, linear, constant; + and *), or a JSON
+        /// KernelSpec. Default: scaled squared exponential with ARD lengthscales.
+        #[arg(long)]
+        kernel: Option<String>,
+        /// Inducing points per unit (svgp, dgp).
+        #[arg(long, default_value_t = 128)]
+        inducing: usize,
+        /// Layers, the output layer included (dgp).
+        #[arg(long, default_value_t = 3)]
+        layers: usize,
+        /// Units per hidden layer (dgp; default: the input dimension).
+        #[arg(long)]
+        hidden: Option<usize>,
+        /// Optimiser iterations (exact: L-BFGS iterations; svgp/dgp: Adam steps).
+        #[arg(long)]
+        iters: Option<usize>,
+        /// Adam learning rate (svgp, dgp, exact with --optimizer adam).
+        #[arg(long)]
+        lr: Option<f64>,
+        /// Minibatch size for svgp/dgp (0: full batch).
+        #[arg(long, default_value_t = 0)]
+        batch: usize,
+        /// Exact GP optimiser.
+        #[arg(long, default_value = "lbfgs")]
+        optimizer: String,
+        /// Random restarts of the exact GP's optimiser.
+        #[arg(long, default_value_t = 0)]
+        restarts: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Where to save the fitted model.
+        #[arg(long, default_value = "model.json")]
+        out: PathBuf,
+    },
+    /// Predict with a saved model: writes the inputs with mean and variance columns.
+    Predict {
+        /// Model file written by `gp fit`.
+        #[arg(long)]
+        model: PathBuf,
+        /// Inputs (CSV with the model's input columns; a target column, if present, is scored).
+        #[arg(long)]
+        data: PathBuf,
+        /// Output CSV.
+        #[arg(long, default_value = "pred.csv")]
+        out: PathBuf,
+    },
+    /// The step-function experiment (thesis appendix B.5): GP, SVGP and a 4-layer deep GP on a
+    /// noisy step; writes the figure and the RMSEs.
+    StepFunction {
+        /// Output folder for the figure (PNG and SVG) and the results JSON.
+        #[arg(long, default_value = "runs/step-function")]
+        out: PathBuf,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+/// The file `gp fit` writes: which model, its columns, and the model's own JSON.
+#[derive(Serialize, Deserialize)]
+struct ModelFile {
+    format: String,
+    model: ModelKind,
+    inputs: Vec<String>,
+    target: String,
+    state: serde_json::Value,
+}
+
+const MODEL_FORMAT: &str = "gprl-cli/gp-model/v1";
+
+/// Run a GP command.
+pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
+    match cmd {
+        GpCommand::Fit {
+            data,
+            target,
+            inputs,
+            model,
+            kernel,
+            inducing,
+            layers,
+            hidden,
+            iters,
+            lr,
+            batch,
+            optimizer,
+            restarts,
+            seed,
+            out: path,
+        } => {
+            let table = Table::read(&data)?;
+            let inputs = match inputs {
+                Some(cols) => cols,
+                None => table.columns.iter().filter(|c| **c != target).cloned().collect(),
+            };
+            if inputs.is_empty() {
+                bail!("no input columns: the file has only the target column '{target}'");
+            }
+            if inputs.contains(&target) {
+                bail!("the target column '{target}' is also an input");
+            }
+            let (x, y) = table.split(&inputs, Some(&target))?;
+            let y = y.unwrap_or_default();
+            let d = x.ncols();
+            let kernel = kernel.map(|k| kernel_expr::parse(&k, d)).transpose()?;
+            out.progress(format!("fitting {model:?} GP on {} points, {d} inputs ({})", x.nrows(), inputs.join(", ")));
+            let t0 = std::time::Instant::now();
+            let (state, objective, hyper, trace): (serde_json::Value, f64, BTreeMap<String, f64>, Vec<f64>) = match model {
+                ModelKind::Exact => {
+                    let mut spec = ExactGpSpec::default_for_data(x.as_ref(), &y);
+                    if let Some(k) = kernel {
+                        spec.kernel = k;
+                    }
+                    let mut gp = ExactGp::from_spec(x.as_ref(), &y, &spec)?;
+                    let optimizer = match optimizer.as_str() {
+                        "lbfgs" => OptimizerKind::Lbfgs,
+                        "adam" => OptimizerKind::Adam,
+                        o => bail!("--optimizer: unknown optimiser '{o}' (lbfgs or adam)"),
+                    };
+                    let mut cfg = ExactGpConfig { optimizer, seed, restarts, ..ExactGpConfig::default() };
+                    if let Some(i) = iters {
+                        cfg.iters = i;
+                    }
+                    if let Some(lr) = lr {
+                        cfg.lr = lr;
+                    }
+                    let rep = gp.fit(&cfg)?;
+                    (serde_json::from_str(&gp.to_json()?)?, rep.objective, rep.hyperparameters, rep.objective_trace)
+                }
+                ModelKind::Svgp => {
+                    let mut cfg = SvgpConfig {
+                        num_inducing: inducing.min(x.nrows()),
+                        batch_size: batch,
+                        seed,
+                        kernel,
+                        ..SvgpConfig::default()
+                    };
+                    if let Some(i) = iters {
+                        cfg.iters = i;
+                    }
+                    if let Some(lr) = lr {
+                        cfg.lr = lr;
+                    }
+                    cfg.validate()?;
+                    let mut gp = Svgp::new(&cfg, x.as_ref(), &y)?;
+                    let rep = gp.fit(x.as_ref(), &y)?;
+                    let hyper = named_params(&gp);
+                    (serde_json::from_str(&gp.to_json()?)?, -rep.final_elbo, hyper, rep.trace.iter().map(|e| -e).collect())
+                }
+                ModelKind::Dgp => {
+                    if kernel.is_some() {
+                        bail!("--kernel is not supported for dgp: every unit uses a scaled SE kernel");
+                    }
+                    let mut cfg = DeepGpConfig {
+                        num_layers: layers,
+                        hidden_units: hidden.unwrap_or(d),
+                        num_inducing: inducing.min(x.nrows()),
+                        batch_size: batch,
+                        seed,
+                        ..DeepGpConfig::default()
+                    };
+                    if let Some(i) = iters {
+                        cfg.iters = i;
+                    }
+                    if let Some(lr) = lr {
+                        cfg.lr = lr;
+                    }
+                    cfg.validate()?;
+                    let mut gp = DeepGp::new(&cfg, x.as_ref(), &y)?;
+                    let rep = gp.fit(x.as_ref(), &y)?;
+                    let hyper = named_params(&gp);
+                    (serde_json::from_str(&gp.to_json()?)?, -rep.final_elbo, hyper, rep.trace.iter().map(|e| -e).collect())
+                }
+            };
+            let wall = t0.elapsed().as_secs_f64();
+            ensure_parent(&path)?;
+            let file = ModelFile { format: MODEL_FORMAT.into(), model, inputs, target, state };
+            write_json(&path, &file)?;
+            let what = if model == ModelKind::Exact { "negative log marginal likelihood" } else { "negative ELBO" };
+            out.say(format!("{what}: {objective:.6} nats ({} iterations, {wall:.2} s)", trace.len().saturating_sub(1)));
+            if model == ModelKind::Exact {
+                for (k, v) in &hyper {
+                    out.say(format!("  {k:<28} {v:.6}"));
+                }
+            }
+            out.say(format!("saved {}", path.display()));
+            out.summary(&serde_json::json!({
+                "model": model,
+                "objective": objective,
+                "objective_kind": what,
+                "hyperparameters": hyper,
+                "n_data": x.nrows(),
+                "iters": trace.len().saturating_sub(1),
+                "wall_s": wall,
+                "out": path,
+            }))
+        }
+        GpCommand::Predict { model, data, out: path } => {
+            let (file, gp) = load_model(&model)?;
+            let table = Table::read(&data)?;
+            let (x, y) = table.split(&file.inputs, table.columns.contains(&file.target).then_some(file.target.as_str()))?;
+            let (mf, vf) = gp.predict_f(x.as_ref())?;
+            let (_, vy) = gp.predict_y(x.as_ref())?;
+            ensure_parent(&path)?;
+            write_predictions(&path, &file.inputs, &x, &mf, &vf, &vy)?;
+            let mut summary = serde_json::json!({ "n": x.nrows(), "out": path, "model": file.model });
+            if let Some(y) = &y {
+                let rmse = (y.iter().zip(&mf).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
+                let lpd = gp.log_predictive_density(x.as_ref(), y)? / y.len() as f64;
+                out.say(format!("{}: RMSE {rmse:.6}, mean log predictive density {lpd:.6}", file.target));
+                summary["rmse"] = rmse.into();
+                summary["mean_log_predictive_density"] = lpd.into();
+            }
+            out.say(format!("wrote {} ({} rows: mean, variance, variance_y)", path.display(), x.nrows()));
+            out.summary(&summary)
+        }
+        GpCommand::StepFunction { out: dir, seed } => super::step_function::run(&dir, seed, out),
+    }
+}
+
+fn named_params(m: &dyn GpModel) -> BTreeMap<String, f64> {
+    m.param_names().into_iter().zip(m.params()).filter(|(n, _)| !n.contains('[') || n.contains("lengthscale")).collect()
+}
+
+fn load_model(path: &Path) -> Result<(ModelFile, Box<dyn GpModel>)> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let file: ModelFile =
+        serde_json::from_str(&text).with_context(|| format!("{}: not a gprl model file", path.display()))?;
+    if file.format != MODEL_FORMAT {
+        bail!("{}: unknown model format '{}' (expected {MODEL_FORMAT})", path.display(), file.format);
+    }
+    let state = file.state.to_string();
+    let gp: Box<dyn GpModel> = match file.model {
+        ModelKind::Exact => Box::new(ExactGp::from_json(&state)?),
+        ModelKind::Svgp => Box::new(Svgp::from_json(&state)?),
+        ModelKind::Dgp => Box::new(DeepGp::from_json(&state)?),
+    };
+    Ok((file, gp))
+}
+
+fn write_predictions(path: &Path, inputs: &[String], x: &Mat<f64>, m: &[f64], v: &[f64], vy: &[f64]) -> Result<()> {
+    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut header: Vec<String> = inputs.to_vec();
+    header.extend(["mean".into(), "variance".into(), "variance_y".into()]);
+    w.write_record(&header)?;
+    for i in 0..x.nrows() {
+        let mut row: Vec<String> = (0..x.ncols()).map(|j| x[(i, j)].to_string()).collect();
+        row.extend([m[i].to_string(), v[i].to_string(), vy[i].to_string()]);
+        w.write_record(&row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
