@@ -12,11 +12,11 @@ const STEPS_FIXTURE: &str = include_str!("fixtures/lunar_steps.json");
 const STATS_FIXTURE: &str = include_str!("fixtures/lunar_stats.json");
 /// Steps compared (the issue asks for 20).
 const MATCHED_STEPS: usize = 20;
-/// Observation tolerance over those steps (measured: ≤ 3.5e-5 in all 7 runs).
+/// Observation tolerance over those steps (measured: ≤ 8.7e-5 in all 7 runs).
 const OBS_TOL: f64 = 1e-3;
 /// Reward tolerance. The reward is a difference of shaping terms that are 100× observation-level
 /// quantities, so the ~3e-5 observation differences (Box2D 2.4.1 vs 2.3.10 solving reset's large
-/// leg-joint correction) show up ×100: measured ≤ 4.1e-3 (step 0), ≤ 1.3e-3 from step 2 on.
+/// leg-joint correction) show up ×100: measured ≤ 4.0e-3.
 const REWARD_TOL: f64 = 5e-3;
 
 fn f64s(v: &Value) -> Vec<f64> {
@@ -202,6 +202,62 @@ fn first_steps_match_gymnasium_with_injected_draws() {
     assert_eq!(oa, ob);
 }
 
+/// A controlled landing (fixture "drop"): the bodies' state set 5 cm above the pad, then no-ops.
+/// Touchdown and the bounce on the legs match Gymnasium to 1e-3 for the first `DROP_MATCHED`
+/// steps; then a leg hits its joint limit, where Box2D 2.4.1's sequential joint solve and
+/// 2.3.10's 3×3 block solve differ (emulated only approximately, see `physics.rs`): our lander
+/// comes to rest 4 steps later (72 vs 68).
+#[test]
+fn controlled_landing_matches_gymnasium_until_the_leg_limits() {
+    const DROP_MATCHED: usize = 31;
+    let fx: Value = serde_json::from_str(STEPS_FIXTURE).unwrap();
+    let d = &fx["drop"];
+    let mut env = make(false, false);
+    env.reset(Some(d["seed"].as_u64().unwrap())).unwrap();
+    env.set_state(&exact(&d["state"])).unwrap();
+    let n = d["obs"].as_array().unwrap().len();
+    let mut ours_end = None;
+    for t in 0..DROP_MATCHED.max(n) + 40 {
+        let s = env.step(&Action::Discrete(0)).unwrap();
+        if t < DROP_MATCHED {
+            assert_close(
+                &format!("drop step {t} obs"),
+                &s.obs,
+                &f64s(&d["obs"][t]),
+                1e-3,
+            );
+            if t > 0 {
+                // (step 0's reward depends on the shaping baseline each side set)
+                let r = d["reward"][t].as_f64().unwrap();
+                // (measured ≤ 2.2e-3)
+                assert!(
+                    (s.reward - r).abs() < REWARD_TOL,
+                    "drop step {t} reward {} vs {r}",
+                    s.reward
+                );
+            }
+            assert!(!s.terminated);
+        }
+        if s.terminated {
+            assert_eq!(s.reward, 100.0, "the lander falls asleep: landed");
+            ours_end = Some(t + 1);
+            break;
+        }
+    }
+    let gym_end = d["terminated"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|x| x.as_bool().unwrap())
+        .map(|t| t + 1);
+    eprintln!("controlled landing: asleep after {ours_end:?} steps (gymnasium {gym_end:?})");
+    let (o, g) = (ours_end.unwrap(), gym_end.unwrap());
+    assert!(
+        o + 5 >= g && o <= g + 20,
+        "settling time ours {o} vs gymnasium {g}"
+    );
+}
+
 fn stats(cfg: LunarLanderConfig, policy: &str, episodes: u64) -> (Vec<f64>, Vec<f64>) {
     let mut env = LunarLander::new(cfg.clone()).unwrap();
     let (mut rets, mut lens) = (Vec::new(), Vec::new());
@@ -241,27 +297,14 @@ fn paired_se(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// Allowed relative gap of our mean from Gymnasium's (return, length) per configuration.
+/// Allowed relative gap of our mean from Gymnasium's (return, length): the issue's 5%.
 ///
-/// The issue asks for 5%. It holds for the heuristic's returns and the random policy's length.
-/// Three figures differ by more, consistently across seeds (paired by seed: the same terrain,
-/// force and dispersion, so the gap is the physics engine, not sampling noise):
-/// - heuristic episode lengths are ~7% longer: first ground contact happens at the same step
-///   (±1 on average), but box2d-rs (Box2D 2.4.1) takes ~13 steps longer than Box2D 2.3.10 to put
-///   the lander to sleep after touchdown (the legs bounce longer);
-/// - the random policy's return is ~13% lower (paired difference −24 ± 4 over 1000 episodes):
-///   on hard leg-first impacts 2.4.1's revolute-joint limit lets a leg rotate past its limit and
-///   the correction can spin the lander up instead of letting the body touch (a few episodes
-///   then run on for tens of steps at large negative shaping).
-///
-/// Those three are asserted at the gap measured plus a margin, so a regression still fails.
-/// Wind episodes (sd of the return ≈ 170) are reported only.
-fn tolerance(policy: &str, continuous: bool) -> (f64, f64) {
-    match (policy, continuous) {
-        ("heuristic", _) => (0.05, 0.10),
-        _ => (0.20, 0.05),
-    }
-}
+/// Episodes are paired by seed (the same terrain, force and dispersion draws), so a gap is the
+/// physics engine, not sampling noise. Measured (the test prints them): discrete heuristic
+/// return +0.5% (paired se 2.6%), length +3.5% (se 6.0%); continuous heuristic +0.2%, +0.4%;
+/// random policy over 1000 episodes −3.5% (se 0.9%), +0.4%. Wind episodes (sd of the return
+/// ≈ 170; +14.6% ± 7.6%, +9.2% ± 5.0%) are reported, not asserted.
+const TOLERANCE: (f64, f64) = (0.05, 0.05);
 
 #[test]
 fn episode_statistics_match_gymnasium() {
@@ -296,7 +339,7 @@ fn episode_statistics_match_gymnasium() {
         if cfg.enable_wind {
             continue;
         }
-        let (tr, tl) = tolerance(policy, cfg.continuous);
+        let (tr, tl) = TOLERANCE;
         if (mr - gr).abs() > tr * gr.abs() || (ml - gl).abs() > tl * gl {
             failures.push(line);
         }
@@ -373,6 +416,13 @@ fn errors_and_spaces() {
         .is_err());
     assert!(env.set_state(&[0.0; 5]).is_err());
     assert!(env.reset_with(None, Some(&[1.0; 3]), None).is_err());
+    assert!(env.reset_with(None, Some(&[1e9; 12]), None).is_err());
+    assert!(env.reset_with(None, None, Some([f64::NAN, 0.0])).is_err());
+    env.reset(Some(0)).unwrap();
+    assert!(env.set_state(&[1e9; 18]).is_err());
+    assert!(env
+        .step_with_dispersion(&Action::Discrete(2), [5.0, 0.0])
+        .is_err());
     let mut c = make(true, false);
     c.reset(None).unwrap();
     assert!(c

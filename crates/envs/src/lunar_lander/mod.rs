@@ -1,6 +1,25 @@
 //! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto
 //! box2d-rs 0.0.4, with Gymnasium's `heuristic` controller.
 //!
+//! ```
+//! use gprl_envs::lunar_lander::{heuristic, LunarLander, LunarLanderConfig};
+//! use gprl_envs::Env;
+//! let mut env = LunarLander::new(LunarLanderConfig::default())?;
+//! let mut obs = env.reset(Some(0))?; // Gymnasium's terrain and initial push for seed 0
+//! let (mut ret, mut steps) = (0.0, 0);
+//! loop {
+//!     let s = env.step(&heuristic(&obs, false))?;
+//!     ret += s.reward;
+//!     steps += 1;
+//!     obs = s.obs;
+//!     if s.terminated || steps == 1000 {
+//!         break;
+//!     }
+//! }
+//! assert!(ret > 200.0, "the heuristic lands: {ret}");
+//! # Ok::<(), gprl_envs::EnvError>(())
+//! ```
+//!
 //! ## Description
 //! A rocket trajectory optimisation problem: land the lander on the pad at (0, 0). Discrete
 //! (engine on/off) or continuous (throttle) actions; fuel is infinite.
@@ -47,10 +66,34 @@
 //! only when rendering, they draw no random numbers and do not collide with the lander.
 //!
 //! ## Physics engine
-//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). The 2.4 revolute
-//! joint and the edge–polygon collision were rewritten, so trajectories agree closely in flight
-//! (the fixture test: 1e-3 for the first steps) but diverge after ground contact, as any two
-//! Box2D versions do; episode statistics agree (tests/lunar_lander.rs).
+//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). 2.4.1 rewrote
+//! the revolute-joint limit: speculative impulses that stop a leg *before* its limit, solved one
+//! constraint after the other, where 2.3 activates a limit only when the joint angle is at or
+//! past it and then solves the point and limit constraints as one exact 3×3 block. The env
+//! emulates 2.3 on box2d-rs's solver (`physics.rs`): each leg's limit is enabled exactly when 2.3
+//! would make it active, and while it is active three motor-less copies of the joint add
+//! Gauss–Seidel passes that approximate the block solve. The step keeps Gymnasium's
+//! `Step(1/50, 180, 60)`. Measured against Gymnasium (tests/lunar_lander.rs, fixtures from
+//! tools/lunar_fixtures.py):
+//! - the same seed gives the same terrain, force and dispersion bit for bit; observations agree
+//!   to ≤ 8.7e-5 over the first 20 steps (rewards, 100× shaping differences, to ≤ 4.0e-3), and in
+//!   5 of the 7 recorded runs over all 40 steps;
+//! - a controlled landing agrees to 1e-3 through touchdown and the bounce (31 steps) and comes to
+//!   rest 4 steps after Gymnasium's (72 vs 68);
+//! - over 100 paired seeds the heuristic's mean return / length are within +0.5% / +3.5%
+//!   (discrete) and +0.2% / +0.4% (continuous) of Gymnasium's; a uniformly random policy's within
+//!   −3.5% / +0.4% (1000 episodes). Without the emulation: +4.1% / +0.2%, −0.0% / +7.5% and
+//!   −5.0% / +0.5%.
+//!
+//! With 360 velocity iterations instead of the emulation, all those means also fall within 3%,
+//! but the contacts — not converged at 180 iterations in either engine — then part from
+//! Gymnasium's at the first touchdown step (8.7e-2 in the observation), so the iteration counts
+//! stay the source's.
+//!
+//! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
+//! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the
+//! smoothing wraps to the last height; the reward uses the float64 state, the observation is its
+//! float32 rounding.
 //!
 //! ## Snapshots
 //! [`Env::boxed_clone`] must copy the full state, but a Box2D world holds solver state (contact
@@ -58,8 +101,14 @@
 //! box2d-rs does not expose. The env therefore records the episode's inputs — terrain heights,
 //! initial force, wind indices, each step's action and dispersion, and any `set_state` — and a
 //! clone rebuilds the world and replays them. Box2D is deterministic, so the clone is bit-for-bit
-//! the same state and evolves identically; the cost is one replayed step per step since reset
-//! (≈ milliseconds at the 1000-step limit).
+//! the same state and evolves identically (tested). The cost is one replayed step per step since
+//! reset: ~3–5 ms for a clone at step 150 on this machine (~30k steps/s), so planners that clone
+//! thousands of times per decision should clone early in an episode or batch their rollouts.
+//!
+//! ## Thread safety
+//! box2d-rs is built on `Rc<RefCell<..>>`; the world lives in a private wrapper that owns every
+//! handle into it and is `Send` by a documented `unsafe impl` (see `physics.rs`): the `Rc` graph is
+//! self-contained and moves between threads as a whole. The env is `Send`, not `Sync`.
 //!
 //! ## Version notes
 //! v3 semantics (wind offsets re-drawn every reset; a fresh world every reset; v3 bounds).
@@ -361,6 +410,29 @@ impl Episode {
     }
 }
 
+/// Bounds on injected values (Box2D is f32; far larger values overflow its arithmetic).
+/// Gymnasium's draws: heights in `[0, H/2]` (H ≈ 13.3), force components in `[-1000, 1000]`,
+/// dispersion in `[-1/30, 1/30]`.
+const MAX_HEIGHT: f64 = 1e3;
+const MAX_FORCE: f64 = 1e6;
+const MAX_DISPERSION: f64 = 1.0;
+/// Bound on every [`Env::set_state`] value (positions, angles, velocities).
+const MAX_STATE: f64 = 1e4;
+
+fn check_range(what: &'static str, v: &[f64], max: f64) -> Result<()> {
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(EnvError::NonFinite { what });
+    }
+    if let Some(x) = v.iter().find(|x| x.abs() > max) {
+        return Err(EnvError::InvalidOption {
+            name: what,
+            value: x.to_string(),
+            why: format!("|value| must be <= {max}"),
+        });
+    }
+    Ok(())
+}
+
 /// Random inputs of [`LunarLander::reset_with_options`] given explicitly (`None`: drawn).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ResetOptions {
@@ -431,19 +503,13 @@ impl LunarLander {
                     got: h.len(),
                 });
             }
-            if h.iter().any(|v| !v.is_finite()) {
-                return Err(EnvError::NonFinite {
-                    what: "terrain heights",
-                });
-            }
+            check_range("terrain heights", h, MAX_HEIGHT)?;
         }
-        for (what, v) in [
-            ("initial force", opts.force),
-            ("dispersion", opts.dispersion),
-        ] {
-            if v.is_some_and(|f| f.iter().any(|x| !x.is_finite())) {
-                return Err(EnvError::NonFinite { what });
-            }
+        if let Some(f) = &opts.force {
+            check_range("initial force", f, MAX_FORCE)?;
+        }
+        if let Some(d) = &opts.dispersion {
+            check_range("dispersion", d, MAX_DISPERSION)?;
         }
         if let Some(s) = seed {
             self.rng = NumpyPcg64::new(s);
@@ -487,9 +553,7 @@ impl LunarLander {
     /// `step` with the two dispersion values (`U(−1, 1)/SCALE` in Gymnasium) given explicitly; the
     /// generator still advances past the two draws.
     pub fn step_with_dispersion(&mut self, action: &Action, dispersion: [f64; 2]) -> Result<Step> {
-        if dispersion.iter().any(|v| !v.is_finite()) {
-            return Err(EnvError::NonFinite { what: "dispersion" });
-        }
+        check_range("dispersion", &dispersion, MAX_DISPERSION)?;
         self.check_step(action)?;
         self.draw_dispersion();
         Ok(self.advance(action, dispersion))
@@ -635,11 +699,7 @@ impl Env for LunarLander {
                 got: state.len(),
             });
         }
-        if state.iter().any(|v| !v.is_finite()) {
-            return Err(EnvError::NonFinite {
-                what: "LunarLander state",
-            });
-        }
+        check_range("LunarLander state", state, MAX_STATE)?;
         let ep = self.ep.as_mut().ok_or(EnvError::NeedsReset {
             when: "before reset (set_state)",
         })?;
