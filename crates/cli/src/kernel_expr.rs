@@ -13,7 +13,8 @@ use gprl_gp::kernels::KernelSpec;
 pub fn parse(expr: &str, d: usize) -> Result<KernelSpec> {
     let expr = expr.trim();
     if expr.starts_with('{') {
-        let spec: KernelSpec = serde_json::from_str(expr).context("--kernel: malformed JSON kernel spec")?;
+        let spec: KernelSpec =
+            serde_json::from_str(expr).context("--kernel: malformed JSON kernel spec")?;
         spec.build_for_dim(d).context("--kernel")?;
         return Ok(spec);
     }
@@ -26,14 +27,25 @@ pub fn parse(expr: &str, d: usize) -> Result<KernelSpec> {
         for atom in term.split('*') {
             factors.push(atom_spec(atom.trim(), d)?);
         }
-        let inner = if factors.len() == 1 { factors.remove(0) } else { KernelSpec::Product { kernels: factors } };
+        let inner = if factors.len() == 1 {
+            factors.remove(0)
+        } else {
+            KernelSpec::Product { kernels: factors }
+        };
         terms.push(match inner {
             // A constant already has its own variance.
             KernelSpec::Constant { .. } => inner,
-            _ => KernelSpec::Scale { variance: 1.0, inner: Box::new(inner) },
+            _ => KernelSpec::Scale {
+                variance: 1.0,
+                inner: Box::new(inner),
+            },
         });
     }
-    let spec = if terms.len() == 1 { terms.remove(0) } else { KernelSpec::Sum { kernels: terms } };
+    let spec = if terms.len() == 1 {
+        terms.remove(0)
+    } else {
+        KernelSpec::Sum { kernels: terms }
+    };
     spec.build_for_dim(d).context("--kernel")?;
     Ok(spec)
 }
@@ -65,7 +77,9 @@ mod tests {
         match parse("se*periodic + linear", 2).unwrap() {
             KernelSpec::Sum { kernels } => {
                 assert_eq!(kernels.len(), 2);
-                assert!(matches!(&kernels[0], KernelSpec::Scale { inner, .. } if matches!(**inner, KernelSpec::Product { .. })));
+                assert!(
+                    matches!(&kernels[0], KernelSpec::Scale { inner, .. } if matches!(**inner, KernelSpec::Product { .. }))
+                );
             }
             other => panic!("expected a sum, got {other:?}"),
         }

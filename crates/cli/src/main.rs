@@ -6,6 +6,7 @@
 
 mod commands;
 mod data;
+mod kernel_expr;
 mod output;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +29,9 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Gaussian-process models: fit and predict on CSV data, built-in experiments.
+    #[command(subcommand)]
+    Gp(commands::gp::GpCommand),
     /// Environments: list, roll out, render.
     #[command(subcommand)]
     Env(commands::env::EnvCommand),
@@ -41,6 +45,7 @@ fn main() {
     };
     let result = match cli.command {
         None => commands::default::run(out),
+        Some(Command::Gp(c)) => commands::gp::run(c, out),
         Some(Command::Env(c)) => commands::env::run(c, out),
     };
     if let Err(e) = result {

@@ -45,22 +45,6 @@ impl Out {
         }
         Ok(())
     }
-
-    /// A progress bar (hidden when quiet or with `--json` and stderr not a terminal).
-    pub fn bar(&self, len: u64, what: &str) -> indicatif::ProgressBar {
-        if self.quiet {
-            return indicatif::ProgressBar::hidden();
-        }
-        let pb = indicatif::ProgressBar::new(len);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix:>10} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        pb.set_prefix(what.to_string());
-        pb
-    }
 }
 
 /// Write pretty JSON to a file, creating parent folders.

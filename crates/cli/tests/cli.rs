@@ -103,3 +103,131 @@ fn env_errors_are_one_line() {
         "outside the action space",
     );
 }
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("gprl_cli_test_{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn write_csv(name: &str, n: usize, with_y: bool) -> String {
+    let mut s = String::from(if with_y { "a,b,y\n" } else { "a,b\n" });
+    for i in 0..n {
+        let a = -2.0 + 4.0 * i as f64 / n as f64;
+        let b = (i as f64 * 0.37).sin();
+        if with_y {
+            // deterministic pseudo-noise of size ~0.05
+            let noise = 0.05 * ((i as f64 * 12.9898).sin() * 43758.5453).fract();
+            s += &format!("{a},{b},{}\n", a.sin() + 0.5 * b + noise);
+        } else {
+            s += &format!("{a},{b}\n");
+        }
+    }
+    let p = tmp(name);
+    std::fs::write(&p, s).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn gp_fit_predict_round_trip() {
+    let train = write_csv("train.csv", 60, true);
+    let test = write_csv("test.csv", 20, true);
+    for model in ["exact", "svgp", "dgp"] {
+        let m = tmp(&format!("{model}.json")).display().to_string();
+        let mut args = vec![
+            "gp", "fit", "--data", &train, "--target", "y", "--model", model, "--out", &m, "--json",
+        ];
+        if model != "exact" {
+            args.extend(["--inducing", "20", "--iters", "150", "--lr", "0.05"]);
+        }
+        if model == "dgp" {
+            args.extend(["--layers", "2"]);
+        }
+        let (code, out, err) = gprl(&args);
+        assert_eq!(code, 0, "{model}: {err}");
+        let v = last_json(&out);
+        assert!(v["objective"].as_f64().unwrap().is_finite(), "{model}: {v}");
+        assert!(
+            v["hyperparameters"]["likelihood.variance"]
+                .as_f64()
+                .unwrap()
+                > 0.0,
+            "{model}: {v}"
+        );
+        let p = tmp(&format!("{model}_pred.csv")).display().to_string();
+        let (code, out, err) = gprl(&[
+            "gp", "predict", "--model", &m, "--data", &test, "--out", &p, "--json",
+        ]);
+        assert_eq!(code, 0, "{model}: {err}");
+        let v = last_json(&out);
+        assert_eq!(v["n"], 20);
+        let rmse = v["rmse"].as_f64().unwrap();
+        // y has standard deviation ~0.8 over the inputs: a fitted GP does far better than that.
+        assert!(rmse < 0.25, "{model}: test RMSE {rmse}");
+        let csv = std::fs::read_to_string(&p).unwrap();
+        assert!(csv.starts_with("a,b,mean,variance,variance_y"), "{csv}");
+        assert_eq!(csv.lines().count(), 21);
+    }
+}
+
+#[test]
+fn gp_bad_input_is_one_line_error() {
+    let train = write_csv("train_e.csv", 10, true);
+    let no_y = write_csv("no_y.csv", 10, false);
+    let empty = tmp("empty.csv");
+    std::fs::write(&empty, "").unwrap();
+    let nan = tmp("nan.csv");
+    std::fs::write(&nan, "a,y\n1,2\nNaN,3\n").unwrap();
+    let text = tmp("text.csv");
+    std::fs::write(&text, "a,y\n1,2\nx,3\n").unwrap();
+    let (e, n, t) = (
+        empty.display().to_string(),
+        nan.display().to_string(),
+        text.display().to_string(),
+    );
+    assert_one_line_error(
+        &["gp", "fit", "--data", &train, "--target", "z"],
+        "column 'z' not found",
+    );
+    assert_one_line_error(
+        &["gp", "fit", "--data", &no_y, "--target", "y"],
+        "column 'y' not found",
+    );
+    assert_one_line_error(&["gp", "fit", "--data", &e, "--target", "y"], "empty file");
+    assert_one_line_error(&["gp", "fit", "--data", &n, "--target", "y"], "non-finite");
+    assert_one_line_error(
+        &["gp", "fit", "--data", &t, "--target", "y"],
+        "not a number",
+    );
+    assert_one_line_error(
+        &["gp", "fit", "--data", "/nonexistent/x.csv", "--target", "y"],
+        "cannot read",
+    );
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--kernel", "se*nope",
+        ],
+        "unknown kernel",
+    );
+    // A model fitted on (a, b) cannot predict from a file with only `a`.
+    let m = tmp("m_e.json").display().to_string();
+    let (code, _, err) = gprl(&["gp", "fit", "--data", &train, "--target", "y", "--out", &m]);
+    assert_eq!(code, 0, "{err}");
+    let only_a = tmp("only_a.csv");
+    std::fs::write(&only_a, "a\n1\n2\n").unwrap();
+    assert_one_line_error(
+        &[
+            "gp",
+            "predict",
+            "--model",
+            &m,
+            "--data",
+            &only_a.display().to_string(),
+        ],
+        "column 'b' not found",
+    );
+    assert_one_line_error(
+        &["gp", "predict", "--model", &train, "--data", &train],
+        "not a gprl model file",
+    );
+}

@@ -93,16 +93,6 @@ pub enum GpCommand {
         #[arg(long, default_value = "pred.csv")]
         out: PathBuf,
     },
-    /// The step-function experiment (thesis appendix B.5): GP, SVGP and a 4-layer deep GP on a
-    /// noisy step; writes the figure and the RMSEs.
-    StepFunction {
-        /// Output folder for the figure (PNG and SVG) and the results JSON.
-        #[arg(long, default_value = "runs/step-function")]
-        out: PathBuf,
-        /// Seed.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-    },
 }
 
 /// The file `gp fit` writes: which model, its columns, and the model's own JSON.
@@ -140,7 +130,12 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             let table = Table::read(&data)?;
             let inputs = match inputs {
                 Some(cols) => cols,
-                None => table.columns.iter().filter(|c| **c != target).cloned().collect(),
+                None => table
+                    .columns
+                    .iter()
+                    .filter(|c| **c != target)
+                    .cloned()
+                    .collect(),
             };
             if inputs.is_empty() {
                 bail!("no input columns: the file has only the target column '{target}'");
@@ -152,9 +147,19 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             let y = y.unwrap_or_default();
             let d = x.ncols();
             let kernel = kernel.map(|k| kernel_expr::parse(&k, d)).transpose()?;
-            out.progress(format!("fitting {model:?} GP on {} points, {d} inputs ({})", x.nrows(), inputs.join(", ")));
+            out.progress(format!(
+                "fitting {} GP on {} points, {d} inputs ({})",
+                model_name(model),
+                x.nrows(),
+                inputs.join(", ")
+            ));
             let t0 = std::time::Instant::now();
-            let (state, objective, hyper, trace): (serde_json::Value, f64, BTreeMap<String, f64>, Vec<f64>) = match model {
+            let (state, objective, hyper, trace): (
+                serde_json::Value,
+                f64,
+                BTreeMap<String, f64>,
+                Vec<f64>,
+            ) = match model {
                 ModelKind::Exact => {
                     let mut spec = ExactGpSpec::default_for_data(x.as_ref(), &y);
                     if let Some(k) = kernel {
@@ -166,7 +171,12 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         "adam" => OptimizerKind::Adam,
                         o => bail!("--optimizer: unknown optimiser '{o}' (lbfgs or adam)"),
                     };
-                    let mut cfg = ExactGpConfig { optimizer, seed, restarts, ..ExactGpConfig::default() };
+                    let mut cfg = ExactGpConfig {
+                        optimizer,
+                        seed,
+                        restarts,
+                        ..ExactGpConfig::default()
+                    };
                     if let Some(i) = iters {
                         cfg.iters = i;
                     }
@@ -174,7 +184,12 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         cfg.lr = lr;
                     }
                     let rep = gp.fit(&cfg)?;
-                    (serde_json::from_str(&gp.to_json()?)?, rep.objective, rep.hyperparameters, rep.objective_trace)
+                    (
+                        serde_json::from_str(&gp.to_json()?)?,
+                        rep.objective,
+                        rep.hyperparameters,
+                        rep.objective_trace,
+                    )
                 }
                 ModelKind::Svgp => {
                     let mut cfg = SvgpConfig {
@@ -193,12 +208,19 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                     cfg.validate()?;
                     let mut gp = Svgp::new(&cfg, x.as_ref(), &y)?;
                     let rep = gp.fit(x.as_ref(), &y)?;
-                    let hyper = named_params(&gp);
-                    (serde_json::from_str(&gp.to_json()?)?, -rep.final_elbo, hyper, rep.trace.iter().map(|e| -e).collect())
+                    let hyper = svgp_hyper(&gp);
+                    (
+                        serde_json::from_str(&gp.to_json()?)?,
+                        -rep.final_elbo,
+                        hyper,
+                        rep.trace.iter().map(|e| -e).collect(),
+                    )
                 }
                 ModelKind::Dgp => {
                     if kernel.is_some() {
-                        bail!("--kernel is not supported for dgp: every unit uses a scaled SE kernel");
+                        bail!(
+                            "--kernel is not supported for dgp: every unit uses a scaled SE kernel"
+                        );
                     }
                     let mut cfg = DeepGpConfig {
                         num_layers: layers,
@@ -217,16 +239,34 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                     cfg.validate()?;
                     let mut gp = DeepGp::new(&cfg, x.as_ref(), &y)?;
                     let rep = gp.fit(x.as_ref(), &y)?;
-                    let hyper = named_params(&gp);
-                    (serde_json::from_str(&gp.to_json()?)?, -rep.final_elbo, hyper, rep.trace.iter().map(|e| -e).collect())
+                    let hyper = dgp_hyper(&gp);
+                    (
+                        serde_json::from_str(&gp.to_json()?)?,
+                        -rep.final_elbo,
+                        hyper,
+                        rep.trace.iter().map(|e| -e).collect(),
+                    )
                 }
             };
             let wall = t0.elapsed().as_secs_f64();
             ensure_parent(&path)?;
-            let file = ModelFile { format: MODEL_FORMAT.into(), model, inputs, target, state };
+            let file = ModelFile {
+                format: MODEL_FORMAT.into(),
+                model,
+                inputs,
+                target,
+                state,
+            };
             write_json(&path, &file)?;
-            let what = if model == ModelKind::Exact { "negative log marginal likelihood" } else { "negative ELBO" };
-            out.say(format!("{what}: {objective:.6} nats ({} iterations, {wall:.2} s)", trace.len().saturating_sub(1)));
+            let what = if model == ModelKind::Exact {
+                "negative log marginal likelihood"
+            } else {
+                "negative ELBO"
+            };
+            out.say(format!(
+                "{what}: {objective:.6} nats ({} iterations, {wall:.2} s)",
+                trace.len().saturating_sub(1)
+            ));
             if model == ModelKind::Exact {
                 for (k, v) in &hyper {
                     out.say(format!("  {k:<28} {v:.6}"));
@@ -244,39 +284,96 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 "out": path,
             }))
         }
-        GpCommand::Predict { model, data, out: path } => {
+        GpCommand::Predict {
+            model,
+            data,
+            out: path,
+        } => {
             let (file, gp) = load_model(&model)?;
             let table = Table::read(&data)?;
-            let (x, y) = table.split(&file.inputs, table.columns.contains(&file.target).then_some(file.target.as_str()))?;
+            let (x, y) = table.split(
+                &file.inputs,
+                table
+                    .columns
+                    .contains(&file.target)
+                    .then_some(file.target.as_str()),
+            )?;
             let (mf, vf) = gp.predict_f(x.as_ref())?;
             let (_, vy) = gp.predict_y(x.as_ref())?;
             ensure_parent(&path)?;
             write_predictions(&path, &file.inputs, &x, &mf, &vf, &vy)?;
-            let mut summary = serde_json::json!({ "n": x.nrows(), "out": path, "model": file.model });
+            let mut summary =
+                serde_json::json!({ "n": x.nrows(), "out": path, "model": file.model });
             if let Some(y) = &y {
-                let rmse = (y.iter().zip(&mf).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / y.len() as f64).sqrt();
+                let rmse = (y.iter().zip(&mf).map(|(a, b)| (a - b).powi(2)).sum::<f64>()
+                    / y.len() as f64)
+                    .sqrt();
                 let lpd = gp.log_predictive_density(x.as_ref(), y)? / y.len() as f64;
-                out.say(format!("{}: RMSE {rmse:.6}, mean log predictive density {lpd:.6}", file.target));
+                out.say(format!(
+                    "{}: RMSE {rmse:.6}, mean log predictive density {lpd:.6}",
+                    file.target
+                ));
                 summary["rmse"] = rmse.into();
                 summary["mean_log_predictive_density"] = lpd.into();
             }
-            out.say(format!("wrote {} ({} rows: mean, variance, variance_y)", path.display(), x.nrows()));
+            out.say(format!(
+                "wrote {} ({} rows: mean, variance, variance_y)",
+                path.display(),
+                x.nrows()
+            ));
             out.summary(&summary)
         }
-        GpCommand::StepFunction { out: dir, seed } => super::step_function::run(&dir, seed, out),
     }
 }
 
-fn named_params(m: &dyn GpModel) -> BTreeMap<String, f64> {
-    m.param_names().into_iter().zip(m.params()).filter(|(n, _)| !n.contains('[') || n.contains("lengthscale")).collect()
+/// Kernel hyperparameters in natural (constrained) units, prefixed, plus the noise variance.
+fn kernel_params(prefix: &str, k: &dyn gprl_gp::kernels::Kernel, into: &mut BTreeMap<String, f64>) {
+    for (n, v) in k.param_names().into_iter().zip(k.natural_params()) {
+        into.insert(format!("{prefix}{n}"), v);
+    }
+}
+
+fn svgp_hyper(gp: &Svgp) -> BTreeMap<String, f64> {
+    let mut h = BTreeMap::new();
+    kernel_params("kernel.", gp.unit().kernel.as_ref(), &mut h);
+    h.insert("likelihood.variance".into(), gp.noise());
+    h
+}
+
+fn dgp_hyper(gp: &DeepGp) -> BTreeMap<String, f64> {
+    let mut h = BTreeMap::new();
+    for (l, layer) in gp.layers().iter().enumerate() {
+        for (u, unit) in layer.iter().enumerate() {
+            kernel_params(
+                &format!("layer{l}.unit{u}.kernel."),
+                unit.kernel.as_ref(),
+                &mut h,
+            );
+        }
+    }
+    h.insert("likelihood.variance".into(), gp.noise());
+    h
+}
+
+fn model_name(m: ModelKind) -> &'static str {
+    match m {
+        ModelKind::Exact => "an exact",
+        ModelKind::Svgp => "a sparse variational",
+        ModelKind::Dgp => "a deep",
+    }
 }
 
 fn load_model(path: &Path) -> Result<(ModelFile, Box<dyn GpModel>)> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let file: ModelFile =
-        serde_json::from_str(&text).with_context(|| format!("{}: not a gprl model file", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let file: ModelFile = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a gprl model file", path.display()))?;
     if file.format != MODEL_FORMAT {
-        bail!("{}: unknown model format '{}' (expected {MODEL_FORMAT})", path.display(), file.format);
+        bail!(
+            "{}: unknown model format '{}' (expected {MODEL_FORMAT})",
+            path.display(),
+            file.format
+        );
     }
     let state = file.state.to_string();
     let gp: Box<dyn GpModel> = match file.model {
@@ -287,8 +384,16 @@ fn load_model(path: &Path) -> Result<(ModelFile, Box<dyn GpModel>)> {
     Ok((file, gp))
 }
 
-fn write_predictions(path: &Path, inputs: &[String], x: &Mat<f64>, m: &[f64], v: &[f64], vy: &[f64]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+fn write_predictions(
+    path: &Path,
+    inputs: &[String],
+    x: &Mat<f64>,
+    m: &[f64],
+    v: &[f64],
+    vy: &[f64],
+) -> Result<()> {
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut header: Vec<String> = inputs.to_vec();
     header.extend(["mean".into(), "variance".into(), "variance_y".into()]);
     w.write_record(&header)?;
