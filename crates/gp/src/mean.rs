@@ -249,9 +249,9 @@ impl MeanFunction for LinearMean {
         dx: Option<MatMut<'_, f64>>,
     ) {
         let d = self.w.len();
-        for c in 0..d {
+        for (c, gc) in grad[..d].iter_mut().enumerate() {
             let col = x.col(c);
-            grad[c] += (0..x.nrows()).map(|i| dm[i] * col[i]).sum::<f64>();
+            *gc += (0..x.nrows()).map(|i| dm[i] * col[i]).sum::<f64>();
         }
         grad[d] += dm.iter().sum::<f64>();
         if let Some(mut dx) = dx {

@@ -349,6 +349,7 @@ fn interpolate(lo: &Pt, hi: &Pt) -> f64 {
 
 /// Line search for the strong Wolfe conditions (Nocedal & Wright 2006, Algorithms 3.5 and 3.6).
 /// Returns the accepted point, or `None` when no point with sufficient decrease was found.
+#[allow(clippy::too_many_arguments)]
 fn strong_wolfe<F>(
     f: &mut F,
     x: &[f64],
@@ -491,8 +492,9 @@ where
         }
         let mut p: Vec<f64> = q.iter().map(|v| -v).collect();
         let mut d0 = dot(&g, &p);
-        if !(d0 < 0.0) {
-            // not a descent direction: reset to steepest descent
+        let descent = d0 < 0.0;
+        if !descent {
+            // not a descent direction (or NaN): reset to steepest descent
             s_hist.clear();
             y_hist.clear();
             rho.clear();

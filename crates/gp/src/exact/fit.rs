@@ -74,8 +74,9 @@ impl ExactGpConfig {
                 what: format!("lr must be positive, got {}", self.lr),
             });
         }
-        if !(self.restart_scale.is_finite() && self.restart_scale >= 0.0) || !(self.grad_tol >= 0.0)
-        {
+        let ok =
+            self.restart_scale.is_finite() && self.restart_scale >= 0.0 && self.grad_tol >= 0.0;
+        if !ok {
             return Err(GpError::InvalidConfig {
                 what: "restart_scale and grad_tol must be non-negative".into(),
             });
