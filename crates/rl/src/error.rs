@@ -80,7 +80,7 @@ pub enum RlError {
     /// From the environments crate.
     #[error(transparent)]
     Env(#[from] gprl_envs::EnvError),
-    /// From the Gaussian-process crate (its error, as text: the crate's error type is in flux).
+    /// From the Gaussian-process crate (its error, as text).
     #[error("gp: {0}")]
     Gp(String),
 }

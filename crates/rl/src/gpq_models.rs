@@ -1,19 +1,188 @@
-//! Adapters from `gprl_gp`'s SVGP and deep GP to [`crate::gpq::model::QModel`].
+//! Adapters from `gprl_gp`'s [`Svgp`] and [`DeepGp`] to [`QModel`].
+//!
+//! Settings follow the thesis code: Gaussian likelihood with learned noise, constant prior mean
+//! (initialised at the target mean), scaled squared-exponential ARD kernel, `M` inducing points
+//! initialised i.i.d. standard normal (`inducing_init`, inputs are normalised) and learned;
+//! the deep GP has `hidden_layers` hidden layers of `hidden_units` units with linear means and
+//! `mc_samples` Monte Carlo samples. The reported objective is the negative ELBO per datum
+//! (GPyTorch's `VariationalELBO` scaling, as the thesis' figure B.4).
 
 use crate::error::{Result, RlError};
 use crate::gpq::model::QModel;
-use crate::gpq::GpqConfig;
+use crate::gpq::{GpqConfig, ModelKind};
+use faer::MatRef;
+use gprl_gp::dgp::{DeepGp, DeepGpConfig};
+use gprl_gp::svgp::{MeanKind, Svgp, SvgpConfig};
+use gprl_gp::{GpError, GpModel, KernelSpec};
+use rand::RngCore;
 
-/// Build the SVGP / DGP model of `cfg` for `dim`-dimensional inputs.
+fn gp_err(e: GpError) -> RlError {
+    RlError::Gp(e.to_string())
+}
+
+/// SVGP config of a GP-Q config.
+pub fn svgp_config(cfg: &GpqConfig, dim: usize, seed: u64) -> SvgpConfig {
+    SvgpConfig {
+        num_inducing: cfg.num_inducing,
+        lr: cfg.learning_rate,
+        seed,
+        init_noise: cfg.noise_variance,
+        learn_noise: true,
+        learn_inducing: true,
+        mean: MeanKind::Constant,
+        inducing_init: cfg.inducing_init.into(),
+        kernel: Some(KernelSpec::scaled_se(
+            dim,
+            cfg.lengthscale,
+            cfg.signal_variance,
+        )),
+        ..SvgpConfig::default()
+    }
+}
+
+/// Deep-GP config of a GP-Q config.
+pub fn dgp_config(cfg: &GpqConfig, seed: u64) -> DeepGpConfig {
+    DeepGpConfig {
+        num_layers: cfg.hidden_layers + 1,
+        hidden_units: cfg.hidden_units,
+        num_inducing: cfg.num_inducing,
+        num_samples: cfg.mc_samples,
+        lr: cfg.learning_rate,
+        seed,
+        init_noise: cfg.noise_variance,
+        learn_noise: true,
+        lengthscale: cfg.lengthscale,
+        kernel_variance: cfg.signal_variance,
+        inducing_init: cfg.inducing_init.into(),
+        ..DeepGpConfig::default()
+    }
+}
+
+enum Inner {
+    Svgp(Box<Svgp>),
+    Dgp(Box<DeepGp>),
+}
+
+/// A `gprl_gp` model behind [`QModel`]; `None` until built from data or loaded.
+pub struct GpQModel {
+    dim: usize,
+    kind: ModelKind,
+    prior_var: f64,
+    inner: Option<Inner>,
+}
+
+impl GpQModel {
+    fn mat<'a>(&self, x: &'a [f64]) -> MatRef<'a, f64> {
+        MatRef::from_row_major_slice(x, x.len() / self.dim, self.dim)
+    }
+}
+
+/// Build the SVGP / DGP model of `cfg` for `dim`-dimensional inputs from the first data
+/// (`x` row-major `[n, dim]`); with no data, an empty model for [`QModel::load`].
 pub fn build(
     cfg: &GpqConfig,
-    _dim: usize,
-    _x: &[f64],
-    _y: &[f64],
-    _seed: u64,
+    dim: usize,
+    x: &[f64],
+    y: &[f64],
+    seed: u64,
 ) -> Result<Box<dyn QModel>> {
-    Err(RlError::Gp(format!(
-        "model {:?} is not available yet in gprl-gp",
-        cfg.model
-    )))
+    let mut m = GpQModel {
+        dim,
+        kind: cfg.model,
+        prior_var: cfg.signal_variance,
+        inner: None,
+    };
+    if !y.is_empty() {
+        let xm = m.mat(x);
+        m.inner = Some(match cfg.model {
+            ModelKind::Svgp => Inner::Svgp(Box::new(
+                Svgp::new(&svgp_config(cfg, dim, seed), xm, y).map_err(gp_err)?,
+            )),
+            ModelKind::Dgp => Inner::Dgp(Box::new(
+                DeepGp::new(&dgp_config(cfg, seed), xm, y).map_err(gp_err)?,
+            )),
+            ModelKind::Exact => {
+                return Err(RlError::invalid(
+                    "gpq.model",
+                    "exact",
+                    "not a gprl-gp model",
+                ))
+            }
+        });
+    }
+    Ok(Box::new(m))
+}
+
+impl QModel for GpQModel {
+    fn input_dim(&self) -> usize {
+        self.dim
+    }
+    fn step(&mut self, x: &[f64], y: &[f64], n_total: usize) -> Result<f64> {
+        let xm = MatRef::from_row_major_slice(x, y.len(), self.dim);
+        let elbo = match self.inner.as_mut() {
+            Some(Inner::Svgp(g)) => g.step(xm, y, n_total).map_err(gp_err)?,
+            Some(Inner::Dgp(g)) => g.step(xm, y, n_total).map_err(gp_err)?,
+            None => return Ok(f64::NAN),
+        };
+        Ok(-elbo / n_total.max(1) as f64)
+    }
+    fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+        let n = x.len() / self.dim;
+        match &self.inner {
+            Some(Inner::Svgp(g)) => g.predict_f(self.mat(x)).map_err(gp_err),
+            Some(Inner::Dgp(g)) => g.predict_f(self.mat(x)).map_err(gp_err),
+            None => Ok((vec![0.0; n], vec![self.prior_var; n])),
+        }
+    }
+    fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>> {
+        match &self.inner {
+            Some(Inner::Svgp(g)) => {
+                let s = g.sample_f(self.mat(x), 1, rng).map_err(gp_err)?;
+                Ok((0..s.ncols()).map(|j| s[(0, j)]).collect())
+            }
+            Some(Inner::Dgp(g)) => g.sample_joint_once(self.mat(x), rng).map_err(gp_err),
+            None => {
+                let (m, c) = {
+                    let n = x.len() / self.dim;
+                    (
+                        vec![0.0; n],
+                        faer::Mat::from_fn(n, n, |i, j| if i == j { self.prior_var } else { 0.0 }),
+                    )
+                };
+                crate::gpq::model::joint_draw(&m, &c, rng)
+            }
+        }
+    }
+    fn set_lr(&mut self, lr: f64) {
+        match self.inner.as_mut() {
+            Some(Inner::Svgp(g)) => g.set_lr(lr),
+            Some(Inner::Dgp(g)) => g.set_lr(lr),
+            None => {}
+        }
+    }
+    fn save(&self) -> Result<serde_json::Value> {
+        let text = match &self.inner {
+            Some(Inner::Svgp(g)) => g.to_json().map_err(gp_err)?,
+            Some(Inner::Dgp(g)) => g.to_json().map_err(gp_err)?,
+            None => return Ok(serde_json::Value::Null),
+        };
+        Ok(serde_json::from_str(&text)?)
+    }
+    fn load(&mut self, v: &serde_json::Value) -> Result<()> {
+        if v.is_null() {
+            self.inner = None;
+            return Ok(());
+        }
+        let text = v.to_string();
+        self.inner = Some(match self.kind {
+            ModelKind::Svgp => Inner::Svgp(Box::new(Svgp::from_json(&text).map_err(gp_err)?)),
+            ModelKind::Dgp => Inner::Dgp(Box::new(DeepGp::from_json(&text).map_err(gp_err)?)),
+            ModelKind::Exact => {
+                return Err(RlError::Checkpoint(
+                    "exact model in a gprl-gp adapter".into(),
+                ))
+            }
+        });
+        Ok(())
+    }
 }

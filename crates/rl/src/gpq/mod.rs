@@ -63,6 +63,28 @@ pub enum ActionEncoding {
     PerAction,
 }
 
+/// Initialisation of the inducing inputs (maps to `gprl_gp::svgp::InducingInit`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InducingInitKind {
+    /// i.i.d. standard normal (the thesis code; inputs are normalised).
+    StandardNormal,
+    /// k-means on the first refit's data.
+    Kmeans,
+    /// A random subset of the first refit's data.
+    RandomSubset,
+}
+
+impl From<InducingInitKind> for gprl_gp::svgp::InducingInit {
+    fn from(k: InducingInitKind) -> Self {
+        match k {
+            InducingInitKind::StandardNormal => gprl_gp::svgp::InducingInit::StandardNormal,
+            InducingInitKind::Kmeans => gprl_gp::svgp::InducingInit::Kmeans,
+            InducingInitKind::RandomSubset => gprl_gp::svgp::InducingInit::RandomSubset,
+        }
+    }
+}
+
 /// Early stopping of updates (thesis section 3.5.1).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -126,6 +148,8 @@ pub struct GpqConfig {
     pub early_stop: Option<EarlyStop>,
     /// Action encoding.
     pub action_encoding: ActionEncoding,
+    /// Inducing-input initialisation (thesis: standard normal).
+    pub inducing_init: InducingInitKind,
 }
 
 /// Evaluation policy choice.
@@ -163,6 +187,7 @@ impl Default for GpqConfig {
             eval_exploration: None,
             early_stop: None,
             action_encoding: ActionEncoding::Index,
+            inducing_init: InducingInitKind::StandardNormal,
         }
     }
 }

@@ -1,0 +1,189 @@
+//! Short seeded learning tests: GP-Q (exact GP and SVGP) and GP-SARSA must find the optimal
+//! action of the test chain; DQN must reach a modest CartPole threshold in a test-sized budget.
+
+use gprl_envs::{Env, Obs};
+use gprl_rl::agent::{Agent, Mode};
+use gprl_rl::chain::ChainEnv;
+use gprl_rl::config::{AgentConfig, RunConfig};
+use gprl_rl::dqn::DqnConfig;
+use gprl_rl::exploration::Exploration;
+use gprl_rl::gpq::{Algorithm, EvalPolicy, GpqAgent, GpqConfig, ModelKind};
+use gprl_rl::runner::{evaluate, train, RunEnv};
+
+fn chain_cfg(agent: AgentConfig, episodes: u64) -> RunConfig {
+    RunConfig {
+        name: "chain".into(),
+        env: "Chain-v0".into(),
+        seed: 1,
+        episodes,
+        max_steps: None,
+        eval_episodes: 10,
+        normalize: None,
+        solve_check: None,
+        agent,
+    }
+}
+
+fn gpq_chain(algorithm: Algorithm, model: ModelKind) -> GpqConfig {
+    GpqConfig {
+        algorithm,
+        model,
+        num_inducing: 16,
+        batch_size: 8,
+        // exact GP: a short FIFO so stale early targets (0 before the goal was found) leave.
+        budget: if model == ModelKind::Exact { 100 } else { 400 },
+        random_starts: 0,
+        fit_batch_size: 32,
+        fit_num_batches: if model == ModelKind::Exact { 1 } else { 20 },
+        learning_rate: 0.03,
+        lengthscale: 0.3,
+        signal_variance: 1.0,
+        noise_variance: if model == ModelKind::Exact { 0.1 } else { 0.01 },
+        gamma: 0.9,
+        exploration: Exploration::Thompson,
+        // evaluate the posterior-mean policy: the learned ranking, not Thompson's luck
+        eval_exploration: Some(EvalPolicy::Greedy),
+        ..GpqConfig::default()
+    }
+}
+
+/// Optimal: always move right (return 1 in 4 steps from state 1 of 6).
+fn assert_solves_chain(cfg: &RunConfig) {
+    let mut out = train(cfg, &mut []).unwrap();
+    let mut env = RunEnv::new(cfg).unwrap();
+    let ev = evaluate(out.agent.as_mut(), &mut env, 10, 7).unwrap();
+    let qs: Vec<_> = (0..6)
+        .map(|s| {
+            out.agent
+                .q_values(&Obs::from([s as f64 / 5.0]))
+                .unwrap()
+                .unwrap()
+        })
+        .collect();
+    eprintln!(
+        "{}: q = {qs:?}; train returns {:?}",
+        cfg.agent_label(),
+        out.episodes
+            .iter()
+            .map(|e| e.episode_return)
+            .collect::<Vec<_>>()
+    );
+    assert!(
+        ev.mean_return > 0.95,
+        "{}: eval mean {} (lengths {:?})",
+        cfg.agent_label(),
+        ev.mean_return,
+        ev.lengths
+    );
+    // Posterior means rank "right" above "left" at every non-terminal state.
+    for s in 0..5 {
+        let q = out
+            .agent
+            .q_values(&Obs::from([s as f64 / 5.0]))
+            .unwrap()
+            .unwrap();
+        assert!(
+            q[1].0 > q[0].0,
+            "{}: state {s}: q = {q:?}",
+            cfg.agent_label()
+        );
+    }
+}
+
+#[test]
+fn gpq_exact_finds_the_optimal_action_on_the_chain() {
+    assert_solves_chain(&chain_cfg(
+        AgentConfig::Gpq(gpq_chain(Algorithm::Q, ModelKind::Exact)),
+        150,
+    ));
+}
+
+#[test]
+fn gpsarsa_exact_finds_the_optimal_action_on_the_chain() {
+    assert_solves_chain(&chain_cfg(
+        AgentConfig::Gpq(gpq_chain(Algorithm::Sarsa, ModelKind::Exact)),
+        150,
+    ));
+}
+
+#[test]
+fn gpq_svgp_finds_the_optimal_action_on_the_chain() {
+    assert_solves_chain(&chain_cfg(
+        AgentConfig::Gpq(gpq_chain(Algorithm::Q, ModelKind::Svgp)),
+        60,
+    ));
+}
+
+#[test]
+fn gpq_td_target_does_not_bootstrap_through_termination() {
+    // One transition into the terminal goal (reward 1): its target must be exactly 1 whatever
+    // the posterior says about the (terminal) next state.
+    let mut env = ChainEnv::new(3, 0.0, 10);
+    let cfg = GpqConfig {
+        batch_size: 1,
+        random_starts: 0,
+        ..gpq_chain(Algorithm::Q, ModelKind::Exact)
+    };
+    let mut agent = GpqAgent::new(cfg, 1, &env.action_space(), 0).unwrap();
+    let o = env.reset(None).unwrap();
+    let st = env.step(&gprl_envs::Action::Discrete(1)).unwrap();
+    assert!(st.terminated);
+    let t = gprl_rl::agent::Transition {
+        obs: o,
+        action: gprl_envs::Action::Discrete(1),
+        reward: 1.0,
+        next_obs: st.obs,
+        terminated: true,
+        truncated: false,
+    };
+    for _ in 0..20 {
+        agent.observe(&t).unwrap();
+        agent.update().unwrap();
+    }
+    let q = agent.q_values(&o).unwrap().unwrap();
+    assert!(
+        (q[1].0 - 1.0).abs() < 0.05,
+        "q(s, right) = {} (bootstrapping through termination would give > 1)",
+        q[1].0
+    );
+}
+
+#[test]
+fn dqn_reaches_a_modest_cartpole_threshold() {
+    let dqn = DqnConfig {
+        learning_rate: 2.3e-3,
+        batch_size: 64,
+        buffer_size: 20_000,
+        learning_starts: 1000,
+        target_update_interval: 10,
+        train_freq: 256,
+        gradient_steps: 128,
+        exploration_fraction: 0.16,
+        exploration_final_eps: 0.04,
+        total_timesteps: 12_000,
+        net_arch: vec![64, 64],
+        normalize: Some(Default::default()),
+        ..DqnConfig::default()
+    };
+    let cfg = RunConfig {
+        name: "cp".into(),
+        env: "CartPole-v1".into(),
+        seed: 0,
+        episodes: 10_000,
+        max_steps: Some(12_000),
+        eval_episodes: 10,
+        normalize: None,
+        solve_check: None,
+        agent: AgentConfig::Dqn(dqn),
+    };
+    let mut out = train(&cfg, &mut []).unwrap();
+    let mut env = RunEnv::new(&cfg).unwrap();
+    let ev = evaluate(out.agent.as_mut(), &mut env, 10, 3).unwrap();
+    // random: ~22; a learning DQN is well above after 12k steps.
+    assert!(ev.mean_return > 100.0, "eval mean {}", ev.mean_return);
+    assert_eq!(out.agent.name(), "DQN (MLP)");
+    let _ = out
+        .agent
+        .act(&Obs::from([0.0, 0.0, 0.0, 0.0]), Mode::Evaluate)
+        .unwrap();
+}
