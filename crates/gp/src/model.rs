@@ -63,6 +63,35 @@ pub trait GpModel {
     fn param_names(&self) -> Vec<String>;
 }
 
+/// The `"model"` tag of a saved model's JSON text: `"exact"`, `"svgp"` or `"dgp"`.
+pub fn saved_model_kind(json: &str) -> Result<String> {
+    let v: serde_json::Value = serde_json::from_str(json)?;
+    match v.get("model").and_then(|m| m.as_str()) {
+        Some(m) => Ok(m.to_string()),
+        None => Err(GpError::Serde("saved model has no \"model\" field".into())),
+    }
+}
+
+/// Rebuilds any saved model ([`crate::exact::ExactGp`], [`crate::svgp::Svgp`],
+/// [`crate::dgp::DeepGp`]) from its JSON text, dispatching on the `"model"` tag.
+pub fn model_from_json(json: &str) -> Result<Box<dyn GpModel>> {
+    Ok(match saved_model_kind(json)?.as_str() {
+        "exact" => Box::new(crate::exact::ExactGp::from_json(json)?),
+        "svgp" => Box::new(crate::svgp::Svgp::from_json(json)?),
+        "dgp" => Box::new(crate::dgp::DeepGp::from_json(json)?),
+        other => {
+            return Err(GpError::Serde(format!(
+                "unknown model kind {other:?} (expected exact, svgp or dgp)"
+            )))
+        }
+    })
+}
+
+/// Reads any saved model from `path` (see [`model_from_json`]).
+pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<Box<dyn GpModel>> {
+    model_from_json(&std::fs::read_to_string(path)?)
+}
+
 /// `log N(y; m, v)`.
 #[inline]
 pub fn gaussian_log_density(y: f64, m: f64, v: f64) -> f64 {

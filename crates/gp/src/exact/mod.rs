@@ -99,8 +99,9 @@ impl ExactGpSpec {
 /// The JSON file written by [`ExactGp::save`]: parts, hyperparameters and the training data.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SavedExactGp {
-    /// Always `"gprl-gp/exact-gp/v1"`.
-    pub format: String,
+    /// Always `"exact"` (the tag [`crate::model::model_from_json`] dispatches on; the SVGP and
+    /// deep GP files carry `"svgp"` / `"dgp"`).
+    pub model: String,
     /// Model parts with fitted hyperparameters.
     pub spec: ExactGpSpec,
     /// Training inputs, one row per point.
@@ -109,7 +110,7 @@ pub struct SavedExactGp {
     pub y: Vec<f64>,
 }
 
-const FORMAT: &str = "gprl-gp/exact-gp/v1";
+const MODEL_TAG: &str = "exact";
 
 /// Cholesky of `K_XX + σ²_n I` and `α = (K + σ²I)⁻¹ (y − m(X))`.
 #[derive(Debug, Clone)]
@@ -329,7 +330,7 @@ impl ExactGp {
     /// JSON form (spec with hyperparameters + training data).
     pub fn to_saved(&self) -> SavedExactGp {
         SavedExactGp {
-            format: FORMAT.into(),
+            model: MODEL_TAG.into(),
             spec: self.spec(),
             x: (0..self.x.nrows())
                 .map(|i| (0..self.x.ncols()).map(|j| self.x[(i, j)]).collect())
@@ -340,10 +341,10 @@ impl ExactGp {
 
     /// Rebuilds a model from its JSON form (validating everything [`ExactGp::new`] does).
     pub fn from_saved(s: &SavedExactGp) -> Result<Self> {
-        if s.format != FORMAT {
+        if s.model != MODEL_TAG {
             return Err(GpError::Serde(format!(
-                "expected format {FORMAT:?}, got {:?}",
-                s.format
+                "expected \"model\": {MODEL_TAG:?}, got {:?}",
+                s.model
             )));
         }
         let d = s.x.first().map_or(0, |r| r.len());
