@@ -43,7 +43,7 @@ fn median(v: &[f64]) -> f64 {
 
 /// Configuration of the black-box suite (defaults: the reference setting).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct CompareBlackboxConfig {
     /// Functions (default: all five).
     pub functions: Vec<TestFunction>,
@@ -177,7 +177,7 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
 
 /// Configuration of the MPC suite.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct CompareMpcConfig {
     /// Environment (default `Pendulum-v1`).
     pub env: String,

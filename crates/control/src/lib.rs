@@ -6,9 +6,20 @@
 //! monte-carlo-posterior-policy-iteration). Sample action sequences from a prior, weight them by
 //! return (a pseudo-posterior), refit the prior, repeat.
 //!
-//! Layout: [`weights`] (E-step: CEM, MPPI, AIS, REPS, LBPS, ESSPS temperature rules), [`priors`]
-//! (search distributions and M-steps: Gaussian, coloured noise, the GP matrix-normal prior with
-//! its time shift), [`solver`] (the iteration), [`blackbox`] (test functions, `optimize`).
+//! Layout:
+//! - [`weights`]: the E-step — CEM (elites), MPPI (fixed α on `c − min c`), AIS, REPS (KL dual),
+//!   LBPS (importance-sampled lower bound), ESSPS (target ESS), with bounded scalar searches.
+//! - [`priors`]: search distributions and M-steps — [`priors::Gaussian`] (full / diagonal),
+//!   [`priors::Coloured`] (iCEM's 1/f^β noise), [`priors::MatrixNormal`] (GP prior over
+//!   continuous time, `C(h) ⊗ Σ_out`, kernels SE, Matérn 1/2, 3/2, 5/2, periodic, white) with the
+//!   GP time shift; [`priors::PriorConfig`] builds the MPC prior from the action bounds.
+//! - [`solver`]: [`Method`], [`MethodConfig`] and [`solver::iterate`], one iteration of the loop.
+//! - [`blackbox`]: test functions with correct optima and [`blackbox::optimize`] (`gprl optimize`).
+//! - [`mpc`]: [`mpc::Planner`], [`mpc::plan`] (`gprl plan`) on env snapshots, and the
+//!   time-shift figure data [`mpc::time_shift_figure`].
+//! - [`policy_search`]: episodic search over RBF / Fourier time-feature policies.
+//! - [`compare`]: [`compare::compare_blackbox`] and [`compare::compare_mpc`] (`gprl compare`).
+//! - [`metrics`]: smoothness Sm and power.
 //!
 //! ```
 //! use gprl_control::blackbox::{optimize, OptimizeConfig, TestFunction};

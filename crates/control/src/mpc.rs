@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{ControlError, Result};
 use crate::metrics;
 use crate::priors::{MatrixNormal, Policy, PriorConfig, PriorKind, TimeKernel};
-use crate::solver::{iterate, Method, MethodConfig, Workspace};
+use crate::solver::{iterate, IterStats, Method, MethodConfig, Workspace};
 
 /// Configuration of `gprl plan`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -343,7 +343,6 @@ pub fn plan_with(
     make_env: &dyn Fn() -> Result<Box<dyn Env>>,
 ) -> Result<PlanResult> {
     cfg.validate()?;
-    let rollouts = Rollouts::new(cfg.threads);
     let mut episodes = Vec::with_capacity(cfg.episodes);
     let mut dt = 0.0;
     for e in 0..cfg.episodes {
@@ -354,7 +353,7 @@ pub fn plan_with(
         if let Some(states) = &cfg.initial_states {
             env.set_state(&states[e])?;
         }
-        episodes.push(run_episode(cfg, &mut *env, seed, &rollouts)?);
+        episodes.push(run_episode(cfg, &mut *env, seed)?);
     }
     let n = episodes.len() as f64;
     let mean = |f: &dyn Fn(&EpisodeResult) -> f64| episodes.iter().map(f).sum::<f64>() / n;
@@ -382,45 +381,123 @@ pub fn plan_with(
     })
 }
 
-/// One episode of receding-horizon control from the env's current state.
-pub fn run_episode(
-    cfg: &PlanConfig,
-    env: &mut dyn Env,
-    seed: u64,
-    rollouts: &Rollouts,
-) -> Result<EpisodeResult> {
-    let (lo, hi) = action_box(env)?;
-    let d = lo.len();
-    let dt = env.dt();
-    let h = cfg.horizon;
-    let n = h * d;
-    let mut policy = cfg.prior.build(h, dt, 0, &lo, &hi)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x00c0_ffee);
-    let mut ws = Workspace::default();
-    let bounds = Some((lo.as_slice(), hi.as_slice()));
-    let restart_cov = matches!(cfg.method.method, Method::Cem | Method::Icem);
-    let anneal = cfg.anneal_factor();
-    let iters = cfg.iters();
-    let max_steps = cfg.max_steps.unwrap_or(usize::MAX);
-    let mut fallbacks = 0;
+/// A receding-horizon planner: the search distribution, its buffers and RNG, advanced one
+/// control step at a time. `env` arguments are the plant whose snapshot is the model.
+pub struct Planner {
+    cfg: PlanConfig,
+    policy: Policy,
+    ws: Workspace,
+    rng: ChaCha8Rng,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    dt: f64,
+    rollouts: Rollouts,
+    t: usize,
+    /// M-steps that needed the jitter fallback so far.
+    pub fallbacks: usize,
+}
 
-    let t0 = Instant::now();
-    for i in 0..cfg.warmstart_iters {
-        let k = cfg.method.population(cfg.samples, i);
-        let snap: &dyn Env = env;
-        let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(snap, xs, n, d, cs);
-        let st = iterate(
-            &mut policy,
-            &cfg.method,
-            k,
-            i,
-            &mut rng,
-            bounds,
-            &mut ws,
-            &mut eval,
-        )?;
-        fallbacks += st.fallback as usize;
+impl Planner {
+    /// A planner for `env`'s action box, seeded by `seed`.
+    pub fn new(cfg: &PlanConfig, env: &dyn Env, seed: u64) -> Result<Self> {
+        cfg.validate()?;
+        let (lo, hi) = action_box(env)?;
+        let dt = env.dt();
+        let policy = cfg.prior.build(cfg.horizon, dt, 0, &lo, &hi)?;
+        Ok(Self {
+            cfg: cfg.clone(),
+            policy,
+            ws: Workspace::default(),
+            rng: ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x00c0_ffee),
+            lo,
+            hi,
+            dt,
+            rollouts: Rollouts::new(cfg.threads),
+            t: 0,
+            fallbacks: 0,
+        })
     }
+
+    /// The current search distribution.
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
+    fn run_iters(&mut self, env: &dyn Env, iters: usize) -> Result<Option<IterStats>> {
+        let d = self.lo.len();
+        let n = self.cfg.horizon * d;
+        let bounds = Some((self.lo.as_slice(), self.hi.as_slice()));
+        let mut last = None;
+        for i in 0..iters {
+            let k = self.cfg.method.population(self.cfg.samples, i);
+            let rollouts = &self.rollouts;
+            let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(env, xs, n, d, cs);
+            let st = iterate(
+                &mut self.policy,
+                &self.cfg.method,
+                k,
+                i,
+                &mut self.rng,
+                bounds,
+                &mut self.ws,
+                &mut eval,
+            )?;
+            self.fallbacks += st.fallback as usize;
+            last = Some(st);
+        }
+        Ok(last)
+    }
+
+    /// The warm-start iterations at t = 0.
+    pub fn warm_start(&mut self, env: &dyn Env) -> Result<()> {
+        self.run_iters(env, self.cfg.warmstart_iters).map(|_| ())
+    }
+
+    /// One control step: time shift (after the first step), `iters_per_step` iterations, and the
+    /// action to execute (clipped), with the last iteration's log.
+    pub fn step(&mut self, env: &dyn Env) -> Result<(Vec<f64>, Option<IterStats>)> {
+        let d = self.lo.len();
+        let n = self.cfg.horizon * d;
+        if self.t > 0 {
+            self.policy.shift(
+                1,
+                self.dt,
+                self.cfg.anneal_factor(),
+                Some((self.lo.as_slice(), self.hi.as_slice())),
+            )?;
+            self.ws.shift_carry(n, d, 1);
+            if matches!(self.cfg.method.method, Method::Cem | Method::Icem) {
+                self.policy.reset_covariance();
+            }
+        }
+        let last = self.run_iters(env, self.cfg.iters())?;
+        let mut a: Vec<f64> = if self.cfg.method.method == Method::Icem {
+            self.ws
+                .best(n)
+                .map(|(x, _)| x[..d].to_vec())
+                .unwrap_or_else(|| self.policy.mean()[..d].to_vec())
+        } else {
+            match &self.policy {
+                Policy::MatrixNormal(m) => (0..d).map(|j| m.mean_fn[j] + m.mean[j]).collect(),
+                _ => self.policy.mean()[..d].to_vec(),
+            }
+        };
+        for j in 0..d {
+            a[j] = a[j].clamp(self.lo[j], self.hi[j]);
+        }
+        self.t += 1;
+        Ok((a, last))
+    }
+}
+
+/// One episode of receding-horizon control from the env's current state.
+pub fn run_episode(cfg: &PlanConfig, env: &mut dyn Env, seed: u64) -> Result<EpisodeResult> {
+    let mut planner = Planner::new(cfg, env, seed)?;
+    let d = planner.lo.len();
+    let dt = planner.dt;
+    let max_steps = cfg.max_steps.unwrap_or(usize::MAX);
+    let t0 = Instant::now();
+    planner.warm_start(env)?;
     let warmstart_ms = t0.elapsed().as_secs_f64() * 1e3;
 
     let mut actions = Vec::new();
@@ -431,44 +508,7 @@ pub fn run_episode(
     let mut t = 0;
     while t < max_steps {
         let tic = Instant::now();
-        if t > 0 {
-            policy.shift(1, dt, anneal, bounds)?;
-            ws.shift_carry(n, d, 1);
-            if restart_cov {
-                policy.reset_covariance();
-            }
-        }
-        let mut last = None;
-        for i in 0..iters {
-            let k = cfg.method.population(cfg.samples, i);
-            let snap: &dyn Env = env;
-            let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(snap, xs, n, d, cs);
-            let st = iterate(
-                &mut policy,
-                &cfg.method,
-                k,
-                i,
-                &mut rng,
-                bounds,
-                &mut ws,
-                &mut eval,
-            )?;
-            fallbacks += st.fallback as usize;
-            last = Some(st);
-        }
-        let mut a: Vec<f64> = if cfg.method.method == Method::Icem {
-            ws.best(n)
-                .map(|(x, _)| x[..d].to_vec())
-                .unwrap_or_else(|| policy.mean()[..d].to_vec())
-        } else {
-            match &policy {
-                Policy::MatrixNormal(m) => (0..d).map(|j| m.mean_fn[j] + m.mean[j]).collect(),
-                _ => policy.mean()[..d].to_vec(),
-            }
-        };
-        for j in 0..d {
-            a[j] = a[j].clamp(lo[j], hi[j]);
-        }
+        let (a, last) = planner.step(env)?;
         plan_time += tic.elapsed().as_secs_f64();
         if let Some(st) = last {
             alpha.push(st.alpha);
@@ -497,7 +537,7 @@ pub fn run_episode(
         actions,
         alpha,
         ess,
-        fallbacks,
+        fallbacks: planner.fallbacks,
         frames,
     })
 }
