@@ -63,6 +63,22 @@ impl Periodic {
     }
 }
 
+/// `(sin(π x / p), cos(π x / p))` element-wise, `[N, D]` each.
+fn sincos(x: MatRef<'_, f64>, p: f64) -> (Mat<f64>, Mat<f64>) {
+    crate::linalg::clear_simd_upper();
+    let mut s = Mat::<f64>::zeros(x.nrows(), x.ncols());
+    let mut c = Mat::<f64>::zeros(x.nrows(), x.ncols());
+    for d in 0..x.ncols() {
+        let xc = x.col(d);
+        for i in 0..x.nrows() {
+            let (si, ci) = (PI * xc[i] / p).sin_cos();
+            s[(i, d)] = si;
+            c[(i, d)] = ci;
+        }
+    }
+    (s, c)
+}
+
 impl Kernel for Periodic {
     fn input_dim(&self) -> Option<usize> {
         Some(self.theta_ls.len())
@@ -70,15 +86,26 @@ impl Kernel for Periodic {
     fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
         let ls = self.lengthscales();
         let (v, p) = (self.variance(), self.period());
-        crate::linalg::clear_simd_upper();
-        Mat::from_fn(x1.nrows(), x2.nrows(), |i, j| {
-            let mut s = 0.0;
+        let (s1, c1) = sincos(x1, p);
+        let (s2, c2) = sincos(x2, p);
+        let (n, m) = (x1.nrows(), x2.nrows());
+        let mut k = Mat::<f64>::zeros(n, m);
+        for j in 0..m {
+            let kc = k.col_as_slice_mut(j);
             for (d, l) in ls.iter().enumerate() {
-                let sn = (PI * (x1[(i, d)] - x2[(j, d)]) / p).sin() / l;
-                s += sn * sn;
+                let (sj, cj, il2) = (s2[(j, d)], c2[(j, d)], 1.0 / (l * l));
+                let (s1d, c1d) = (s1.col_as_slice(d), c1.col_as_slice(d));
+                for i in 0..n {
+                    // sin(π(x1 − x2)/p) = sin a cos b − cos a sin b
+                    let sn = s1d[i] * cj - c1d[i] * sj;
+                    kc[i] += sn * sn * il2;
+                }
             }
-            v * (-0.5 * s).exp()
-        })
+            for e in kc.iter_mut() {
+                *e = v * (-0.5 * *e).exp();
+            }
+        }
+        k
     }
     fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
         vec![self.variance(); x.nrows()]
@@ -133,36 +160,52 @@ impl Kernel for Periodic {
         let mut gls = vec![0.0; dim];
         let (mut gvar, mut gp) = (0.0, 0.0);
         crate::linalg::clear_simd_upper();
-        let mut sin2 = vec![0.0; dim];
-        let mut sin_2u = vec![0.0; dim];
-        let mut u = vec![0.0; dim];
-        for j in 0..x2.nrows() {
-            for i in 0..x1.nrows() {
-                let mut s = 0.0;
-                for d in 0..dim {
-                    let ud = PI * (x1[(i, d)] - x2[(j, d)]) / p;
-                    let sn = ud.sin();
-                    u[d] = ud;
-                    sin2[d] = sn * sn;
-                    sin_2u[d] = (2.0 * ud).sin();
-                    s += sin2[d] / (ls[d] * ls[d]);
+        let (s1, c1) = sincos(x1, p);
+        let (s2, c2) = sincos(x2, p);
+        let (n, m) = (x1.nrows(), x2.nrows());
+        let mut w = vec![0.0; n];
+        for j in 0..m {
+            // r²_i = Σ_d sin²(u_id)/ℓ_d², then w_i = dL/ds_i = g σ² (−e/2)
+            w.fill(0.0);
+            for (d, l) in ls.iter().enumerate() {
+                let (sj, cj, il2) = (s2[(j, d)], c2[(j, d)], 1.0 / (l * l));
+                let (s1d, c1d) = (s1.col_as_slice(d), c1.col_as_slice(d));
+                for i in 0..n {
+                    let sn = s1d[i] * cj - c1d[i] * sj;
+                    w[i] += sn * sn * il2;
                 }
-                let e = (-0.5 * s).exp();
-                let g = dk[(i, j)];
-                gvar += g * e;
-                // w = dL/ds = g · σ² · (−e/2)
-                let w = -0.5 * g * v * e;
-                for d in 0..dim {
-                    let l2 = ls[d] * ls[d];
-                    gls[d] += w * (-2.0 * sin2[d] / (l2 * ls[d]));
-                    gp += w * (-sin_2u[d] * u[d] / (p * l2));
-                    let dsdx = sin_2u[d] * PI / (p * l2);
-                    if let Some(m) = dx1.as_mut() {
-                        m[(i, d)] += w * dsdx;
+            }
+            let gc = dk.col(j);
+            for (i, wi) in w.iter_mut().enumerate() {
+                let e = (-0.5 * *wi).exp();
+                gvar += gc[i] * e;
+                *wi = -0.5 * gc[i] * v * e;
+            }
+            for (d, l) in ls.iter().enumerate() {
+                let l2 = l * l;
+                let (sj, cj) = (s2[(j, d)], c2[(j, d)]);
+                let (s1d, c1d) = (s1.col_as_slice(d), c1.col_as_slice(d));
+                let x1d = x1.col(d);
+                let x2j = x2[(j, d)];
+                let (mut acc_l, mut acc_p, mut acc_x2) = (0.0, 0.0, 0.0);
+                for i in 0..n {
+                    let sn = s1d[i] * cj - c1d[i] * sj;
+                    let cs = c1d[i] * cj + s1d[i] * sj;
+                    let sin_2u = 2.0 * sn * cs;
+                    let u = PI * (x1d[i] - x2j) / p;
+                    acc_l += w[i] * sn * sn;
+                    acc_p += w[i] * sin_2u * u;
+                    let t = w[i] * sin_2u;
+                    acc_x2 += t;
+                    if let Some(mx) = dx1.as_mut() {
+                        mx[(i, d)] += t * PI / (p * l2);
                     }
-                    if let Some(m) = dx2.as_mut() {
-                        m[(j, d)] -= w * dsdx;
-                    }
+                }
+                // ds/dℓ = −2 sin²/ℓ³; ds/dp = −sin(2u) u/(p ℓ²); ds/dx = sin(2u) π/(p ℓ²)
+                gls[d] += -2.0 * acc_l / (l2 * l);
+                gp += -acc_p / (p * l2);
+                if let Some(mx) = dx2.as_mut() {
+                    mx[(j, d)] -= acc_x2 * PI / (p * l2);
                 }
             }
         }
