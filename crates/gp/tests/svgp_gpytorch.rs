@@ -22,7 +22,10 @@ fn vecf(v: &Value) -> Vec<f64> {
 
 fn close(what: &str, ours: f64, theirs: f64) {
     let tol = 1e-6 * theirs.abs().max(1.0);
-    assert!((ours - theirs).abs() <= tol, "{what}: ours {ours:.12} vs GPyTorch {theirs:.12}");
+    assert!(
+        (ours - theirs).abs() <= tol,
+        "{what}: ours {ours:.12} vs GPyTorch {theirs:.12}"
+    );
 }
 
 #[test]
@@ -36,23 +39,57 @@ fn svgp_matches_gpytorch_at_fixed_parameters() {
     let nb = fx["batch_size"].as_u64().unwrap() as usize;
     let spec = KernelSpec::Scale {
         variance: fx["outputscale"].as_f64().unwrap(),
-        inner: Box::new(KernelSpec::SquaredExponential { lengthscales: vecf(&fx["lengthscales"]), variance: None }),
+        inner: Box::new(KernelSpec::SquaredExponential {
+            lengthscales: vecf(&fx["lengthscales"]),
+            variance: None,
+        }),
     };
-    let cfg = SvgpConfig { jitter: fx["jitter"].as_f64().unwrap(), ..SvgpConfig::default() };
-    let mean = MeanSpec::Constant { value: fx["constant"].as_f64().unwrap() }.build().unwrap();
-    let mut gp = Svgp::from_parts(&cfg, spec.build().unwrap(), z, mean, fx["noise"].as_f64().unwrap()).unwrap();
-    gp.set_variational(&vecf(&fx["q_mu"]), mat(&fx["q_sqrt"]).as_ref()).unwrap();
+    let cfg = SvgpConfig {
+        jitter: fx["jitter"].as_f64().unwrap(),
+        ..SvgpConfig::default()
+    };
+    let mean = MeanSpec::Constant {
+        value: fx["constant"].as_f64().unwrap(),
+    }
+    .build()
+    .unwrap();
+    let mut gp = Svgp::from_parts(
+        &cfg,
+        spec.build().unwrap(),
+        z,
+        mean,
+        fx["noise"].as_f64().unwrap(),
+    )
+    .unwrap();
+    gp.set_variational(&vecf(&fx["q_mu"]), mat(&fx["q_sqrt"]).as_ref())
+        .unwrap();
 
     close("KL", gp.kl(), fx["kl"].as_f64().unwrap());
     let elbo = gp.elbo(x.as_ref(), &y, n).unwrap();
-    close("ELBO (full data, summed)", elbo, fx["elbo_full_sum"].as_f64().unwrap());
-    close("ELBO / N (GPyTorch's normalisation)", elbo / n as f64, fx["gpytorch_elbo_full"].as_f64().unwrap());
+    close(
+        "ELBO (full data, summed)",
+        elbo,
+        fx["elbo_full_sum"].as_f64().unwrap(),
+    );
+    close(
+        "ELBO / N (GPyTorch's normalisation)",
+        elbo / n as f64,
+        fx["gpytorch_elbo_full"].as_f64().unwrap(),
+    );
     let eb = gp.elbo(x.subrows(0, nb), &y[..nb], n).unwrap();
-    close("minibatch ELBO (scaled by N/B)", eb, fx["elbo_batch_sum"].as_f64().unwrap());
+    close(
+        "minibatch ELBO (scaled by N/B)",
+        eb,
+        fx["elbo_batch_sum"].as_f64().unwrap(),
+    );
 
     let (m, v) = gp.predict_f(xt.as_ref()).unwrap();
     let (_, vy) = gp.predict_y(xt.as_ref()).unwrap();
-    let (rm, rv, rvy) = (vecf(&fx["pred_f_mean"]), vecf(&fx["pred_f_var"]), vecf(&fx["pred_y_var"]));
+    let (rm, rv, rvy) = (
+        vecf(&fx["pred_f_mean"]),
+        vecf(&fx["pred_f_var"]),
+        vecf(&fx["pred_y_var"]),
+    );
     for i in 0..xt.nrows() {
         close(&format!("mean[{i}]"), m[i], rm[i]);
         close(&format!("var_f[{i}]"), v[i], rv[i]);

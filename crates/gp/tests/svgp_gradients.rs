@@ -12,6 +12,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn problem(n: usize, d: usize, m: usize, mean: MeanSpec, seed: u64) -> (Svgp, Mat<f64>, Vec<f64>) {
+    problem_with(n, d, m, mean, seed, None)
+}
+
+fn problem_with(
+    n: usize,
+    d: usize,
+    m: usize,
+    mean: MeanSpec,
+    seed: u64,
+    kernel: Option<KernelSpec>,
+) -> (Svgp, Mat<f64>, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let x: Mat<f64> = Mat::from_fn(n, d, |_, _| rng.random_range(-2.0..2.0));
     let y: Vec<f64> = (0..n)
@@ -24,6 +35,7 @@ fn problem(n: usize, d: usize, m: usize, mean: MeanSpec, seed: u64) -> (Svgp, Ma
             variance: None,
         }),
     };
+    let spec = kernel.unwrap_or(spec);
     let cfg = SvgpConfig {
         jitter: 1e-6,
         ..SvgpConfig::default()
@@ -129,4 +141,23 @@ fn svgp_elbo_gradient_blocked_cholesky_path() {
     // M = 70 > the reverse-Cholesky block size (64): exercises the blocked sweep
     let (mut gp, x, y) = problem(25, 3, 70, MeanSpec::Constant { value: 0.4 }, 2);
     check(&mut gp, &x, &y, 25, 13);
+}
+
+#[test]
+fn svgp_elbo_gradient_generic_kernel_path() {
+    // a kernel without the fused SE fast path: goes through `Kernel::backward`
+    let k = KernelSpec::Sum {
+        kernels: vec![
+            KernelSpec::Matern52 {
+                lengthscales: vec![0.9, 1.4],
+                variance: Some(0.8),
+            },
+            KernelSpec::SquaredExponential {
+                lengthscales: vec![1.2, 0.7],
+                variance: Some(0.5),
+            },
+        ],
+    };
+    let (mut gp, x, y) = problem_with(20, 2, 6, MeanSpec::Constant { value: -0.1 }, 3, Some(k));
+    check(&mut gp, &x, &y, 40, 1);
 }

@@ -15,6 +15,7 @@
 //! [`crate::kernels::Kernel::backward`] wants) is `½(Ā + Āᵀ)` off the diagonal and `Ā_ii` on
 //! it: see [`lower_grad_to_symmetric`].
 
+use super::simd::clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
 use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
@@ -59,9 +60,11 @@ pub fn cholesky_rev_in_place(l: MatRef<'_, f64>, mut abar: MatMut<'_, f64>, tmp:
         if n > k {
             // C̄ ← C̄ D⁻¹  (solve X D = C̄  ⇔  Dᵀ Xᵀ = C̄ᵀ)
             solve_upper_triangular_in_place(d.transpose(), cbar.rb_mut().transpose_mut(), Par::Seq);
+            clear_upper_simd();
             // B̄ −= C̄ R
             if j > 0 {
                 matmul(bbar.rb_mut(), Accum::Add, cbar.rb(), r, -1.0, Par::Seq);
+                clear_upper_simd();
             }
             // D̄ −= tril(C̄ᵀ C)
             tri_matmul(
@@ -75,6 +78,7 @@ pub fn cholesky_rev_in_place(l: MatRef<'_, f64>, mut abar: MatMut<'_, f64>, tmp:
                 -1.0,
                 Par::Seq,
             );
+            clear_upper_simd();
         }
         // diagonal block: symbolic formula on nb × nb
         diag_block_rev(d, dbar.rb_mut(), tmp);
@@ -89,6 +93,7 @@ pub fn cholesky_rev_in_place(l: MatRef<'_, f64>, mut abar: MatMut<'_, f64>, tmp:
                     -1.0,
                     Par::Seq,
                 );
+                clear_upper_simd();
             }
             let mut e = tmp.submatrix_mut(0, 0, nb, nb);
             for q in 0..nb {
@@ -103,6 +108,7 @@ pub fn cholesky_rev_in_place(l: MatRef<'_, f64>, mut abar: MatMut<'_, f64>, tmp:
                 }
             }
             matmul(rbar.rb_mut(), Accum::Add, e.rb(), r, -1.0, Par::Seq);
+            clear_upper_simd();
         }
     }
 }
@@ -124,6 +130,7 @@ fn diag_block_rev(d: MatRef<'_, f64>, mut dbar: MatMut<'_, f64>, tmp: &mut Mat<f
         1.0,
         Par::Seq,
     );
+    clear_upper_simd();
     // Φ(P): lower triangle, halved diagonal
     for q in 0..nb {
         for i in 0..q {
@@ -133,7 +140,9 @@ fn diag_block_rev(d: MatRef<'_, f64>, mut dbar: MatMut<'_, f64>, tmp: &mut Mat<f
     }
     // G = D⁻ᵀ Φ D⁻¹: X = D⁻ᵀ Φ, then Gᵀ = D⁻ᵀ Xᵀ
     solve_upper_triangular_in_place(d.transpose(), p.rb_mut(), Par::Seq);
+    clear_upper_simd();
     solve_upper_triangular_in_place(d.transpose(), p.rb_mut().transpose_mut(), Par::Seq);
+    clear_upper_simd();
     for q in 0..nb {
         for i in q..nb {
             dbar[(i, q)] = if i == q {

@@ -26,6 +26,7 @@
 //! `M × M` inverse and no `M × M` triangular solve (the Cholesky reverse is the blocked one of
 //! [`super::cholrev`]). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
 
+use super::simd::clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
 use faer::linalg::triangular_solve::{
@@ -35,6 +36,7 @@ use faer::prelude::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use super::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
+use super::sekernel::FastSe;
 use crate::error::{GpError, Result};
 use crate::kernels::Kernel;
 use crate::linalg::JITTER_LADDER;
@@ -110,6 +112,10 @@ pub struct UnitCache {
     pub mean: Vec<f64>,
     /// Predictive marginal variance `[B]`.
     pub var: Vec<f64>,
+    kzz: Mat<f64>,
+    kzx: Mat<f64>,
+    w: Mat<f64>,
+    fast: Option<FastSe>,
     abar: Mat<f64>,
     cv: Mat<f64>,
     lbar: Mat<f64>,
@@ -129,6 +135,10 @@ impl Default for UnitCache {
             c: e(),
             mean: Vec::new(),
             var: Vec::new(),
+            kzz: e(),
+            kzx: e(),
+            w: e(),
+            fast: None,
             abar: e(),
             cv: e(),
             lbar: e(),
@@ -225,7 +235,12 @@ impl SvgpUnit {
     /// Factorises `Kzz + jitter·I` into `cache.l` (escalating the jitter on failure).
     pub fn factor_kzz(&self, cache: &mut UnitCache) -> Result<()> {
         let m = self.num_inducing();
-        let kzz = self.kernel.k(self.z.as_ref(), self.z.as_ref());
+        cache.fast = FastSe::detect(self.kernel.as_ref());
+        let mut kzz = std::mem::replace(&mut cache.kzz, Mat::zeros(0, 0));
+        match &cache.fast {
+            Some(f) => f.k(self.z.as_ref(), self.z.as_ref(), &mut kzz),
+            None => kzz = self.kernel.k(self.z.as_ref(), self.z.as_ref()),
+        }
         ensure(&mut cache.l, m, m);
         if cache.chol_buf.is_none() || cache.chol_dim != m {
             cache.chol_buf = Some(faer::dyn_stack::MemBuffer::new(
@@ -270,11 +285,14 @@ impl SvgpUnit {
                 Default::default(),
             )
             .is_ok();
+            clear_upper_simd();
             if ok {
                 cache.extra_jitter = extra;
+                cache.kzz = kzz;
                 return Ok(());
             }
         }
+        cache.kzz = kzz;
         Err(GpError::NotPositiveDefinite { jitter: last })
     }
 
@@ -295,8 +313,16 @@ impl SvgpUnit {
     pub fn forward_with_factor(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) {
         let m = self.num_inducing();
         let b = x.nrows();
-        cache.a = self.kernel.k(self.z.as_ref(), x);
+        match &cache.fast {
+            Some(f) => {
+                f.k(self.z.as_ref(), x, &mut cache.kzx);
+                ensure(&mut cache.a, m, b);
+                cache.a.copy_from(&cache.kzx);
+            }
+            None => cache.a = self.kernel.k(self.z.as_ref(), x),
+        }
         solve_lower_triangular_in_place(cache.l.as_ref(), cache.a.as_mut(), Par::Seq);
+        clear_upper_simd();
         ensure(&mut cache.c, m, b);
         tri_matmul(
             cache.c.as_mut(),
@@ -309,6 +335,7 @@ impl SvgpUnit {
             1.0,
             Par::Seq,
         );
+        clear_upper_simd();
         cache.mean = self.mean.eval(x);
         let kdiag = self.kernel.k_diag(x);
         cache.var.resize(b, 0.0);
@@ -381,6 +408,7 @@ impl SvgpUnit {
             2.0,
             Par::Seq,
         );
+        clear_upper_simd();
         // Ā += 2 S Cv
         tri_matmul(
             cache.abar.as_mut(),
@@ -393,12 +421,14 @@ impl SvgpUnit {
             2.0,
             Par::Seq,
         );
+        clear_upper_simd();
         // W = L⁻ᵀ Ā  (= K̄zx)
         solve_upper_triangular_in_place(
             cache.l.as_ref().transpose(),
             cache.abar.as_mut(),
             Par::Seq,
         );
+        clear_upper_simd();
         // L̄ = −tril(W Aᵀ)
         ensure(&mut cache.lbar, m, m);
         tri_matmul(
@@ -412,36 +442,60 @@ impl SvgpUnit {
             -1.0,
             Par::Seq,
         );
+        clear_upper_simd();
         cholesky_rev_in_place(cache.l.as_ref(), cache.lbar.as_mut(), &mut cache.tmp);
-        lower_grad_to_symmetric(cache.lbar.as_mut());
-        // kernel backward: Kzz (both arguments are Z: for a symmetric kernel and a symmetric K̄
-        // the two input contributions are equal, so take one and double it)
-        ensure(&mut cache.dz, m, d);
-        cache.dz.fill(0.0);
-        self.kernel.backward(
-            self.z.as_ref(),
-            self.z.as_ref(),
-            cache.lbar.as_ref(),
-            &mut grad.kernel,
-            Some(cache.dz.as_mut()),
-            None,
-        );
-        for j in 0..d {
-            let src = cache.dz.col_as_slice(j);
-            let dst = grad.z.col_as_slice_mut(j);
-            for k in 0..m {
-                dst[k] += 2.0 * src[k];
+        if let Some(fast) = cache.fast.take() {
+            // fused SE path: Kzz from the lower-triangle gradient, Kzx from W
+            fast.backward_sym_lower(
+                self.z.as_ref(),
+                cache.lbar.as_ref(),
+                cache.kzz.as_ref(),
+                &mut grad.kernel,
+                grad.z.as_mut(),
+                &mut cache.w,
+            );
+            fast.backward_cross(
+                self.z.as_ref(),
+                x,
+                cache.abar.as_ref(),
+                cache.kzx.as_ref(),
+                &mut grad.kernel,
+                Some(grad.z.as_mut()),
+                dx.as_mut().map(|v| v.rb_mut()),
+                &mut cache.w,
+            );
+            cache.fast = Some(fast);
+        } else {
+            lower_grad_to_symmetric(cache.lbar.as_mut());
+            // Kzz (both arguments are Z: for a symmetric kernel and a symmetric K̄ the two
+            // input contributions are equal, so take one and double it)
+            ensure(&mut cache.dz, m, d);
+            cache.dz.fill(0.0);
+            self.kernel.backward(
+                self.z.as_ref(),
+                self.z.as_ref(),
+                cache.lbar.as_ref(),
+                &mut grad.kernel,
+                Some(cache.dz.as_mut()),
+                None,
+            );
+            for j in 0..d {
+                let src = cache.dz.col_as_slice(j);
+                let dst = grad.z.col_as_slice_mut(j);
+                for k in 0..m {
+                    dst[k] += 2.0 * src[k];
+                }
             }
+            // Kzx
+            self.kernel.backward(
+                self.z.as_ref(),
+                x,
+                cache.abar.as_ref(),
+                &mut grad.kernel,
+                Some(grad.z.as_mut()),
+                dx.as_mut().map(|v| v.rb_mut()),
+            );
         }
-        // Kzx
-        self.kernel.backward(
-            self.z.as_ref(),
-            x,
-            cache.abar.as_ref(),
-            &mut grad.kernel,
-            Some(grad.z.as_mut()),
-            dx.as_mut().map(|v| v.rb_mut()),
-        );
         // kdiag
         self.kernel
             .backward_diag(x, dvar, &mut grad.kernel, dx.as_mut().map(|v| v.rb_mut()));
@@ -495,6 +549,7 @@ impl SvgpUnit {
             -1.0,
             Par::Seq,
         );
+        clear_upper_simd();
         matmul(
             k.as_mut(),
             Accum::Add,
@@ -503,6 +558,7 @@ impl SvgpUnit {
             1.0,
             Par::Seq,
         );
+        clear_upper_simd();
         // exact symmetry
         for j in 0..n {
             for i in (j + 1)..n {
