@@ -30,6 +30,9 @@
 //! assert!(res.final_cost < 10.0);
 //! # Ok::<(), gprl_control::ControlError>(())
 //! ```
+// Index loops mirror the formulas (rows, columns, time steps) and stay readable that way.
+#![allow(clippy::needless_range_loop)]
+
 pub mod blackbox;
 pub mod compare;
 pub mod error;

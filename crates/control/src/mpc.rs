@@ -607,7 +607,7 @@ pub fn time_shift_figure(cfg: &TimeShiftConfig) -> Result<TimeShiftFigure> {
             reason: "the time shift needs a GP (or independent) prior",
         });
     }
-    if !(cfg.dt > 0.0) || cfg.horizon == 0 {
+    if cfg.dt.is_nan() || cfg.dt <= 0.0 || cfg.horizon == 0 {
         return Err(ControlError::InvalidConfig {
             field: "dt/horizon",
             value: format!("{} / {}", cfg.dt, cfg.horizon),

@@ -328,7 +328,7 @@ pub fn iterate<R: Rng>(
     eval: &mut dyn FnMut(&[f64], &mut [f64]),
 ) -> Result<IterStats> {
     let n = policy.dim();
-    let n_carry = if n > 0 { ws.carry.len() / n } else { 0 };
+    let n_carry = ws.carry.len().checked_div(n).unwrap_or(0);
     let fresh = k.saturating_sub(n_carry).max(1);
     let total = fresh + n_carry;
     ws.samples.resize(total * n, 0.0);

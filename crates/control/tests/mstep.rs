@@ -1,4 +1,5 @@
 //! M-steps against closed-form weighted statistics.
+#![allow(clippy::needless_range_loop)]
 
 use faer::Mat;
 use gprl_control::priors::{

@@ -112,7 +112,7 @@ fn shift_clips_the_mean_to_the_bounds_and_caches_consistently() {
     let dt = 0.05;
     let t0: Vec<f64> = (0..10).map(|i| dt * i as f64).collect();
     let mut m = prior(TimeKernelKind::Matern32, t0.clone(), 1);
-    m.condition(&t0, &vec![5.0; 10], 0.01).unwrap();
+    m.condition(&t0, &[5.0; 10], 0.01).unwrap();
     let mut a = m.clone();
     // two single-step shifts (second one hits the cache) equal two fresh computations
     let t1: Vec<f64> = t0.iter().map(|t| t + dt).collect();

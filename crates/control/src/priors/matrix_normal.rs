@@ -47,8 +47,11 @@ pub struct MatrixNormal {
     l_rows: Vec<f64>,
     /// Cached `(key, A = K_np K_pp⁻¹, K_pp, K_nn)` of the last time shift: the kernels are
     /// stationary, so a shift by the same offset on an equally spaced grid reuses them.
-    shift_cache: Option<(ShiftKey, Mat<f64>, Mat<f64>, Mat<f64>)>,
+    shift_cache: Option<ShiftCache>,
 }
+
+/// A cached shift: its key, `A = K_np K_pp⁻¹`, `K_pp`, `K_nn`.
+type ShiftCache = (ShiftKey, Mat<f64>, Mat<f64>, Mat<f64>);
 
 /// What a cached time shift depends on: old / new lengths, spacing and offset.
 #[derive(Debug, Clone, Copy, PartialEq)]

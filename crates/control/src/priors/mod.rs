@@ -246,6 +246,7 @@ impl PriorConfig {
 
 /// A search distribution: one of the priors above, with a common interface for the planners.
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per planner, never in bulk
 pub enum Policy {
     /// Vector Gaussian.
     Gaussian(Gaussian),

@@ -52,7 +52,7 @@ pub fn normalise_costs(c: &[f64]) -> Vec<f64> {
             (a.min(v), b.max(v))
         });
     let range = mx - mn;
-    if !(range > 0.0) || !range.is_finite() {
+    if range.is_nan() || range <= 0.0 || !range.is_finite() {
         return vec![0.0; c.len()];
     }
     c.iter().map(|v| (v - mn) / range).collect()
