@@ -207,7 +207,21 @@ pub struct OptimResult {
 
 /// Runs `iters` Adam steps on `f` from `x0`, returning the last iterate (and its objective).
 /// `f` returns `(value, gradient)`; an error from `f` is returned.
-pub fn minimize_adam<F>(mut f: F, x0: &[f64], cfg: AdamConfig, iters: usize) -> Result<OptimResult>
+pub fn minimize_adam<F>(f: F, x0: &[f64], cfg: AdamConfig, iters: usize) -> Result<OptimResult>
+where
+    F: FnMut(&[f64]) -> Result<(f64, Vec<f64>)>,
+{
+    minimize_adam_with(f, x0, cfg, iters, &mut |_, _| {})
+}
+
+/// [`minimize_adam`] calling `progress(step, objective)` after every step (for progress bars).
+pub fn minimize_adam_with<F>(
+    mut f: F,
+    x0: &[f64],
+    cfg: AdamConfig,
+    iters: usize,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<OptimResult>
 where
     F: FnMut(&[f64]) -> Result<(f64, Vec<f64>)>,
 {
@@ -222,6 +236,7 @@ where
         fx = fv;
         g = gv;
         trace.push(fx);
+        progress(trace.len() - 1, fx);
     }
     Ok(OptimResult {
         f: fx,
@@ -437,7 +452,20 @@ where
 /// Minimises `f` from `x0` with L-BFGS (Nocedal 1980; Nocedal & Wright 2006, Algorithm 7.5) and
 /// a strong Wolfe line search. `f` returns `(value, gradient)`. Evaluations that fail or return
 /// non-finite values during a line search are treated as `+∞`; an error at `x0` is returned.
-pub fn lbfgs<F>(mut f: F, x0: &[f64], cfg: &LbfgsConfig) -> Result<OptimResult>
+pub fn lbfgs<F>(f: F, x0: &[f64], cfg: &LbfgsConfig) -> Result<OptimResult>
+where
+    F: FnMut(&[f64]) -> Result<(f64, Vec<f64>)>,
+{
+    lbfgs_with(f, x0, cfg, &mut |_, _| {})
+}
+
+/// [`lbfgs`] calling `progress(iteration, objective)` after every iteration.
+pub fn lbfgs_with<F>(
+    mut f: F,
+    x0: &[f64],
+    cfg: &LbfgsConfig,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<OptimResult>
 where
     F: FnMut(&[f64]) -> Result<(f64, Vec<f64>)>,
 {
@@ -530,6 +558,7 @@ where
         g = pt.g;
         iters += 1;
         trace.push(fx);
+        progress(iters, fx);
         let sy = dot(&s, &y);
         if sy > 1e-12 * dot(&y, &y).sqrt() * dot(&s, &s).sqrt() && sy > 0.0 {
             if s_hist.len() == cfg.history {

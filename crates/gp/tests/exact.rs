@@ -281,6 +281,28 @@ fn fit_improves_and_save_load_round_trips() {
         })
         .unwrap();
     assert!(rep2.objective < before && rep2.objective >= rep.objective - 1e-6);
+    // progress: one call per iteration, objectives as in the trace
+    let mut gp4 = ExactGp::from_spec(
+        x.as_ref(),
+        &y,
+        &ExactGpSpec::default_for_data(x.as_ref(), &y),
+    )
+    .unwrap();
+    let mut seen = Vec::new();
+    let rep4 = gp4
+        .fit_with_progress(
+            &ExactGpConfig {
+                iters: 15,
+                ..Default::default()
+            },
+            &mut |run, it, v| seen.push((run, it, v)),
+        )
+        .unwrap();
+    assert_eq!(seen.len(), rep4.iters);
+    assert_eq!(
+        seen.last().map(|s| s.2),
+        rep4.objective_trace.last().copied()
+    );
     // fixed noise stays fixed
     let mut gp3 = ExactGp::from_spec(
         x.as_ref(),

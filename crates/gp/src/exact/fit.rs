@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::ExactGp;
 use crate::error::{GpError, Result};
 use crate::model::GpModel;
-use crate::optim::{lbfgs, minimize_adam, AdamConfig, LbfgsConfig, OptimResult};
+use crate::optim::{lbfgs_with, minimize_adam_with, AdamConfig, LbfgsConfig, OptimResult};
 
 /// Which optimiser [`ExactGp::fit`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -114,19 +114,33 @@ impl ExactGp {
     /// Fits the hyperparameters by minimising [`ExactGp::objective`] from the current values,
     /// leaving the model at the best parameters found. Deterministic for a given `cfg.seed`.
     pub fn fit(&mut self, cfg: &ExactGpConfig) -> Result<FitReport> {
+        self.fit_with_progress(cfg, &mut |_, _, _| {})
+    }
+
+    /// [`ExactGp::fit`] calling `progress(run, iteration, objective)` after every optimiser
+    /// iteration (`run` 0 is the given start, then the restarts), e.g. for a progress bar.
+    pub fn fit_with_progress(
+        &mut self,
+        cfg: &ExactGpConfig,
+        progress: &mut dyn FnMut(usize, usize, f64),
+    ) -> Result<FitReport> {
         cfg.validate()?;
         let was_trainable = self.likelihood.trainable();
         if cfg.fix_noise {
             self.likelihood.set_trainable(false);
         }
-        let result = self.fit_inner(cfg);
+        let result = self.fit_inner(cfg, progress);
         self.likelihood.set_trainable(was_trainable);
         // re-establish the cache for the (possibly changed) parameter layout
         self.cache = std::sync::OnceLock::new();
         result
     }
 
-    fn fit_inner(&mut self, cfg: &ExactGpConfig) -> Result<FitReport> {
+    fn fit_inner(
+        &mut self,
+        cfg: &ExactGpConfig,
+        progress: &mut dyn FnMut(usize, usize, f64),
+    ) -> Result<FitReport> {
         let p0 = self.params();
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let normal = Normal::new(0.0, cfg.restart_scale.max(1e-300)).map_err(|e| {
@@ -153,9 +167,9 @@ impl ExactGp {
                         grad_tol: cfg.grad_tol,
                         ..Default::default()
                     };
-                    lbfgs(f, &start, &lc)
+                    lbfgs_with(f, &start, &lc, &mut |it, v| progress(run, it, v))
                 }
-                OptimizerKind::Adam => minimize_adam(
+                OptimizerKind::Adam => minimize_adam_with(
                     f,
                     &start,
                     AdamConfig {
@@ -163,6 +177,7 @@ impl ExactGp {
                         ..Default::default()
                     },
                     cfg.iters,
+                    &mut |it, v| progress(run, it, v),
                 ),
             };
             match res {
