@@ -5,6 +5,7 @@
 //! The closed forms match `gprl_gp`'s kernels of the same name (variance `σ`, lengthscale `ℓ`,
 //! `r = |t − t'|`); they are evaluated here on scalar time directly because the planners call them
 //! on 1-D grids of ≤ a few hundred points, where building `[N, 1]` matrices per call would dominate.
+//! `tests/kernels_vs_gp.rs` checks them against `gprl_gp::kernels::KernelSpec::build()` to 1e-12.
 
 use faer::Mat;
 use serde::{Deserialize, Serialize};
