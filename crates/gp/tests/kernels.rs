@@ -353,3 +353,45 @@ fn backward_with_k_equals_backward() {
         }
     }
 }
+
+#[test]
+fn parse_kernel_expressions() {
+    assert_eq!(
+        KernelSpec::parse("se", 3).unwrap(),
+        KernelSpec::scaled_se(3, 1.0, 1.0)
+    );
+    assert_eq!(
+        KernelSpec::parse(" RBF ", 2).unwrap(),
+        KernelSpec::scaled_se(2, 1.0, 1.0)
+    );
+    let k = KernelSpec::parse("matern52 + linear", 2)
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(
+        k.param_names(),
+        [
+            "k0.variance",
+            "k0.inner.lengthscale[0]",
+            "k0.inner.lengthscale[1]",
+            "k1.variance"
+        ]
+    );
+    let k = KernelSpec::parse("se*periodic+constant", 1)
+        .unwrap()
+        .build()
+        .unwrap();
+    assert_eq!(k.n_params(), 1 + 1 + 2 + 1);
+    let json = r#"{"type":"Matern32","lengthscales":[1.0,2.0],"variance":1.0}"#;
+    assert_eq!(
+        KernelSpec::parse(json, 2).unwrap(),
+        KernelSpec::Matern32 {
+            lengthscales: vec![1.0, 2.0],
+            variance: Some(1.0)
+        }
+    );
+    assert!(KernelSpec::parse(json, 3).is_err());
+    assert!(KernelSpec::parse("sqexp", 2).is_err());
+    assert!(KernelSpec::parse("se+", 2).is_err());
+    assert!(KernelSpec::parse("{not json", 2).is_err());
+}

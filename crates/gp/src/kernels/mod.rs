@@ -195,6 +195,76 @@ pub enum KernelSpec {
 }
 
 impl KernelSpec {
+    /// Parses a kernel description for the CLI's `--kernel`: either a JSON [`KernelSpec`]
+    /// (starts with `{`) or an expression of sums and products of names, e.g. `se`,
+    /// `matern52+linear`, `se*periodic+constant`. Names (case-insensitive): `se` / `rbf`,
+    /// `matern12` / `exponential`, `matern32`, `matern52`, `periodic` (period 1), `linear`,
+    /// `constant`. Stationary and periodic parts get ARD lengthscales 1 over `input_dim`
+    /// inputs; every product term containing one is wrapped in a [`Scale`] with variance 1.
+    /// `se` alone is the default [`KernelSpec::scaled_se`].
+    pub fn parse(s: &str, input_dim: usize) -> Result<Self> {
+        let t = s.trim();
+        if t.starts_with('{') {
+            let spec: KernelSpec = serde_json::from_str(t).map_err(|e| GpError::InvalidConfig {
+                what: format!("kernel JSON: {e}"),
+            })?;
+            spec.build_for_dim(input_dim)?;
+            return Ok(spec);
+        }
+        if input_dim == 0 {
+            return Err(GpError::InvalidConfig {
+                what: "kernel needs at least one input dimension".into(),
+            });
+        }
+        let ls = vec![1.0; input_dim];
+        let mut terms = Vec::new();
+        for term in t.split('+') {
+            let mut factors = Vec::new();
+            let mut needs_scale = false;
+            for name in term.split('*') {
+                let name = name.trim().to_ascii_lowercase();
+                let (atom, scaled) = match name.as_str() {
+                    "se" | "rbf" | "squared_exponential" | "squaredexponential" => {
+                        (KernelSpec::SquaredExponential { lengthscales: ls.clone(), variance: None }, true)
+                    }
+                    "matern12" | "exponential" => (KernelSpec::Matern12 { lengthscales: ls.clone(), variance: None }, true),
+                    "matern32" => (KernelSpec::Matern32 { lengthscales: ls.clone(), variance: None }, true),
+                    "matern52" => (KernelSpec::Matern52 { lengthscales: ls.clone(), variance: None }, true),
+                    "periodic" => (KernelSpec::Periodic { lengthscales: ls.clone(), period: 1.0, variance: None }, true),
+                    "linear" => (KernelSpec::Linear { variance: 1.0 }, false),
+                    "constant" => (KernelSpec::Constant { variance: 1.0 }, false),
+                    other => {
+                        return Err(GpError::InvalidConfig {
+                            what: format!(
+                                "unknown kernel {other:?} in {s:?} (expected se, matern12, matern32, matern52, periodic, linear, constant, sums with + and products with *, or JSON)"
+                            ),
+                        })
+                    }
+                };
+                needs_scale |= scaled;
+                factors.push(atom);
+            }
+            let prod = if factors.len() == 1 {
+                factors.remove(0)
+            } else {
+                KernelSpec::Product { kernels: factors }
+            };
+            terms.push(if needs_scale {
+                KernelSpec::Scale {
+                    variance: 1.0,
+                    inner: Box::new(prod),
+                }
+            } else {
+                prod
+            });
+        }
+        Ok(if terms.len() == 1 {
+            terms.remove(0)
+        } else {
+            KernelSpec::Sum { kernels: terms }
+        })
+    }
+
     /// The default kernel of the CLI and the thesis: `Scale(SquaredExponential)` with ARD
     /// lengthscales, all hyperparameters 1 (GPyTorch `ScaleKernel(RBFKernel(ard_num_dims=d))`).
     pub fn scaled_se(input_dim: usize, lengthscale: f64, variance: f64) -> Self {
