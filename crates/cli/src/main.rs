@@ -35,10 +35,36 @@ enum Command {
     /// Environments: list, roll out, render.
     #[command(subcommand)]
     Env(commands::env::EnvCommand),
+    /// Black-box optimisation by Monte Carlo posterior policy iteration (CEM ... LBPS).
+    Optimize(commands::control::OptimizeArgs),
+    /// Model predictive control with GP action priors on an environment.
+    Plan(commands::control::PlanArgs),
+    /// Run a comparison suite and write its table, JSON and plots.
+    Compare(commands::compare::CompareArgs),
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            {
+                e.exit();
+            }
+            // One readable line (clap's first), then the usual exit code for usage errors.
+            let text = e.render().to_string();
+            let head = text.split("Usage:").next().unwrap_or("invalid arguments");
+            let words: Vec<&str> = head.split_whitespace().collect();
+            let line = words.join(" ");
+            let line = line
+                .trim_start_matches("error: ")
+                .trim_end_matches(" For more information, try '--help'.");
+            eprintln!("error: {line} (see gprl --help)");
+            std::process::exit(2);
+        }
+    };
     let out = Out {
         json: cli.json,
         quiet: cli.quiet,
@@ -47,6 +73,9 @@ fn main() {
         None => commands::default::run(out),
         Some(Command::Gp(c)) => commands::gp::run(c, out),
         Some(Command::Env(c)) => commands::env::run(c, out),
+        Some(Command::Optimize(a)) => commands::control::run_optimize(a, out),
+        Some(Command::Plan(a)) => commands::control::run_plan(a, out),
+        Some(Command::Compare(a)) => commands::compare::run(a, out),
     };
     if let Err(e) = result {
         // One readable line: the error and its causes, joined.

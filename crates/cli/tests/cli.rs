@@ -231,3 +231,78 @@ fn gp_bad_input_is_one_line_error() {
         "not a gprl model file",
     );
 }
+
+#[test]
+fn optimize_and_plan_json() {
+    let (code, out, err) = gprl(&[
+        "optimize",
+        "--function",
+        "rastrigin",
+        "--dim",
+        "2",
+        "--method",
+        "lbps",
+        "--iters",
+        "30",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    let c = v["final_cost"].as_f64().unwrap();
+    assert!(
+        c.is_finite() && c >= 0.0 && c < 5.0,
+        "rastrigin d=2 final cost {c}"
+    );
+    let (code, out, err) = gprl(&[
+        "plan",
+        "--env",
+        "Pendulum-v1",
+        "--method",
+        "cem",
+        "--prior",
+        "gp-matern32",
+        "--samples",
+        "32",
+        "--horizon",
+        "10",
+        "--max-steps",
+        "20",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert_eq!(v["per_seed"][0]["length"], 20);
+    for k in [
+        "mean_return",
+        "mean_smoothness",
+        "mean_power",
+        "mean_step_ms",
+    ] {
+        assert!(v[k].as_f64().unwrap().is_finite(), "{k}: {v}");
+    }
+}
+
+#[test]
+fn control_bad_input_is_one_line_error() {
+    assert_one_line_error(&["plan", "--prior", "nope"], "unknown prior");
+    assert_one_line_error(&["plan", "--method", "nope"], "nope");
+    assert_one_line_error(&["plan", "--lengthscale", "-1"], "lengthscale");
+    assert_one_line_error(
+        &["plan", "--env", "CartPole-v1", "--max-steps", "5"],
+        "CartPole-v1",
+    );
+    assert_one_line_error(
+        &[
+            "optimize",
+            "--function",
+            "rosenbrock",
+            "--method",
+            "cem",
+            "--samples",
+            "5",
+        ],
+        "elite",
+    );
+    assert_one_line_error(&["optimize", "--function", "nope"], "nope");
+    assert_one_line_error(&["gp", "fit"], "required arguments");
+}

@@ -1,4 +1,6 @@
 //! One module per command group.
+pub mod compare;
+pub mod control;
 pub mod default;
 pub mod env;
 pub mod gp;
