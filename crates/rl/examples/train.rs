@@ -27,7 +27,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let out = args.get(5).map(std::path::PathBuf::from);
     cfg.validate()?;
-    let (summary, outcome) = train_and_eval(&cfg, out.as_deref(), &mut [])?;
+    let mut progress = gprl_rl::runner::FnCallback(|ctx: &gprl_rl::runner::Ctx<'_>| {
+        if let Some(e) = ctx.finished {
+            eprintln!(
+                "episode {} return {} steps {} wall {:.1}s",
+                e.episode, e.episode_return, e.total_steps, e.wall_s
+            );
+        }
+        std::ops::ControlFlow::Continue(())
+    });
+    let (summary, outcome) = train_and_eval(&cfg, out.as_deref(), &mut [&mut progress])?;
     let last: Vec<f64> = outcome
         .episodes
         .iter()

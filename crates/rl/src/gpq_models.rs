@@ -6,15 +6,20 @@
 //! the deep GP has `hidden_layers` hidden layers of `hidden_units` units with linear means and
 //! `mc_samples` Monte Carlo samples. The reported objective is the negative ELBO per datum
 //! (GPyTorch's `VariationalELBO` scaling, as the thesis' figure B.4).
+//!
+//! Speed: the SVGP adapter factors `Kzz` once per refit and reuses it for every prediction and
+//! Thompson draw until the next Adam step (`SvgpUnit::factor_kzz` / `forward_with_factor`), so
+//! acting costs O(M² · actions) instead of an O(M³) Cholesky per step.
 
 use crate::error::{Result, RlError};
 use crate::gpq::model::QModel;
 use crate::gpq::{GpqConfig, ModelKind};
 use faer::MatRef;
 use gprl_gp::dgp::{DeepGp, DeepGpConfig};
-use gprl_gp::svgp::{MeanKind, Svgp, SvgpConfig};
+use gprl_gp::svgp::{MeanKind, Svgp, SvgpConfig, UnitCache};
 use gprl_gp::{GpError, GpModel, KernelSpec};
 use rand::RngCore;
+use std::cell::RefCell;
 
 fn gp_err(e: GpError) -> RlError {
     RlError::Gp(e.to_string())
@@ -69,11 +74,41 @@ pub struct GpQModel {
     kind: ModelKind,
     prior_var: f64,
     inner: Option<Inner>,
+    /// SVGP: `Kzz` factor valid until the next parameter change (`None` = stale).
+    factor: RefCell<Option<UnitCache>>,
 }
 
 impl GpQModel {
     fn mat<'a>(&self, x: &'a [f64]) -> MatRef<'a, f64> {
         MatRef::from_row_major_slice(x, x.len() / self.dim, self.dim)
+    }
+
+    /// SVGP predictive mean, variance and (optionally) full covariance with the cached factor.
+    fn svgp_predict(
+        &self,
+        g: &Svgp,
+        x: &[f64],
+        full: bool,
+    ) -> Result<(Vec<f64>, Vec<f64>, Option<faer::Mat<f64>>)> {
+        let xm = self.mat(x);
+        let mut slot = self.factor.borrow_mut();
+        if slot.is_none() {
+            let mut c = UnitCache::default();
+            g.unit().factor_kzz(&mut c).map_err(gp_err)?;
+            *slot = Some(c);
+        }
+        let c = slot.as_mut().expect("set above");
+        g.unit().forward_with_factor(xm, c);
+        let cov = if full {
+            Some(g.unit().full_cov(xm, c))
+        } else {
+            None
+        };
+        Ok((
+            c.mean.clone(),
+            c.var.iter().map(|v| v.max(0.0)).collect(),
+            cov,
+        ))
     }
 }
 
@@ -91,6 +126,7 @@ pub fn build(
         kind: cfg.model,
         prior_var: cfg.signal_variance,
         inner: None,
+        factor: RefCell::new(None),
     };
     if !y.is_empty() {
         let xm = m.mat(x);
@@ -119,6 +155,7 @@ impl QModel for GpQModel {
     }
     fn step(&mut self, x: &[f64], y: &[f64], n_total: usize) -> Result<f64> {
         let xm = MatRef::from_row_major_slice(x, y.len(), self.dim);
+        *self.factor.borrow_mut() = None;
         let elbo = match self.inner.as_mut() {
             Some(Inner::Svgp(g)) => g.step(xm, y, n_total).map_err(gp_err)?,
             Some(Inner::Dgp(g)) => g.step(xm, y, n_total).map_err(gp_err)?,
@@ -129,7 +166,7 @@ impl QModel for GpQModel {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let n = x.len() / self.dim;
         match &self.inner {
-            Some(Inner::Svgp(g)) => g.predict_f(self.mat(x)).map_err(gp_err),
+            Some(Inner::Svgp(g)) => self.svgp_predict(g, x, false).map(|(m, v, _)| (m, v)),
             Some(Inner::Dgp(g)) => g.predict_f(self.mat(x)).map_err(gp_err),
             None => Ok((vec![0.0; n], vec![self.prior_var; n])),
         }
@@ -137,8 +174,8 @@ impl QModel for GpQModel {
     fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>> {
         match &self.inner {
             Some(Inner::Svgp(g)) => {
-                let s = g.sample_f(self.mat(x), 1, rng).map_err(gp_err)?;
-                Ok((0..s.ncols()).map(|j| s[(0, j)]).collect())
+                let (m, _, cov) = self.svgp_predict(g, x, true)?;
+                crate::gpq::model::joint_draw(&m, &cov.expect("full covariance requested"), rng)
             }
             Some(Inner::Dgp(g)) => g.sample_joint_once(self.mat(x), rng).map_err(gp_err),
             None => {
@@ -174,6 +211,7 @@ impl QModel for GpQModel {
             return Ok(());
         }
         let text = v.to_string();
+        *self.factor.borrow_mut() = None;
         self.inner = Some(match self.kind {
             ModelKind::Svgp => Inner::Svgp(Box::new(Svgp::from_json(&text).map_err(gp_err)?)),
             ModelKind::Dgp => Inner::Dgp(Box::new(DeepGp::from_json(&text).map_err(gp_err)?)),

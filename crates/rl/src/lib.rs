@@ -17,6 +17,7 @@
 pub mod agent;
 pub mod buffer;
 pub mod chain;
+pub mod compare;
 pub mod config;
 pub mod dqn;
 pub mod error;

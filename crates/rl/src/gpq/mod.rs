@@ -511,41 +511,75 @@ impl GpqAgent {
         Ok(argmax(&scores))
     }
 
-    /// TD targets for the pending transitions that are ready; the rest stay pending.
+    /// TD targets for the pending transitions that are ready; the rest stay pending. All
+    /// bootstrap values of one flush come from one batched prediction per model.
     fn flush_pending(&mut self) -> Result<()> {
         let pending = std::mem::take(&mut self.pending);
         let mut keep = Vec::new();
+        // (transition, actions whose q(s', a) is needed: all for GP-Q, a' for GP-SARSA)
+        let mut ready: Vec<(Pending, Vec<usize>)> = Vec::new();
         for p in pending {
+            if p.terminated {
+                ready.push((p, Vec::new()));
+                continue;
+            }
+            match self.cfg.algorithm {
+                Algorithm::Q => ready.push((p, (0..self.n_actions).collect())),
+                Algorithm::Sarsa => {
+                    let a2 = match (p.next_action, p.truncated) {
+                        (Some(a2), _) => a2,
+                        // truncated: no next action will be taken; draw one from the policy.
+                        (None, true) => self.policy_action(&p.next_obs, self.cfg.exploration)?,
+                        (None, false) => {
+                            keep.push(p);
+                            continue;
+                        }
+                    };
+                    ready.push((p, vec![a2]));
+                }
+            }
+        }
+        // batched predictions: per model, the encoded (s', a) rows
+        let n_models = self.data_y.len();
+        let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n_models];
+        let mut slots: Vec<Vec<(usize, usize)>> = Vec::with_capacity(ready.len()); // (model, row)
+        let mut counts = vec![0usize; n_models];
+        for (p, acts) in &ready {
+            let mut s = Vec::with_capacity(acts.len());
+            for &a in acts {
+                let (mi, z) = self.encode(&p.next_obs, a);
+                rows[mi].extend_from_slice(&z);
+                s.push((mi, counts[mi]));
+                counts[mi] += 1;
+            }
+            slots.push(s);
+        }
+        let mut means: Vec<Vec<f64>> = vec![Vec::new(); n_models];
+        for mi in 0..n_models {
+            if counts[mi] == 0 {
+                continue;
+            }
+            means[mi] = if self.models.is_empty() {
+                vec![0.0; counts[mi]]
+            } else {
+                self.models[mi].predict(&rows[mi])?.0
+            };
+        }
+        for ((p, _), s) in ready.into_iter().zip(slots) {
             let y = if p.terminated {
                 p.reward
             } else {
-                let boot = match self.cfg.algorithm {
-                    Algorithm::Q => self
-                        .mean_q(&p.next_obs)?
-                        .into_iter()
-                        .fold(f64::NEG_INFINITY, f64::max),
-                    Algorithm::Sarsa => {
-                        let a2 = match (p.next_action, p.truncated) {
-                            (Some(a2), _) => a2,
-                            // truncated: no next action will be taken; draw one from the policy.
-                            (None, true) => {
-                                self.policy_action(&p.next_obs, self.cfg.exploration)?
-                            }
-                            (None, false) => {
-                                keep.push(p);
-                                continue;
-                            }
-                        };
-                        self.q_posterior(&p.next_obs)?[a2].0
-                    }
-                };
+                let boot = s
+                    .iter()
+                    .map(|&(mi, r)| means[mi][r])
+                    .fold(f64::NEG_INFINITY, f64::max);
                 p.reward + self.cfg.gamma * boot
             };
             let (mi, z) = self.encode(&p.obs, p.action);
             self.data_x[mi].push_back(z);
             self.data_y[mi].push_back(y);
-            let cap = if self.data_y.len() > 1 {
-                self.cfg.budget.div_ceil(self.data_y.len())
+            let cap = if n_models > 1 {
+                self.cfg.budget.div_ceil(n_models)
             } else {
                 self.cfg.budget
             };

@@ -1,0 +1,487 @@
+//! `compare(suite, seeds)`: every agent of the thesis on one environment, seeds in parallel
+//! (rayon), and the data of Tables 4.1-4.4, the stability count of section 4.4 and the curves of
+//! figures 4.1 / 4.2, B.4 and B.5.
+//!
+//! Statistics: returns are pooled over seeds (mean ± sd with ddof 0, max); "Sig. BTR" is the
+//! one-tailed rank-sum test of the pooled evaluation returns against the random agent's pooled
+//! evaluation returns (p < 0.05); the stability count is the number of seeds whose own
+//! evaluation returns are significantly better than random's. Peak memory is the process's
+//! VmHWM (shared by parallel runs: an upper bound per run). Energy is not measured ('n/a').
+
+use crate::config::{AgentConfig, RunConfig};
+use crate::error::{Result, RlError};
+use crate::presets::preset_config;
+use crate::results::train_and_eval;
+use crate::stats::{mann_whitney_greater, mean_std, Method};
+use rayon::prelude::*;
+
+/// Which environment's table to reproduce.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Suite {
+    /// CartPole-v1: GP-Q (SVGP), GP-Q (DGP), DQN (MLP), DQN (linear), random (Tables 4.1, 4.2).
+    Cartpole,
+    /// LunarLander-v3: the above plus GP-SARSA (DGP) (Tables 4.3, 4.4).
+    Lunarlander,
+}
+
+impl std::str::FromStr for Suite {
+    type Err = RlError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "cartpole" => Ok(Suite::Cartpole),
+            "lunarlander" | "lunar" => Ok(Suite::Lunarlander),
+            _ => Err(RlError::invalid(
+                "suite",
+                s,
+                "must be cartpole or lunarlander",
+            )),
+        }
+    }
+}
+
+impl Suite {
+    /// The presets of the suite (random last is not required; order of the thesis tables).
+    pub fn presets(&self) -> Vec<&'static str> {
+        match self {
+            Suite::Cartpole => {
+                vec![
+                    "cartpole-dqn-mlp",
+                    "cartpole-gpq-dgp",
+                    "cartpole-gpq-svgp",
+                    "cartpole-random",
+                    "cartpole-dqn-linear",
+                ]
+            }
+            Suite::Lunarlander => vec![
+                "lunarlander-dqn-mlp",
+                "lunarlander-gpq-dgp",
+                "lunarlander-gpsarsa-dgp",
+                "lunarlander-gpq-svgp",
+                "lunarlander-random",
+                "lunarlander-dqn-linear",
+            ],
+        }
+    }
+    /// Evaluation mean at which a run counts as solved (CartPole 475, Lunar Lander 200).
+    pub fn solved_threshold(&self) -> f64 {
+        match self {
+            Suite::Cartpole => 475.0,
+            Suite::Lunarlander => 200.0,
+        }
+    }
+}
+
+/// Options of [`compare`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CompareOptions {
+    /// The suite.
+    pub suite: Suite,
+    /// Seeds 0..seeds (issue: CartPole 10, Lunar Lander 7).
+    pub seeds: u64,
+    /// Override the presets' training episodes (e.g. a quick look); `None` = thesis budgets.
+    pub episodes: Option<u64>,
+    /// Override evaluation episodes (default 30).
+    pub eval_episodes: Option<usize>,
+    /// Only these presets (must belong to the suite's environment); `None` = the whole suite.
+    pub presets: Option<Vec<String>>,
+    /// Worker threads (`None` = rayon's default, one per core).
+    pub threads: Option<usize>,
+    /// Add a solve check (every N training episodes, 10 evaluation episodes at the suite's
+    /// threshold) to measure the wall time to solve; `None` = no check.
+    pub solve_check_every: Option<u64>,
+}
+
+impl CompareOptions {
+    /// The whole suite with `seeds` seeds at the thesis budgets.
+    pub fn new(suite: Suite, seeds: u64) -> Self {
+        Self {
+            suite,
+            seeds,
+            episodes: None,
+            eval_episodes: None,
+            presets: None,
+            threads: None,
+            solve_check_every: None,
+        }
+    }
+}
+
+/// One (preset, seed) run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunResult {
+    /// Preset name.
+    pub preset: String,
+    /// Agent label.
+    pub agent: String,
+    /// Seed.
+    pub seed: u64,
+    /// Every training episode's return (reward curve, figures 4.1 / 4.2).
+    pub train_returns: Vec<f64>,
+    /// Every evaluation episode's return.
+    pub eval_returns: Vec<f64>,
+    /// Training wall seconds.
+    pub train_wall_s: f64,
+    /// Evaluation wall seconds.
+    pub eval_wall_s: f64,
+    /// Training env steps.
+    pub train_steps: u64,
+    /// Process peak memory (MiB) when the run ended.
+    pub peak_mem_mib: Option<f64>,
+    /// (env step, negative ELBO per datum) of every GP refit (figure B.4); empty for others.
+    pub neg_elbo: Vec<(u64, f64)>,
+    /// Per-action Q posterior (mean, variance) at the evaluation start state (figure B.5).
+    pub q_at_start: Option<Vec<(f64, f64)>>,
+    /// Training wall seconds until the solve check passed.
+    pub time_to_solve_s: Option<f64>,
+}
+
+/// One line of Tables 4.1-4.4.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CompareRow {
+    /// Agent label.
+    pub agent: String,
+    /// Preset.
+    pub preset: String,
+    /// Seeds run.
+    pub seeds: usize,
+    /// Training return mean over all episodes of all seeds.
+    pub train_mean: f64,
+    /// Its standard deviation.
+    pub train_std: f64,
+    /// Best training return.
+    pub train_max: f64,
+    /// Evaluation return mean (pooled).
+    pub eval_mean: f64,
+    /// Its standard deviation.
+    pub eval_std: f64,
+    /// Best evaluation return.
+    pub eval_max: f64,
+    /// One-tailed rank-sum p-value vs random (pooled evaluation returns); `None` for random.
+    pub p_value: Option<f64>,
+    /// p < 0.05.
+    pub sig_btr: Option<bool>,
+    /// Seeds significantly better than random (section 4.4).
+    pub stable_runs: usize,
+    /// Seeds whose evaluation mean reaches the suite's threshold.
+    pub solved_runs: usize,
+    /// Evaluation mean of each seed.
+    pub eval_mean_per_seed: Vec<f64>,
+    /// Mean training wall seconds per run.
+    pub train_wall_s: f64,
+    /// Mean evaluation wall seconds per run.
+    pub eval_wall_s: f64,
+    /// Mean training wall seconds per env step.
+    pub wall_s_per_step: f64,
+    /// Largest process peak memory seen (MiB).
+    pub peak_mem_mib: Option<f64>,
+    /// Energy (kJ): not measured on this machine.
+    pub energy_kj: Option<f64>,
+    /// Mean wall time to solve over the seeds that solved.
+    pub time_to_solve_s: Option<f64>,
+}
+
+/// What `gprl compare` reports.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CompareReport {
+    /// Suite.
+    pub suite: Suite,
+    /// Seeds per agent.
+    pub seeds: u64,
+    /// CPU model and core count (from /proc/cpuinfo).
+    pub machine: String,
+    /// Table rows, in the thesis' order.
+    pub rows: Vec<CompareRow>,
+    /// Every run (curves for the plots).
+    pub runs: Vec<RunResult>,
+}
+
+/// CPU model and logical core count, e.g. `"Intel(R) Xeon(R) Processor, 2 cores"`.
+pub fn machine_description() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!("{model}, {cores} cores")
+}
+
+fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
+    let (summary, outcome) = train_and_eval(cfg, None, &mut [])?;
+    let eval = summary.eval.clone();
+    Ok(RunResult {
+        preset: preset.to_string(),
+        agent: summary.agent.clone(),
+        seed: cfg.seed,
+        train_returns: outcome.episodes.iter().map(|e| e.episode_return).collect(),
+        eval_returns: eval.as_ref().map(|e| e.returns.clone()).unwrap_or_default(),
+        train_wall_s: summary.train_wall_s,
+        eval_wall_s: eval.as_ref().map(|e| e.wall_s).unwrap_or(0.0),
+        train_steps: summary.train_steps,
+        peak_mem_mib: summary.peak_mem_mib,
+        neg_elbo: outcome
+            .updates
+            .iter()
+            .filter_map(|u| u.metrics.get("neg_elbo").map(|v| (u.step, v)))
+            .collect(),
+        q_at_start: summary.q_at_start.clone(),
+        time_to_solve_s: summary.time_to_solve_s,
+    })
+}
+
+/// Run the suite; `progress` is called (from worker threads) after each run.
+pub fn compare(
+    opts: &CompareOptions,
+    progress: &(dyn Fn(&RunResult) + Sync),
+) -> Result<CompareReport> {
+    if opts.seeds == 0 {
+        return Err(RlError::invalid("seeds", 0, "must be >= 1"));
+    }
+    let names: Vec<String> = match &opts.presets {
+        Some(p) => p.clone(),
+        None => opts.suite.presets().iter().map(|s| s.to_string()).collect(),
+    };
+    let mut jobs = Vec::new();
+    for name in &names {
+        let base = preset_config(name)?;
+        for seed in 0..opts.seeds {
+            let mut cfg = base.clone();
+            cfg.seed = seed;
+            if let Some(e) = opts.episodes {
+                cfg.episodes = e;
+            }
+            if let Some(e) = opts.eval_episodes {
+                cfg.eval_episodes = e;
+            }
+            if let Some(every) = opts.solve_check_every {
+                cfg.solve_check = Some(crate::config::SolveCheck {
+                    every_episodes: every,
+                    episodes: 10,
+                    threshold: opts.suite.solved_threshold(),
+                    stop_when_solved: false,
+                });
+            }
+            cfg.validate()?;
+            jobs.push((name.clone(), cfg));
+        }
+    }
+    // GP runs are the longest: start them first.
+    jobs.sort_by_key(|(_, c)| match c.agent {
+        AgentConfig::Gpq(_) => 0,
+        AgentConfig::Dqn(_) => 1,
+        AgentConfig::Random => 2,
+    });
+    let exec = || -> Vec<Result<RunResult>> {
+        jobs.par_iter()
+            .map(|(name, cfg)| {
+                let r = run_one(cfg, name)?;
+                progress(&r);
+                Ok(r)
+            })
+            .collect()
+    };
+    let results = match opts.threads {
+        Some(t) => rayon::ThreadPoolBuilder::new()
+            .num_threads(t.max(1))
+            .build()
+            .map_err(|e| RlError::invalid("threads", t, e.to_string()))?
+            .install(exec),
+        None => exec(),
+    };
+    let runs: Vec<RunResult> = results.into_iter().collect::<Result<_>>()?;
+    let rows = table_rows(&names, &runs, opts.suite.solved_threshold());
+    Ok(CompareReport {
+        suite: opts.suite,
+        seeds: opts.seeds,
+        machine: machine_description(),
+        rows,
+        runs,
+    })
+}
+
+/// Aggregate runs into table rows (in the order of `presets`).
+pub fn table_rows(presets: &[String], runs: &[RunResult], threshold: f64) -> Vec<CompareRow> {
+    let random_eval: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.agent == "RANDOM")
+        .flat_map(|r| r.eval_returns.clone())
+        .collect();
+    let mut rows = Vec::new();
+    for p in presets {
+        let mine: Vec<&RunResult> = runs.iter().filter(|r| &r.preset == p).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let train: Vec<f64> = mine.iter().flat_map(|r| r.train_returns.clone()).collect();
+        let eval: Vec<f64> = mine.iter().flat_map(|r| r.eval_returns.clone()).collect();
+        let (tm, ts) = mean_std(&train);
+        let (em, es) = mean_std(&eval);
+        let is_random = mine[0].agent == "RANDOM";
+        let test = |x: &[f64]| -> Option<f64> {
+            if is_random || random_eval.is_empty() || x.is_empty() {
+                None
+            } else {
+                mann_whitney_greater(x, &random_eval, Method::Auto)
+                    .ok()
+                    .map(|r| r.p_value)
+            }
+        };
+        let p_value = test(&eval);
+        let per_seed: Vec<f64> = mine.iter().map(|r| mean_std(&r.eval_returns).0).collect();
+        let stable = mine
+            .iter()
+            .filter(|r| test(&r.eval_returns).is_some_and(|p| p < 0.05))
+            .count();
+        let steps: u64 = mine.iter().map(|r| r.train_steps).sum();
+        let twall: f64 = mine.iter().map(|r| r.train_wall_s).sum();
+        let solved_times: Vec<f64> = mine.iter().filter_map(|r| r.time_to_solve_s).collect();
+        rows.push(CompareRow {
+            agent: mine[0].agent.clone(),
+            preset: p.clone(),
+            seeds: mine.len(),
+            train_mean: tm,
+            train_std: ts,
+            train_max: train.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            eval_mean: em,
+            eval_std: es,
+            eval_max: eval.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            p_value,
+            sig_btr: p_value.map(|p| p < 0.05),
+            stable_runs: stable,
+            solved_runs: per_seed.iter().filter(|m| **m >= threshold).count(),
+            eval_mean_per_seed: per_seed,
+            train_wall_s: twall / mine.len() as f64,
+            eval_wall_s: mine.iter().map(|r| r.eval_wall_s).sum::<f64>() / mine.len() as f64,
+            wall_s_per_step: if steps > 0 {
+                twall / steps as f64
+            } else {
+                f64::NAN
+            },
+            peak_mem_mib: mine.iter().filter_map(|r| r.peak_mem_mib).reduce(f64::max),
+            energy_kj: None,
+            time_to_solve_s: if solved_times.is_empty() {
+                None
+            } else {
+                Some(solved_times.iter().sum::<f64>() / solved_times.len() as f64)
+            },
+        });
+    }
+    rows
+}
+
+impl CompareReport {
+    /// Tables 4.1 / 4.3 (returns) and 4.2 / 4.4 (time, memory, energy) as Markdown.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!(
+            "Machine: {}. Seeds: {}. Returns pooled over seeds; p: one-tailed rank-sum vs random.\n\n",
+            self.machine, self.seeds
+        );
+        s.push_str("| Algorithm | Train avg ± sd | Train max | Eval avg ± sd | Eval max | p vs random | Sig. BTR | stable runs | solved runs |\n|---|---|---|---|---|---|---|---|---|\n");
+        for r in &self.rows {
+            s.push_str(&format!(
+                "| {} | {:.2} ± {:.2} | {:.2} | {:.2} ± {:.2} | {:.2} | {} | {} | {}/{} | {}/{} |\n",
+                r.agent,
+                r.train_mean,
+                r.train_std,
+                r.train_max,
+                r.eval_mean,
+                r.eval_std,
+                r.eval_max,
+                r.p_value.map(|p| format!("{p:.2e}")).unwrap_or_else(|| "NA".into()),
+                r.sig_btr.map(|b| if b { "True" } else { "False" }.to_string()).unwrap_or_else(|| "NA".into()),
+                r.stable_runs,
+                r.seeds,
+                r.solved_runs,
+                r.seeds
+            ));
+        }
+        s.push_str("\n| Algorithm | Train time (s) | s / step | Peak memory (MiB) | Energy (kJ) | Eval time (s) | Time to solve (s) |\n|---|---|---|---|---|---|---|\n");
+        for r in &self.rows {
+            s.push_str(&format!(
+                "| {} | {:.2} | {:.2e} | {} | n/a | {:.2} | {} |\n",
+                r.agent,
+                r.train_wall_s,
+                r.wall_s_per_step,
+                r.peak_mem_mib
+                    .map(|m| format!("{m:.0}"))
+                    .unwrap_or_else(|| "n/a".into()),
+                r.eval_wall_s,
+                r.time_to_solve_s
+                    .map(|t| format!("{t:.1}"))
+                    .unwrap_or_else(|| "n/a".into())
+            ));
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(preset: &str, agent: &str, seed: u64, eval: Vec<f64>) -> RunResult {
+        RunResult {
+            preset: preset.into(),
+            agent: agent.into(),
+            seed,
+            train_returns: eval.clone(),
+            eval_returns: eval,
+            train_wall_s: 1.0,
+            eval_wall_s: 0.1,
+            train_steps: 10,
+            peak_mem_mib: Some(5.0),
+            neg_elbo: vec![],
+            q_at_start: None,
+            time_to_solve_s: None,
+        }
+    }
+
+    #[test]
+    fn rows_pool_seeds_and_count_stable_runs() {
+        let runs = vec![
+            run("r", "RANDOM", 0, vec![20.0, 22.0, 18.0, 25.0, 21.0, 19.0]),
+            run(
+                "g",
+                "GP-Q",
+                0,
+                vec![500.0, 480.0, 490.0, 499.0, 470.0, 495.0],
+            ),
+            run("g", "GP-Q", 1, vec![20.5, 21.5, 19.5, 22.5, 18.5, 23.5]),
+        ];
+        let rows = table_rows(&["g".into(), "r".into()], &runs, 475.0);
+        assert_eq!(rows.len(), 2);
+        let g = &rows[0];
+        assert_eq!(g.seeds, 2);
+        assert_eq!(g.stable_runs, 1);
+        assert_eq!(g.solved_runs, 1);
+        assert!(g.sig_btr.unwrap());
+        assert!(rows[1].p_value.is_none());
+        assert!((g.eval_max - 500.0).abs() < 1e-12);
+        let md = CompareReport {
+            suite: Suite::Cartpole,
+            seeds: 2,
+            machine: "m".into(),
+            rows,
+            runs,
+        }
+        .to_markdown();
+        assert!(md.contains("| GP-Q |") && md.contains("NA"));
+    }
+
+    #[test]
+    fn suites_name_existing_presets() {
+        for s in [Suite::Cartpole, Suite::Lunarlander] {
+            for p in s.presets() {
+                preset_config(p).unwrap();
+            }
+        }
+        assert!("nope".parse::<Suite>().is_err());
+    }
+}
