@@ -427,3 +427,32 @@ fn generic_loader_dispatches_on_the_model_tag() {
         Err(GpError::Serde(_))
     ));
 }
+
+#[test]
+fn restarts_are_seeded_and_never_worse() {
+    let (x, y) = data(25, 2);
+    let s = ExactGpSpec::default_for_data(x.as_ref(), &y);
+    let cfg = ExactGpConfig {
+        iters: 30,
+        restarts: 2,
+        seed: 3,
+        ..Default::default()
+    };
+    let mut a = ExactGp::from_spec(x.as_ref(), &y, &s).unwrap();
+    let mut b = ExactGp::from_spec(x.as_ref(), &y, &s).unwrap();
+    let ra = a.fit(&cfg).unwrap();
+    let rb = b.fit(&cfg).unwrap();
+    assert_eq!(ra.run_objectives.len(), 3);
+    assert_eq!(ra.run_objectives, rb.run_objectives);
+    assert_eq!(a.params(), b.params());
+    let best = ra
+        .run_objectives
+        .iter()
+        .cloned()
+        .filter(|v| v.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    assert!((ra.objective - best).abs() < 1e-9);
+    // the report serialises (the CLI's --json line)
+    let json = serde_json::to_string(&ra).unwrap();
+    assert!(json.contains("\"optimizer\":\"lbfgs\"") && json.contains("\"objective\""));
+}
