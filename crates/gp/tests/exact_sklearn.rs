@@ -9,6 +9,7 @@ use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::LikelihoodSpec;
 use gprl_gp::mean::MeanSpec;
+use gprl_gp::GpModel;
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -20,6 +21,9 @@ struct Fixture {
     log_marginal_likelihood_at_ones: f64,
     x: Vec<Vec<f64>>,
     y: Vec<f64>,
+    x_test: Vec<Vec<f64>>,
+    pred_mean: Vec<f64>,
+    pred_std: Vec<f64>,
 }
 
 fn load() -> (Fixture, Mat<f64>) {
@@ -106,4 +110,31 @@ fn optimised_mll_within_half_a_percent_of_sklearn() {
         "noise {noise} vs {}",
         f.noise_level
     );
+}
+
+#[test]
+fn predictions_equal_sklearn_at_its_hyperparameters() {
+    let (f, x) = load();
+    let gp = ExactGp::from_spec(
+        x.as_ref(),
+        &f.y,
+        &spec(f.constant_value, f.lengthscales.clone(), f.noise_level),
+    )
+    .unwrap();
+    let xt = Mat::from_fn(f.x_test.len(), f.x_test[0].len(), |i, j| f.x_test[i][j]);
+    let (m, v) = gp.predict_y(xt.as_ref()).unwrap();
+    for i in 0..m.len() {
+        assert!(
+            (m[i] - f.pred_mean[i]).abs() < 1e-6 * (1.0 + f.pred_mean[i].abs()),
+            "mean {i}: {} vs {}",
+            m[i],
+            f.pred_mean[i]
+        );
+        let sd = v[i].sqrt();
+        assert!(
+            (sd - f.pred_std[i]).abs() < 1e-6 * f.pred_std[i],
+            "std {i}: {sd} vs {}",
+            f.pred_std[i]
+        );
+    }
 }
