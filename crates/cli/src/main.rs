@@ -6,7 +6,6 @@
 
 mod commands;
 mod data;
-mod kernel_expr;
 mod output;
 
 use clap::{Parser, Subcommand};

@@ -22,14 +22,16 @@ fn last_json(stdout: &str) -> serde_json::Value {
 fn assert_one_line_error(args: &[&str], want: &str) {
     let (code, _, err) = gprl(args);
     assert_ne!(code, 0, "{args:?} should fail");
-    let lines: Vec<&str> = err.lines().collect();
+    // Progress lines may come first; the error itself is one line, the last.
+    let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error")).collect();
     assert_eq!(
-        lines.len(),
+        errors.len(),
         1,
         "{args:?}: expected one error line, got {err:?}"
     );
+    let last = err.lines().last().unwrap_or_default();
     assert!(
-        lines[0].starts_with("error: ") && lines[0].contains(want),
+        last.starts_with("error: ") && last.contains(want),
         "{args:?}: {err}"
     );
 }

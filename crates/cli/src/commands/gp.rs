@@ -14,7 +14,6 @@ use gprl_gp::svgp::{Svgp, SvgpConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::data::Table;
-use crate::kernel_expr;
 use crate::output::{ensure_parent, write_json, Out};
 
 /// Which model `gp fit` trains.
@@ -146,7 +145,10 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             let (x, y) = table.split(&inputs, Some(&target))?;
             let y = y.unwrap_or_default();
             let d = x.ncols();
-            let kernel = kernel.map(|k| kernel_expr::parse(&k, d)).transpose()?;
+            let kernel = kernel
+                .map(|k| gprl_gp::kernels::KernelSpec::parse(&k, d))
+                .transpose()
+                .context("--kernel")?;
             out.progress(format!(
                 "fitting {} GP on {} points, {d} inputs ({})",
                 model_name(model),
