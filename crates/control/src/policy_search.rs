@@ -39,13 +39,14 @@ pub struct PolicySearchConfig {
     pub n_features: usize,
     /// Samples per iteration (default 64).
     pub samples: usize,
-    /// Iterations (default 30).
+    /// Iterations (default 50).
     pub iters: usize,
     /// Seed of the initial state and of the search.
     pub seed: u64,
     /// Initial standard deviation of the weights (default: half the action range).
     pub init_std: Option<f64>,
-    /// Episode length (default: the env's time limit, capped at 1000).
+    /// Episode length (default 100 steps: an open-loop policy cannot hold an unstable
+    /// equilibrium for long, so the default covers the swing-up; `None`: the env's time limit).
     pub episode_steps: Option<usize>,
     /// Rollout threads (default 1).
     pub threads: usize,
@@ -60,10 +61,10 @@ impl PolicySearchConfig {
             features: FeatureKind::Rbf,
             n_features: 20,
             samples: 64,
-            iters: 30,
+            iters: 50,
             seed: 0,
             init_std: None,
-            episode_steps: None,
+            episode_steps: Some(100),
             threads: 1,
         }
     }

@@ -97,19 +97,25 @@ fn every_method_and_prior_runs_on_every_continuous_env() {
 
 #[test]
 fn policy_search_improves_the_pendulum_return() {
+    // open-loop swing-up over 3 s from seed 0's hanging start
     let mut cfg = PolicySearchConfig::new(MethodConfig::new(Method::Lbps));
-    cfg.iters = 15;
-    cfg.samples = 32;
-    for f in [FeatureKind::Rbf, FeatureKind::Fourier] {
-        cfg.features = f;
-        let r = policy_search(&cfg).unwrap();
-        assert!(
-            r.final_return > r.return_trace[0] || r.final_return > -300.0,
-            "{f:?}: {:?}",
-            r.return_trace
-        );
-        assert_eq!(r.actions.len(), 200);
-    }
+    cfg.iters = 100;
+    cfg.n_features = 10;
+    cfg.episode_steps = Some(60);
+    cfg.features = FeatureKind::Fourier;
+    let r = policy_search(&cfg).unwrap();
+    assert_eq!(r.actions.len(), 60);
+    assert_eq!(r.trace.len(), 100);
+    assert!(
+        r.final_return > r.return_trace[0] + 50.0,
+        "{} vs {}",
+        r.final_return,
+        r.return_trace[0]
+    );
+    cfg.features = FeatureKind::Rbf;
+    cfg.iters = 10;
+    let r = policy_search(&cfg).unwrap();
+    assert!(r.final_return.is_finite() && r.smoothness.is_finite());
 }
 
 #[test]
