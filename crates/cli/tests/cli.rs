@@ -308,3 +308,38 @@ fn control_bad_input_is_one_line_error() {
     assert_one_line_error(&["optimize", "--function", "nope"], "nope");
     assert_one_line_error(&["gp", "fit"], "required arguments");
 }
+
+#[test]
+fn step_function_writes_figures_and_dgp_wins() {
+    let dir = tmp("step");
+    let d = dir.display().to_string();
+    let (code, out, err) = gprl(&["gp", "step-function", "--out", &d, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    let rmse = |name: &str| {
+        v["models"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["name"] == name)
+            .unwrap()["test_rmse"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(rmse("dgp") < rmse("svgp"), "{v}");
+    for f in [
+        "step_function.png",
+        "step_function.svg",
+        "step_function_layers.png",
+        "step_function.json",
+    ] {
+        let p = dir.join(f);
+        assert!(
+            std::fs::metadata(&p)
+                .map(|m| m.len() > 1000)
+                .unwrap_or(false),
+            "{} missing",
+            p.display()
+        );
+    }
+}

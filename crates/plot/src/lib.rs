@@ -145,6 +145,22 @@ pub struct Chart {
     pub size: (u32, u32),
     /// Fixed y range instead of the data range.
     pub y_range: Option<(f64, f64)>,
+    /// Where the legend goes.
+    pub legend: Legend,
+}
+
+/// Legend position.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Upper left corner (default).
+    #[default]
+    UpperLeft,
+    /// Upper right corner.
+    UpperRight,
+    /// Lower left corner.
+    LowerLeft,
+    /// Lower right corner.
+    LowerRight,
 }
 
 type Ranges = ((f64, f64), (f64, f64));
@@ -185,7 +201,13 @@ impl Chart {
             series: Vec::new(),
             size: (900, 540),
             y_range: None,
+            legend: Legend::UpperLeft,
         }
+    }
+    /// Place the legend.
+    pub fn legend(mut self, at: Legend) -> Self {
+        self.legend = at;
+        self
     }
     /// Add a series.
     pub fn with(mut self, s: Series) -> Self {
@@ -364,7 +386,12 @@ impl Chart {
             .label_font((FAMILY, 14))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(match self.legend {
+                Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+                Legend::LowerRight => SeriesLabelPosition::LowerRight,
+            })
             .draw()
             .map_err(e)?;
         Ok(())

@@ -1,22 +1,29 @@
-//! `gprl` with no arguments: a short, useful default run, then what to try next.
+//! `gprl` with no arguments: a short, real default run, then what to try next.
+
+use std::path::Path;
 
 use anyhow::Result;
 
 use crate::output::Out;
 
-/// Run the default job.
+/// Run the default job: the step-function experiment of the GP value-RL thesis (appendix B.5),
+/// about ten seconds on two cores.
 pub fn run(out: Out) -> Result<()> {
-    let summary = gprl_envs::rollout(&gprl_envs::RolloutConfig {
-        env: "LunarLander-v3".into(),
-        policy: gprl_envs::PolicyKind::Heuristic,
-        episodes: 5,
-        ..Default::default()
-    })?
-    .1;
-    out.say(format!(
-        "LunarLander-v3, heuristic controller, 5 episodes: mean return {:.1}",
-        summary.mean_return
-    ));
-    out.say("next: gprl env list | gprl env render --env LunarLander-v3 --policy heuristic --out lander.gif");
-    out.summary(&summary)
+    let dir = Path::new("runs/step-function");
+    let (res, figures) = super::step_function::run_experiment(dir, 0, out)?;
+    super::step_function::report(&res, &figures, dir, out)?;
+    if !out.json {
+        println!();
+        println!("Next, try:");
+        println!(
+            "  gprl env list                                   # Gymnasium-faithful environments"
+        );
+        println!("  gprl env render --env LunarLander-v3 --policy heuristic --out lander.gif");
+        println!("  gprl gp fit --data train.csv --target y --model svgp --out model.json");
+        println!("  gprl optimize --function rosenbrock --method lbps --seeds 5");
+        println!("  gprl plan --env Pendulum-v1 --method lbps --prior gp-se --episodes 3 --render pendulum.gif");
+        println!("  gprl compare --suite blackbox                    # writes a table and plots");
+        println!("  gprl --help");
+    }
+    Ok(())
 }

@@ -92,6 +92,16 @@ pub enum GpCommand {
         #[arg(long, default_value = "pred.csv")]
         out: PathBuf,
     },
+    /// The step-function experiment (thesis appendix B.5): exact GP, SVGP and a 4-layer deep GP
+    /// on a noisy step; writes the figures (PNG and SVG) and the RMSEs.
+    StepFunction {
+        /// Output folder.
+        #[arg(long, default_value = "runs/step-function")]
+        out: PathBuf,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
 }
 
 /// The file `gp fit` writes: which model, its columns, and the model's own JSON.
@@ -286,6 +296,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 "out": path,
             }))
         }
+        GpCommand::StepFunction { out: dir, seed } => super::step_function::run(&dir, seed, out),
         GpCommand::Predict {
             model,
             data,

@@ -4,3 +4,4 @@ pub mod control;
 pub mod default;
 pub mod env;
 pub mod gp;
+pub mod step_function;
