@@ -3,6 +3,18 @@
 //! model-free reinforcement learning"), DQN with Stable-Baselines3 semantics (MLP and linear
 //! Q-networks), a random policy, the train / eval runner and the comparison of thesis chapter 4.
 //!
+//! Tour:
+//! - [`agent`]: the [`agent::Agent`] trait (`act` / `observe` / `update` / `save` / `load`).
+//! - [`gpq`]: GP-Q and GP-SARSA over a [`gpq::model::QModel`] ([`gpq_models`]: `gprl_gp`'s SVGP and
+//!   deep GP; [`gpq::model::ExactRbf`]: a fixed-hyperparameter exact GP for small budgets).
+//! - [`dqn`]: DQN (SB3 semantics) on [`nn`], a hand-differentiated f32 MLP with Adam.
+//! - [`random`], [`buffer`] (SB3 replay buffer), [`exploration`] (SB3 linear schedule, behaviour
+//!   policies), [`stats`] (one-tailed rank-sum test matching scipy).
+//! - [`config`] (TOML run configs, unknown keys rejected, `validate()`), [`presets`] (the files of
+//!   `configs/`, embedded), [`runner`] (train / evaluate loops, callbacks, peak memory),
+//!   [`results`] (atomic run directories, `eval_run`), [`compare`] (Tables 4.1-4.4).
+//! - [`chain`]: a tiny chain MDP for tests and examples.
+//!
 //! ```
 //! use gprl_rl::{agent::{Agent, Mode}, random::RandomAgent, chain::ChainEnv};
 //! use gprl_envs::Env;

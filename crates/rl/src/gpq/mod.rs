@@ -150,6 +150,20 @@ pub struct GpqConfig {
     pub action_encoding: ActionEncoding,
     /// Inducing-input initialisation (thesis: standard normal).
     pub inducing_init: InducingInitKind,
+    /// When TD targets are computed (see [`TargetMode`]).
+    pub targets: TargetMode,
+}
+
+/// When TD targets are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetMode {
+    /// Once, when a transition enters the dataset, never recomputed (the thesis).
+    Fixed,
+    /// Recomputed at every refit for the minibatch samples from the model as it was at the start
+    /// of the refit (a target network, as DQN). Stale early targets otherwise pin the value of
+    /// rarely taken actions (measured on CartPole: the policy locks onto one action).
+    Refit,
 }
 
 /// Evaluation policy choice.
@@ -188,6 +202,7 @@ impl Default for GpqConfig {
             early_stop: None,
             action_encoding: ActionEncoding::Index,
             inducing_init: InducingInitKind::StandardNormal,
+            targets: TargetMode::Fixed,
         }
     }
 }
@@ -318,6 +333,15 @@ struct Pending {
     truncated: bool,
 }
 
+/// The parts of a TD target: `reward + γ · max over acts of q(next_obs, a)` (no bootstrap if
+/// `acts` is empty, i.e. terminated).
+#[derive(Clone, Debug)]
+struct Boot {
+    reward: f64,
+    next_obs: Obs,
+    acts: Vec<usize>,
+}
+
 /// Builds the models of a GP-Q agent (the GP crate's models plug in here).
 pub type ModelFactory =
     dyn Fn(&GpqConfig, usize, &[f64], &[f64], u64) -> Result<Box<dyn QModel>> + Send + Sync;
@@ -332,6 +356,8 @@ pub struct GpqAgent {
     /// FIFO dataset: inputs (row-major, `input_dim` wide) and targets; one deque per model.
     data_x: Vec<VecDeque<Vec<f64>>>,
     data_y: Vec<VecDeque<f64>>,
+    /// What the TD target of each dataset entry is made of (for `TargetMode::Refit`).
+    data_boot: Vec<VecDeque<Boot>>,
     pending: Vec<Pending>,
     rng: ChaCha8Rng,
     seed: u64,
@@ -392,6 +418,7 @@ impl GpqAgent {
             models: Vec::new(),
             data_x: vec![VecDeque::new(); n_models],
             data_y: vec![VecDeque::new(); n_models],
+            data_boot: vec![VecDeque::new(); n_models],
             pending: Vec::new(),
             rng: ChaCha8Rng::seed_from_u64(seed),
             seed,
@@ -539,45 +566,21 @@ impl GpqAgent {
                 }
             }
         }
-        // batched predictions: per model, the encoded (s', a) rows
+        let boots: Vec<Boot> = ready
+            .iter()
+            .map(|(p, acts)| Boot {
+                reward: p.reward,
+                next_obs: p.next_obs,
+                acts: acts.clone(),
+            })
+            .collect();
+        let ys = self.targets_of(&boots)?;
         let n_models = self.data_y.len();
-        let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n_models];
-        let mut slots: Vec<Vec<(usize, usize)>> = Vec::with_capacity(ready.len()); // (model, row)
-        let mut counts = vec![0usize; n_models];
-        for (p, acts) in &ready {
-            let mut s = Vec::with_capacity(acts.len());
-            for &a in acts {
-                let (mi, z) = self.encode(&p.next_obs, a);
-                rows[mi].extend_from_slice(&z);
-                s.push((mi, counts[mi]));
-                counts[mi] += 1;
-            }
-            slots.push(s);
-        }
-        let mut means: Vec<Vec<f64>> = vec![Vec::new(); n_models];
-        for mi in 0..n_models {
-            if counts[mi] == 0 {
-                continue;
-            }
-            means[mi] = if self.models.is_empty() {
-                vec![0.0; counts[mi]]
-            } else {
-                self.models[mi].predict(&rows[mi])?.0
-            };
-        }
-        for ((p, _), s) in ready.into_iter().zip(slots) {
-            let y = if p.terminated {
-                p.reward
-            } else {
-                let boot = s
-                    .iter()
-                    .map(|&(mi, r)| means[mi][r])
-                    .fold(f64::NEG_INFINITY, f64::max);
-                p.reward + self.cfg.gamma * boot
-            };
+        for (((p, _), y), boot) in ready.into_iter().zip(ys).zip(boots) {
             let (mi, z) = self.encode(&p.obs, p.action);
             self.data_x[mi].push_back(z);
             self.data_y[mi].push_back(y);
+            self.data_boot[mi].push_back(boot);
             let cap = if n_models > 1 {
                 self.cfg.budget.div_ceil(n_models)
             } else {
@@ -586,10 +589,54 @@ impl GpqAgent {
             while self.data_y[mi].len() > cap {
                 self.data_x[mi].pop_front();
                 self.data_y[mi].pop_front();
+                self.data_boot[mi].pop_front();
             }
         }
         self.pending = keep;
         Ok(())
+    }
+
+    /// TD targets `r + γ max_{a in acts} μ(s', a)` with one batched prediction per model.
+    fn targets_of(&self, boots: &[Boot]) -> Result<Vec<f64>> {
+        let n_models = self.data_y.len();
+        let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n_models];
+        let mut slots: Vec<Vec<(usize, usize)>> = Vec::with_capacity(boots.len());
+        let mut counts = vec![0usize; n_models];
+        for b in boots {
+            let mut sl = Vec::with_capacity(b.acts.len());
+            for &a in &b.acts {
+                let (mi, z) = self.encode(&b.next_obs, a);
+                rows[mi].extend_from_slice(&z);
+                sl.push((mi, counts[mi]));
+                counts[mi] += 1;
+            }
+            slots.push(sl);
+        }
+        let mut means: Vec<Vec<f64>> = vec![Vec::new(); n_models];
+        for mi in 0..n_models {
+            if counts[mi] > 0 {
+                means[mi] = if self.models.is_empty() {
+                    vec![0.0; counts[mi]]
+                } else {
+                    self.models[mi].predict(&rows[mi])?.0
+                };
+            }
+        }
+        Ok(boots
+            .iter()
+            .zip(slots)
+            .map(|(b, sl)| {
+                if sl.is_empty() {
+                    b.reward
+                } else {
+                    b.reward
+                        + self.cfg.gamma
+                            * sl.iter()
+                                .map(|&(mi, r)| means[mi][r])
+                                .fold(f64::NEG_INFINITY, f64::max)
+                }
+            })
+            .collect())
     }
 
     /// Refit: `fit_epochs × fit_num_batches` warm-started Adam steps per model.
@@ -605,9 +652,48 @@ impl GpqAgent {
                     .push((self.factory)(&self.cfg, dim, &x, &y, seed)?);
             }
         }
+        // Minibatch plan per model: shuffled passes, without replacement within a pass.
+        let mut plans: Vec<Vec<Vec<usize>>> = Vec::with_capacity(n_models);
+        for mi in 0..n_models {
+            let n = self.data_y[mi].len();
+            let mut plan = Vec::new();
+            if n > 0 {
+                let b = self.cfg.fit_batch_size.min(n);
+                let mut perm: Vec<usize> = (0..n).collect();
+                let mut pos = n; // force a shuffle first
+                for _ in 0..self.cfg.fit_epochs * self.cfg.fit_num_batches {
+                    if pos + b > n {
+                        perm.shuffle(&mut self.rng);
+                        pos = 0;
+                    }
+                    plan.push(perm[pos..pos + b].to_vec());
+                    pos += b;
+                }
+            }
+            plans.push(plan);
+        }
+        if self.cfg.targets == TargetMode::Refit && self.refits > 0 {
+            // fresh targets for every sample this refit uses, from the model before any step
+            for mi in 0..n_models {
+                let mut used: Vec<usize> = plans[mi].iter().flatten().copied().collect();
+                if self.cfg.model == ModelKind::Exact {
+                    used = (0..self.data_y[mi].len()).collect();
+                }
+                used.sort_unstable();
+                used.dedup();
+                let boots: Vec<Boot> = used
+                    .iter()
+                    .map(|&i| self.data_boot[mi][i].clone())
+                    .collect();
+                let ys = self.targets_of(&boots)?;
+                for (&i, y) in used.iter().zip(ys) {
+                    self.data_y[mi][i] = y;
+                }
+            }
+        }
         let mut total = 0.0;
         let mut count = 0usize;
-        for mi in 0..n_models {
+        for (mi, plan) in plans.iter().enumerate() {
             let n = self.data_y[mi].len();
             if n == 0 {
                 continue;
@@ -616,29 +702,19 @@ impl GpqAgent {
             let y_all: Vec<f64> = self.data_y[mi].iter().copied().collect();
             self.models[mi].data_changed(&x_all, &y_all)?;
             self.models[mi].set_lr(self.lr);
-            let b = self.cfg.fit_batch_size.min(n);
-            let mut perm: Vec<usize> = (0..n).collect();
-            let mut pos = n; // force a shuffle first
-            let mut xb = Vec::with_capacity(b * dim);
-            let mut yb = Vec::with_capacity(b);
-            for _ in 0..self.cfg.fit_epochs {
-                for _ in 0..self.cfg.fit_num_batches {
-                    if pos + b > n {
-                        perm.shuffle(&mut self.rng);
-                        pos = 0;
-                    }
-                    xb.clear();
-                    yb.clear();
-                    for &i in &perm[pos..pos + b] {
-                        xb.extend_from_slice(&x_all[i * dim..(i + 1) * dim]);
-                        yb.push(y_all[i]);
-                    }
-                    pos += b;
-                    let obj = self.models[mi].step(&xb, &yb, n)?;
-                    if obj.is_finite() {
-                        total += obj;
-                        count += 1;
-                    }
+            let mut xb = Vec::new();
+            let mut yb = Vec::new();
+            for idx in plan {
+                xb.clear();
+                yb.clear();
+                for &i in idx {
+                    xb.extend_from_slice(&x_all[i * dim..(i + 1) * dim]);
+                    yb.push(y_all[i]);
+                }
+                let obj = self.models[mi].step(&xb, &yb, n)?;
+                if obj.is_finite() {
+                    total += obj;
+                    count += 1;
                 }
             }
         }
