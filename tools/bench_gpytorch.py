@@ -7,7 +7,8 @@
 - deep GP: one Adam step of GPyTorch's DeepGP example shape: 3 hidden DeepGPLayers of 5 units
   + an output layer, M = 128 per unit, B = 128, 10 likelihood samples (DeepApproximateMLL).
 
-Prints one JSON object {name: median seconds}. Run: tools/.venv/bin/python tools/bench_gpytorch.py
+Prints one JSON object {name: median wall-clock seconds, "thread_cpu_seconds": {name: median
+CPU seconds of the (single) compute thread}}. Run: tools/.venv/bin/python tools/bench_gpytorch.py
 """
 import json
 import statistics
@@ -29,14 +30,21 @@ def data(n, d):
     return x, y
 
 
-def median_time(fn, repeats=REPEATS, warmup=3):
+CPU = {}
+
+
+def median_time(fn, repeats=REPEATS, warmup=3, name=None):
+    """Median wall-clock seconds of `fn`; the median thread CPU time goes to CPU[name]."""
     for _ in range(warmup):
         fn()
-    ts = []
+    ts, cs = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         fn()
+        cs.append(time.thread_time() - c)
         ts.append(time.perf_counter() - t)
+    if name is not None:
+        CPU[name] = statistics.median(cs)
     return statistics.median(ts)
 
 
@@ -106,7 +114,8 @@ def main():
                 loss = -mll(model(x), y) * n
                 loss.backward()
 
-        res[f"exact_mll_grad_n{n}_d5"] = median_time(step, repeats=max(5, REPEATS // 3) if n > 1000 else REPEATS)
+        name = f"exact_mll_grad_n{n}_d5"
+        res[name] = median_time(step, repeats=max(5, REPEATS // 3) if n > 1000 else REPEATS, name=name)
     # SVGP
     x, y = data(2048, 5)
     for m in (512, 128):
@@ -124,7 +133,8 @@ def main():
             loss.backward()
             opt.step()
 
-        res[f"svgp_adam_step_m{m}_b128_d5"] = median_time(step)
+        name = f"svgp_adam_step_m{m}_b128_d5"
+        res[name] = median_time(step, name=name)
     # deep GP
     model = Dgp(5, 5, 3, 128)
     mll = gpytorch.mlls.DeepApproximateMLL(gpytorch.mlls.VariationalELBO(model.likelihood, model, num_data=2048))
@@ -139,7 +149,9 @@ def main():
         loss.backward()
         opt.step()
 
-    res["dgp_adam_step_l4_h5_m128_b128_s10"] = median_time(dstep, repeats=max(5, REPEATS // 2))
+    name = "dgp_adam_step_l4_h5_m128_b128_s10"
+    res[name] = median_time(dstep, repeats=max(5, REPEATS // 2), name=name)
+    res["thread_cpu_seconds"] = CPU
     print(json.dumps(res))
 
 

@@ -6,7 +6,9 @@
 //!   B = 128, D = 5, S = 10 Monte Carlo samples.
 //!
 //! The same steps in GPyTorch: `tools/bench_gpytorch.py`. Run with
-//! `cargo bench -p gprl-gp --bench gp`.
+//! `cargo bench -p gprl-gp --bench gp`; with `GPRL_BENCH_CPU=1` criterion times the thread's CPU
+//! time (from `/proc/thread-self/schedstat`, Linux) instead of wall-clock time, which is what to
+//! compare on a machine shared with other jobs.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use faer::Mat;
@@ -15,6 +17,31 @@ use gprl_gp::exact::{ExactGp, ExactGpSpec};
 use gprl_gp::svgp::{InducingInit, Svgp, SvgpConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// CPU time of the calling thread in seconds (Linux `schedstat`: ns on CPU), if available.
+fn thread_cpu() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace()
+        .next()?
+        .parse::<f64>()
+        .ok()
+        .map(|ns| ns * 1e-9)
+}
+
+/// Times `f` by wall clock, or by thread CPU time when `GPRL_BENCH_CPU` is set.
+fn run<F: FnMut()>(b: &mut criterion::Bencher<'_>, mut f: F) {
+    if std::env::var_os("GPRL_BENCH_CPU").is_some() && thread_cpu().is_some() {
+        b.iter_custom(|iters| {
+            let c0 = thread_cpu().unwrap_or(0.0);
+            for _ in 0..iters {
+                f();
+            }
+            std::time::Duration::from_secs_f64((thread_cpu().unwrap_or(0.0) - c0).max(0.0))
+        });
+    } else {
+        b.iter(f);
+    }
+}
 
 fn data(n: usize, d: usize, seed: u64) -> (Mat<f64>, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -36,7 +63,9 @@ fn bench_exact(c: &mut Criterion) {
         let gp =
             ExactGp::from_spec(x.as_ref(), &y, &ExactGpSpec::scaled_se(5, 0.1)).expect("exact GP");
         c.bench_function(&format!("exact_mll_grad_n{n}_d5"), |b| {
-            b.iter(|| gp.objective().expect("objective"))
+            run(b, || {
+                gp.objective().expect("objective");
+            })
         });
     }
 }
@@ -53,7 +82,9 @@ fn bench_svgp(c: &mut Criterion) {
         let xb = x.subrows(0, 128).to_owned();
         let yb = y[..128].to_vec();
         c.bench_function(&format!("svgp_adam_step_m{m}_b128_d5"), |b| {
-            b.iter(|| gp.step(xb.as_ref(), &yb, 2048).expect("step"))
+            run(b, || {
+                gp.step(xb.as_ref(), &yb, 2048).expect("step");
+            })
         });
     }
 }
@@ -72,7 +103,9 @@ fn bench_dgp(c: &mut Criterion) {
     let xb = x.subrows(0, 128).to_owned();
     let yb = y[..128].to_vec();
     c.bench_function("dgp_adam_step_l4_h5_m128_b128_s10", |b| {
-        b.iter(|| gp.step(xb.as_ref(), &yb, 2048).expect("step"))
+        run(b, || {
+            gp.step(xb.as_ref(), &yb, 2048).expect("step");
+        })
     });
 }
 

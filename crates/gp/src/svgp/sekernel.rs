@@ -124,6 +124,43 @@ impl FastSe {
         }
     }
 
+    /// `out = k(z, z)` on and below the diagonal only (the strict upper triangle is set to 0):
+    /// half the exponentials of [`FastSe::k`]; the Cholesky and its reverse read only the lower
+    /// triangle.
+    pub fn k_sym_lower(&self, z: MatRef<'_, f64>, out: &mut Mat<f64>) {
+        let m = z.nrows();
+        if out.nrows() != m || out.ncols() != m {
+            *out = Mat::zeros(m, m);
+        }
+        let sz = self.scaled(z);
+        let mut n2 = vec![0.0; m];
+        for d in 0..sz.ncols() {
+            for (i, x) in sz.col_as_slice(d).iter().enumerate() {
+                n2[i] += x * x;
+            }
+        }
+        matmul(
+            out.as_mut(),
+            Accum::Replace,
+            sz.as_ref(),
+            sz.as_ref().transpose(),
+            1.0,
+            Par::Seq,
+        );
+        clear_upper_simd();
+        let var = self.var;
+        for j in 0..m {
+            let nj = n2[j];
+            let col = out.col_as_slice_mut(j);
+            col[..j].fill(0.0);
+            for i in j..m {
+                let e = (col[i] - 0.5 * (n2[i] + nj)).min(0.0);
+                col[i] = var * e.exp();
+            }
+            col[j] = var;
+        }
+    }
+
     fn finish_params(&self, sum_w: f64, ls_sums: &[f64], grad: &mut [f64]) {
         if let Some((iv, dv)) = self.var_param {
             grad[iv] += sum_w / self.var * dv;

@@ -238,7 +238,7 @@ impl SvgpUnit {
         cache.fast = FastSe::detect(self.kernel.as_ref());
         let mut kzz = std::mem::replace(&mut cache.kzz, Mat::zeros(0, 0));
         match &cache.fast {
-            Some(f) => f.k(self.z.as_ref(), self.z.as_ref(), &mut kzz),
+            Some(f) => f.k_sym_lower(self.z.as_ref(), &mut kzz),
             None => kzz = self.kernel.k(self.z.as_ref(), self.z.as_ref()),
         }
         ensure(&mut cache.l, m, m);
