@@ -195,7 +195,9 @@ pub struct CompareMpcConfig {
     pub seed: u64,
     /// Prior template (lengthscale etc.; `kind` ignored). Default: [`PriorConfig::default`].
     pub prior_params: PriorConfig,
-    /// Method template (`method` ignored). Default: [`MethodConfig::new`].
+    /// Method template (`method` ignored). Default: [`MethodConfig::new`] with LBPS δ = 0.5
+    /// (the reference black-box value; with the MPC default δ = 0.9 LBPS + GP-SE returns −155.0
+    /// on Pendulum-v1 seeds 0–9 instead of −144.1, pytorch-mppi −149.0).
     pub method_params: Option<MethodConfig>,
     /// Episode length cap.
     pub max_steps: Option<usize>,
@@ -205,6 +207,8 @@ pub struct CompareMpcConfig {
     pub initial_states: Option<Vec<Vec<f64>>>,
     /// Parallel jobs (default 1, so that the time per planning step is uncontended).
     pub jobs: usize,
+    /// Rollout threads inside each run (default 1).
+    pub threads: usize,
 }
 
 impl Default for CompareMpcConfig {
@@ -223,11 +227,15 @@ impl Default for CompareMpcConfig {
             episodes: 10,
             seed: 0,
             prior_params: PriorConfig::default(),
-            method_params: None,
+            method_params: Some(MethodConfig {
+                lbps_delta: 0.5,
+                ..MethodConfig::new(Method::Lbps)
+            }),
             max_steps: None,
             warmstart_iters: 50,
             initial_states: None,
             jobs: 1,
+            threads: 1,
         }
     }
 }
@@ -289,6 +297,7 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
                 c.seed = cfg.seed + e as u64;
                 c.max_steps = cfg.max_steps;
                 c.warmstart_iters = cfg.warmstart_iters;
+                c.threads = cfg.threads;
                 c.initial_states = cfg
                     .initial_states
                     .as_ref()
