@@ -388,3 +388,66 @@ pub fn iterate<R: Rng>(
         fallback,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::priors::Gaussian;
+    use rand::SeedableRng;
+
+    #[test]
+    fn icem_population_decays_to_twice_the_elites_and_carries_elites() {
+        let cfg = MethodConfig::new(Method::Icem);
+        assert_eq!(cfg.population(64, 0), 64);
+        assert_eq!(cfg.population(64, 1), 51);
+        assert_eq!(cfg.population(64, 10), 20);
+        assert_eq!(cfg.n_reuse(), 3);
+        assert_eq!(MethodConfig::new(Method::Lbps).population(64, 5), 64);
+        let mut policy = Policy::Gaussian(Gaussian::isotropic(vec![0.0; 2], 1.0, true).unwrap());
+        let mut ws = Workspace::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let mut eval = |xs: &[f64], cs: &mut [f64]| {
+            for (x, c) in xs.chunks(2).zip(cs.iter_mut()) {
+                *c = x[0] * x[0] + x[1] * x[1];
+            }
+        };
+        let st = iterate(&mut policy, &cfg, 30, 0, &mut rng, None, &mut ws, &mut eval).unwrap();
+        assert_eq!((st.samples, ws.carry.len()), (30, 6));
+        // the carried elites are the three best samples, best first
+        let best = ws.best(2).unwrap().1;
+        assert!((ws.carry[0] * ws.carry[0] + ws.carry[1] * ws.carry[1] - best).abs() < 1e-12);
+        let st = iterate(&mut policy, &cfg, 30, 1, &mut rng, None, &mut ws, &mut eval).unwrap();
+        assert_eq!(st.samples, 30);
+    }
+
+    #[test]
+    fn carried_elites_shift_by_whole_rows() {
+        let mut ws = Workspace {
+            carry: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            ..Default::default()
+        };
+        ws.shift_carry(6, 2, 1);
+        assert_eq!(ws.carry, vec![3.0, 4.0, 5.0, 6.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn non_finite_costs_are_dropped_and_all_non_finite_is_an_error() {
+        let cfg = MethodConfig::new(Method::Lbps);
+        let mut policy = Policy::Gaussian(Gaussian::isotropic(vec![0.0; 1], 1.0, false).unwrap());
+        let mut ws = Workspace::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut half = |xs: &[f64], cs: &mut [f64]| {
+            for (i, (x, c)) in xs.iter().zip(cs.iter_mut()).enumerate() {
+                *c = if i % 2 == 0 { f64::NAN } else { x * x };
+            }
+        };
+        let st = iterate(&mut policy, &cfg, 20, 0, &mut rng, None, &mut ws, &mut half).unwrap();
+        assert_eq!(st.valid, 10);
+        assert!(ws.weights.iter().step_by(2).all(|w| *w == 0.0));
+        let mut none = |_: &[f64], cs: &mut [f64]| cs.iter_mut().for_each(|c| *c = f64::INFINITY);
+        assert!(matches!(
+            iterate(&mut policy, &cfg, 20, 1, &mut rng, None, &mut ws, &mut none),
+            Err(ControlError::AllCostsNonFinite { count: 20 })
+        ));
+    }
+}
