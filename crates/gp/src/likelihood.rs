@@ -117,22 +117,26 @@ impl Gaussian {
         Self::with_lower_bound(variance, Self::DEFAULT_LOWER_BOUND)
     }
 
-    /// Learned noise with a custom lower bound (`0 <= lower_bound < variance`).
+    /// Learned noise with a custom lower bound (`0 <= lower_bound <= variance`). A variance equal
+    /// to the bound (what an optimiser that drove the noise to its floor saves, since
+    /// `lower + softplus(θ)` rounds to `lower`) maps to a very negative θ, so saved models reload.
     pub fn with_lower_bound(variance: f64, lower_bound: f64) -> Result<Self> {
         if !(lower_bound.is_finite() && lower_bound >= 0.0) {
             return Err(GpError::InvalidConfig {
                 what: format!("noise lower bound must be >= 0, got {lower_bound}"),
             });
         }
-        if !(variance.is_finite() && variance > lower_bound) {
+        if !(variance.is_finite() && variance >= lower_bound && variance > 0.0) {
             return Err(GpError::InvalidConfig {
                 what: format!(
-                    "noise variance must be finite and > lower bound {lower_bound}, got {variance}"
+                    "noise variance must be finite, positive and >= lower bound {lower_bound}, got {variance}"
                 ),
             });
         }
+        // The excess over the bound, kept strictly positive so that θ stays finite.
+        let excess = (variance - lower_bound).max(variance * 1e-12);
         Ok(Self {
-            theta: T.inverse(variance - lower_bound),
+            theta: T.inverse(excess),
             lower: lower_bound,
             trainable: true,
         })
@@ -260,6 +264,21 @@ impl Likelihood for Gaussian {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn variance_at_the_lower_bound_round_trips() {
+        // An optimiser can drive softplus(θ) below the bound's ulp: lower + softplus(θ) == lower.
+        let mut g = Gaussian::with_lower_bound(0.5, 1e-6).unwrap();
+        g.set_params(&[-200.0]);
+        let v = g.variance();
+        assert_eq!(v, 1e-6);
+        let back = Gaussian::with_lower_bound(v, 1e-6).expect("a variance at the bound must reload");
+        assert!((back.variance() - v).abs() <= 1e-18);
+        assert!(back.params()[0].is_finite());
+        assert!(Gaussian::with_lower_bound(0.9e-6, 1e-6).is_err());
+        assert!(Gaussian::with_lower_bound(f64::NAN, 1e-6).is_err());
+    }
+
     use super::*;
 
     #[test]
