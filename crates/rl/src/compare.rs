@@ -19,7 +19,8 @@ use rayon::prelude::*;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Suite {
-    /// CartPole-v1: GP-Q (SVGP), GP-Q (DGP), DQN (MLP), DQN (linear), random (Tables 4.1, 4.2).
+    /// CartPole-v1: GP-Q (SVGP), GP-Q (DGP), DQN (MLP), DQN (linear), random (Tables 4.1, 4.2),
+    /// plus gprl's GP-Q (SVGP) with refit targets.
     Cartpole,
     /// LunarLander-v3: the above plus GP-SARSA (DGP) (Tables 4.3, 4.4).
     Lunarlander,

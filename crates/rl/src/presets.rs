@@ -14,6 +14,7 @@ macro_rules! presets {
 
 presets!(
     "cartpole-gpq-svgp",
+    "cartpole-gpq-svgp-refit",
     "cartpole-gpq-dgp",
     "cartpole-dqn-mlp",
     "cartpole-dqn-linear",

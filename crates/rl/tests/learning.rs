@@ -187,3 +187,30 @@ fn dqn_reaches_a_modest_cartpole_threshold() {
         .act(&Obs::from([0.0, 0.0, 0.0, 0.0]), Mode::Evaluate)
         .unwrap();
 }
+
+#[test]
+fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
+    let g = GpqConfig {
+        hidden_layers: 1,
+        hidden_units: 2,
+        mc_samples: 3,
+        fit_num_batches: 5,
+        targets: gprl_rl::gpq::TargetMode::Refit,
+        ..gpq_chain(Algorithm::Sarsa, ModelKind::Dgp)
+    };
+    let cfg = chain_cfg(AgentConfig::Gpq(g.clone()), 8);
+    let out = train(&cfg, &mut []).unwrap();
+    assert!(out
+        .updates
+        .iter()
+        .any(|u| u.metrics.get("neg_elbo").is_some_and(f64::is_finite)));
+    let q = out.agent.q_values(&Obs::from([0.4])).unwrap().unwrap();
+    assert!(q.iter().all(|(m, v)| m.is_finite() && *v >= 0.0));
+    let saved = out.agent.save().unwrap();
+    let mut fresh = GpqAgent::new(g, 1, &gprl_envs::Space::Discrete { n: 2 }, 5).unwrap();
+    fresh.load(&saved).unwrap();
+    let q2 = fresh.q_values(&Obs::from([0.4])).unwrap().unwrap();
+    for (a, b) in q.iter().zip(&q2) {
+        assert!((a.0 - b.0).abs() < 0.3, "{q:?} vs {q2:?}"); // DGP predictions are Monte Carlo
+    }
+}

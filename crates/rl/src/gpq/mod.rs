@@ -219,7 +219,10 @@ impl GpqConfig {
             ModelKind::Dgp => "DGP",
             ModelKind::Exact => "exact GP",
         };
-        format!("{a} ({m})")
+        match self.targets {
+            TargetMode::Fixed => format!("{a} ({m})"),
+            TargetMode::Refit => format!("{a} ({m}, refit targets)"),
+        }
     }
 
     /// Check ranges; errors name the field.
