@@ -197,6 +197,8 @@ pub struct EpisodeResult {
     pub ess: Vec<f64>,
     /// Count of M-steps that needed the jitter fallback.
     pub fallbacks: usize,
+    /// Log of the warm-start iterations (α, ESS, costs).
+    pub warmstart_log: Vec<IterStats>,
     /// Frames (when `render`), not serialised.
     #[serde(skip)]
     pub frames: Vec<Frame>,
@@ -424,11 +426,20 @@ impl Planner {
     }
 
     fn run_iters(&mut self, env: &dyn Env, iters: usize) -> Result<Option<IterStats>> {
+        self.run_iters_from(env, 0, iters)
+    }
+
+    fn run_iters_from(
+        &mut self,
+        env: &dyn Env,
+        first: usize,
+        iters: usize,
+    ) -> Result<Option<IterStats>> {
         let d = self.lo.len();
         let n = self.cfg.horizon * d;
         let bounds = Some((self.lo.as_slice(), self.hi.as_slice()));
         let mut last = None;
-        for i in 0..iters {
+        for i in first..first + iters {
             let k = self.cfg.method.population(self.cfg.samples, i);
             let rollouts = &self.rollouts;
             let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(env, xs, n, d, cs);
@@ -448,9 +459,13 @@ impl Planner {
         Ok(last)
     }
 
-    /// The warm-start iterations at t = 0.
-    pub fn warm_start(&mut self, env: &dyn Env) -> Result<()> {
-        self.run_iters(env, self.cfg.warmstart_iters).map(|_| ())
+    /// The warm-start iterations at t = 0; returns their log.
+    pub fn warm_start(&mut self, env: &dyn Env) -> Result<Vec<IterStats>> {
+        let mut log = Vec::with_capacity(self.cfg.warmstart_iters);
+        for i in 0..self.cfg.warmstart_iters {
+            log.extend(self.run_iters_from(env, i, 1)?);
+        }
+        Ok(log)
     }
 
     /// One control step: time shift (after the first step), `iters_per_step` iterations, and the
@@ -497,7 +512,7 @@ pub fn run_episode(cfg: &PlanConfig, env: &mut dyn Env, seed: u64) -> Result<Epi
     let dt = planner.dt;
     let max_steps = cfg.max_steps.unwrap_or(usize::MAX);
     let t0 = Instant::now();
-    planner.warm_start(env)?;
+    let warmstart_log = planner.warm_start(env)?;
     let warmstart_ms = t0.elapsed().as_secs_f64() * 1e3;
 
     let mut actions = Vec::new();
@@ -538,6 +553,7 @@ pub fn run_episode(cfg: &PlanConfig, env: &mut dyn Env, seed: u64) -> Result<Epi
         alpha,
         ess,
         fallbacks: planner.fallbacks,
+        warmstart_log,
         frames,
     })
 }
