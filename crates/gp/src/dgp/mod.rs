@@ -145,6 +145,12 @@ pub struct DgpFitReport {
     pub trace: Vec<f64>,
 }
 
+/// Per-sample final-layer `(means [S][N], variances [S][N])`.
+pub type SampleMoments = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// Per layer, per unit `(mean [N], variance [N])`.
+pub type LayerCurves = Vec<Vec<(Vec<f64>, Vec<f64>)>>;
+
 /// Forward state of one training / prediction pass.
 #[derive(Debug, Clone, Default)]
 struct Pass {
@@ -270,7 +276,7 @@ impl DeepGp {
         likelihood: Gaussian,
     ) -> Result<Self> {
         config.validate()?;
-        if layers.is_empty() || layers.last().map_or(true, |l| l.len() != 1) {
+        if layers.is_empty() || layers.last().is_none_or(|l| l.len() != 1) {
             return Err(GpError::InvalidConfig {
                 what: "a deep GP needs layers and a single-unit last layer".into(),
             });
@@ -672,7 +678,7 @@ impl DeepGp {
 
     /// Per-sample final-layer means and variances `[S][N]` at `x` (marginal propagation with
     /// a fixed-seed RNG, so predictions are repeatable).
-    pub fn predict_samples(&self, x: MatRef<'_, f64>) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+    pub fn predict_samples(&self, x: MatRef<'_, f64>) -> Result<SampleMoments> {
         let s = self.config.num_samples;
         let n = x.nrows();
         let nl = self.layers.len();
@@ -703,7 +709,7 @@ impl DeepGp {
     /// Per-layer predictive (mean, variance) of every unit at `x`, each layer fed with its
     /// predecessor's *mean* (for plots of the layers, e.g. the thesis' figure B.7):
     /// `[layer][unit] -> (mean [N], var [N])`.
-    pub fn predict_layers(&self, x: MatRef<'_, f64>) -> Result<Vec<Vec<(Vec<f64>, Vec<f64>)>>> {
+    pub fn predict_layers(&self, x: MatRef<'_, f64>) -> Result<LayerCurves> {
         check_dim(
             "DeepGp::predict_layers",
             "columns of x",

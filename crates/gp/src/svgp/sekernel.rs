@@ -11,6 +11,8 @@
 //! `∂L/∂a_id = −(a_id r_i − (W b)_id)/ℓ_d²`, `∂L/∂b_jd = ((Wᵀ a)_jd − b_jd c_j)/ℓ_d²`.
 //! Parameters are softplus-transformed (the crate's kernels all use softplus).
 
+#![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
+
 use super::simd::clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};

@@ -26,6 +26,8 @@
 //! `M × M` inverse and no `M × M` triangular solve (the Cholesky reverse is the blocked one of
 //! [`super::cholrev`]). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
 
+#![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
+
 use super::simd::clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
