@@ -38,6 +38,12 @@ enum Command {
     Optimize(commands::control::OptimizeArgs),
     /// Model predictive control with GP action priors on an environment.
     Plan(commands::control::PlanArgs),
+    /// Train an agent from a preset or config file; writes a run folder.
+    Train(commands::rl::TrainArgs),
+    /// Evaluate a trained run.
+    Eval(commands::rl::EvalArgs),
+    /// List the built-in presets.
+    Presets,
     /// Run a comparison suite and write its table, JSON and plots.
     Compare(commands::compare::CompareArgs),
 }
@@ -75,6 +81,9 @@ fn main() {
         Some(Command::Optimize(a)) => commands::control::run_optimize(a, out),
         Some(Command::Plan(a)) => commands::control::run_plan(a, out),
         Some(Command::Compare(a)) => commands::compare::run(a, out),
+        Some(Command::Train(a)) => commands::rl::run_train(a, out),
+        Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
+        Some(Command::Presets) => commands::rl::run_presets(out),
     };
     if let Err(e) = result {
         // One readable line: the error and its causes, joined.

@@ -343,3 +343,76 @@ fn step_function_writes_figures_and_dgp_wins() {
         );
     }
 }
+
+#[test]
+fn train_eval_presets() {
+    let (code, out, _) = gprl(&["presets", "--json"]);
+    assert_eq!(code, 0);
+    let v = last_json(&out);
+    let names: Vec<&str> = v["presets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"cartpole-gpq-svgp") && names.contains(&"lunarlander-dqn-mlp"),
+        "{names:?}"
+    );
+    let run = tmp("run_chain");
+    let r = run.display().to_string();
+    let (code, out, err) = gprl(&[
+        "train",
+        "--preset",
+        "chain-gpq-exact",
+        "--out",
+        &r,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert!(v["summary"]["train_episodes"].as_u64().unwrap() > 0, "{v}");
+    for f in [
+        "config.toml",
+        "episodes.csv",
+        "summary.json",
+        "checkpoint.json",
+    ] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+    let (code, out, err) = gprl(&["eval", "--run", &r, "--episodes", "3", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert_eq!(v["episodes"], 3);
+    for k in ["mean_return", "std_return", "max_return", "wall_s"] {
+        assert!(v[k].as_f64().unwrap().is_finite(), "{k}: {v}");
+    }
+    // Never overwrite a run.
+    let before = std::fs::read_to_string(run.join("summary.json")).unwrap();
+    assert_one_line_error(
+        &["train", "--preset", "chain-gpq-exact", "--out", &r],
+        "refusing to overwrite",
+    );
+    assert_eq!(
+        before,
+        std::fs::read_to_string(run.join("summary.json")).unwrap()
+    );
+}
+
+#[test]
+fn rl_bad_input_is_one_line_error() {
+    assert_one_line_error(&["train", "--preset", "no-such-preset"], "unknown preset");
+    assert_one_line_error(&["eval", "--run", "/nonexistent/run"], "not a run folder");
+    let bad = tmp("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\nenv = \"CartPole-v1\"\nbogus_key = 3\n").unwrap();
+    assert_one_line_error(
+        &["train", "--config", &bad.display().to_string()],
+        "bogus_key",
+    );
+    let broken = tmp("broken.toml");
+    std::fs::write(&broken, "name = [unclosed\n").unwrap();
+    assert_one_line_error(
+        &["train", "--config", &broken.display().to_string()],
+        "broken.toml",
+    );
+}

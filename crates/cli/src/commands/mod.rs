@@ -4,4 +4,5 @@ pub mod control;
 pub mod default;
 pub mod env;
 pub mod gp;
+pub mod rl;
 pub mod step_function;

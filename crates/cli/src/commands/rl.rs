@@ -1,0 +1,185 @@
+//! `gprl train | eval | presets`: value-based GP RL (GP-Q / GP-SARSA), DQN and random agents
+//! from built-in presets (configs/*.toml) or a config file.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use gprl_rl::config::RunConfig;
+use gprl_rl::presets;
+use gprl_rl::results::{eval_run, train_and_eval};
+use gprl_rl::runner::{Callback, Ctx, FnCallback};
+
+use crate::output::Out;
+
+/// `gprl train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Built-in preset (see `gprl presets`).
+    #[arg(long, conflicts_with = "config")]
+    pub preset: Option<String>,
+    /// A run config file (TOML, same keys as the presets).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed (overrides the config's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Training episodes (overrides the config's).
+    #[arg(long)]
+    pub episodes: Option<u64>,
+    /// Cap on training env steps.
+    #[arg(long)]
+    pub max_steps: Option<u64>,
+    /// Evaluation episodes after training (overrides the config's).
+    #[arg(long)]
+    pub eval_episodes: Option<usize>,
+    /// Run folder (config.toml, episodes.csv, summary.json, checkpoint.json); must not exist or
+    /// be empty. Default runs/PRESET-sSEED.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// `gprl eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// A run folder written by `gprl train`.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Evaluation episodes.
+    #[arg(long, default_value_t = 30)]
+    pub episodes: usize,
+}
+
+/// Load the config of a `train` call.
+pub fn load_config(preset: Option<&str>, config: Option<&PathBuf>) -> Result<RunConfig> {
+    match (preset, config) {
+        (Some(p), None) => Ok(presets::preset_config(p)?),
+        (None, Some(path)) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            RunConfig::from_toml(&text).with_context(|| format!("{}", path.display()))
+        }
+        (None, None) => bail!("give --preset NAME (see gprl presets) or --config FILE"),
+        (Some(_), Some(_)) => bail!("give either --preset or --config, not both"),
+    }
+}
+
+/// Run `gprl train`.
+pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
+    let mut cfg = load_config(a.preset.as_deref(), a.config.as_ref())?;
+    if let Some(s) = a.seed {
+        cfg.seed = s;
+    }
+    if let Some(e) = a.episodes {
+        cfg.episodes = e;
+    }
+    if a.max_steps.is_some() {
+        cfg.max_steps = a.max_steps;
+    }
+    if let Some(e) = a.eval_episodes {
+        cfg.eval_episodes = e;
+    }
+    cfg.validate()?;
+    let dir = a
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", cfg.name, cfg.seed)));
+    out.progress(format!(
+        "training {} on {} (seed {}, {} episodes) -> {}",
+        cfg.agent_label(),
+        cfg.env,
+        cfg.seed,
+        cfg.episodes,
+        dir.display()
+    ));
+    let pb = if out.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let pb = indicatif::ProgressBar::new(cfg.episodes);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} episodes  {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        pb.set_prefix(cfg.name.clone());
+        pb
+    };
+    let mut last_returns: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
+    let mut cb = FnCallback(|ctx: &Ctx<'_>| {
+        if let Some(ep) = ctx.finished {
+            last_returns.push_back(ep.episode_return);
+            if last_returns.len() > 20 {
+                last_returns.pop_front();
+            }
+            let mean = last_returns.iter().sum::<f64>() / last_returns.len() as f64;
+            pb.set_position(ctx.episode + 1);
+            pb.set_message(format!(
+                "return {:.1} (last-20 mean {mean:.1})  {:.0} steps/s",
+                ep.episode_return,
+                ctx.step as f64 / ctx.wall_s.max(1e-9)
+            ));
+        }
+        ControlFlow::Continue(())
+    });
+    let callbacks: &mut [&mut dyn Callback] = &mut [&mut cb];
+    let (summary, _) = train_and_eval(&cfg, Some(&dir), callbacks)?;
+    pb.finish_and_clear();
+    out.say(format!(
+        "{} on {}: {} episodes, {} steps in {:.1} s; train return {:.1} ± {:.1} (max {:.1})",
+        summary.agent,
+        summary.env,
+        summary.train_episodes,
+        summary.train_steps,
+        summary.train_wall_s,
+        summary.train_mean_return,
+        summary.train_std_return,
+        summary.train_max_return
+    ));
+    if let Some(e) = &summary.eval {
+        out.say(format!(
+            "evaluation over {} episodes: {:.1} ± {:.1} (max {:.1})",
+            e.episodes, e.mean_return, e.std_return, e.max_return
+        ));
+    }
+    out.say(format!("wrote {}", dir.display()));
+    out.summary(&serde_json::json!({ "run": dir, "summary": summary }))
+}
+
+/// Run `gprl eval`.
+pub fn run_eval(a: EvalArgs, out: Out) -> Result<()> {
+    if !a.run.join("config.toml").is_file() {
+        bail!(
+            "{} is not a run folder (no config.toml): train one with gprl train",
+            a.run.display()
+        );
+    }
+    let r = eval_run(&a.run, a.episodes)?;
+    out.say(format!(
+        "{}: evaluation over {} episodes: {:.2} ± {:.2} (max {:.2}) in {:.2} s",
+        a.run.display(),
+        r.episodes,
+        r.mean_return,
+        r.std_return,
+        r.max_return,
+        r.wall_s
+    ));
+    out.summary(&serde_json::json!({
+        "run": a.run, "mean_return": r.mean_return, "std_return": r.std_return,
+        "max_return": r.max_return, "episodes": r.episodes, "wall_s": r.wall_s,
+    }))
+}
+
+/// Run `gprl presets`.
+pub fn run_presets(out: Out) -> Result<()> {
+    let names = presets::list_presets();
+    let mut rows = Vec::new();
+    for n in &names {
+        let d = presets::describe(n)?;
+        if !out.json {
+            println!("{n:<26} {d}");
+        }
+        rows.push(serde_json::json!({ "name": n, "description": d }));
+    }
+    out.summary(&serde_json::json!({ "presets": rows }))
+}
