@@ -45,7 +45,9 @@ fn time_kernels_match_gprl_gp() {
             TimeKernelKind::White => unreachable!(),
         };
         let gp = spec.build().unwrap().k(x1.as_ref(), x2.as_ref());
-        let ours = TimeKernel::new(kind, ls, var, period).cross(&t1, &t2);
+        let tk = TimeKernel::new(kind, ls, var, period);
+        assert_eq!(tk.spec(), Some(spec));
+        let ours = Mat::from_fn(t1.len(), t2.len(), |i, j| tk.eval(t1[i], t2[j]));
         for i in 0..t1.len() {
             for j in 0..t2.len() {
                 assert!(

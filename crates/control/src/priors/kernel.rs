@@ -2,12 +2,14 @@
 //! (CoRL 2022, `ppi/policies.py`: `SquaredExponentialKernel`, `Matern{12,32,52}Kernel`,
 //! `PeriodicKernel`, `WhiteNoiseKernel`).
 //!
-//! The closed forms match `gprl_gp`'s kernels of the same name (variance `σ`, lengthscale `ℓ`,
-//! `r = |t − t'|`); they are evaluated here on scalar time directly because the planners call them
-//! on 1-D grids of ≤ a few hundred points, where building `[N, 1]` matrices per call would dominate.
-//! `tests/kernels_vs_gp.rs` checks them against `gprl_gp::kernels::KernelSpec::build()` to 1e-12.
+//! Matrices ([`TimeKernel::cross`], [`TimeKernel::gram`]) are computed by `gprl_gp`'s kernels,
+//! built through [`gprl_gp::kernels::KernelSpec::build`] on inputs `[N, 1]`; white noise (not a
+//! `gprl_gp` kernel) and the pointwise [`TimeKernel::eval`] use the closed forms (variance `σ`,
+//! lengthscale `ℓ`, `r = |t − t'|`), which `tests/kernels_vs_gp.rs` checks against `gprl_gp` to
+//! 1e-12. These matrices are built once per prior and per (cached) time shift, never per sample.
 
 use faer::Mat;
+use gprl_gp::kernels::KernelSpec;
 use serde::{Deserialize, Serialize};
 
 /// The kernel family of a time prior.
@@ -92,8 +94,43 @@ impl TimeKernel {
         }
     }
 
+    /// The equivalent `gprl_gp` kernel description (`None` for white noise). The periodic
+    /// kernel here is `exp(−2 sin²(π r/p)/ℓ²)` (CoRL 2022 / GPyTorch form), GPflow's with ℓ/2.
+    pub fn spec(&self) -> Option<KernelSpec> {
+        let (l, v) = (vec![self.lengthscale], Some(self.variance));
+        Some(match self.kind {
+            TimeKernelKind::White => return None,
+            TimeKernelKind::Se => KernelSpec::SquaredExponential {
+                lengthscales: l,
+                variance: v,
+            },
+            TimeKernelKind::Matern12 => KernelSpec::Matern12 {
+                lengthscales: l,
+                variance: v,
+            },
+            TimeKernelKind::Matern32 => KernelSpec::Matern32 {
+                lengthscales: l,
+                variance: v,
+            },
+            TimeKernelKind::Matern52 => KernelSpec::Matern52 {
+                lengthscales: l,
+                variance: v,
+            },
+            TimeKernelKind::Periodic => KernelSpec::Periodic {
+                lengthscales: vec![0.5 * self.lengthscale],
+                period: self.period,
+                variance: v,
+            },
+        })
+    }
+
     /// Cross-covariance `k(t1, t2)`, `[len(t1), len(t2)]`, without jitter.
     pub fn cross(&self, t1: &[f64], t2: &[f64]) -> Mat<f64> {
+        if let Some(k) = self.spec().and_then(|s| s.build().ok()) {
+            let x1 = Mat::from_fn(t1.len(), 1, |i, _| t1[i]);
+            let x2 = Mat::from_fn(t2.len(), 1, |i, _| t2[i]);
+            return k.k(x1.as_ref(), x2.as_ref());
+        }
         Mat::from_fn(t1.len(), t2.len(), |i, j| self.eval(t1[i], t2[j]))
     }
 
