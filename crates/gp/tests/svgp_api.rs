@@ -58,6 +58,19 @@ fn fit_step_save_load_sample() {
         assert!((m[i] - mb[i]).abs() < 1e-9 && (v[i] - vb[i]).abs() < 1e-9);
     }
     assert!((back.noise() - gp.noise()).abs() < 1e-12);
+    let hp = gp.hyperparameters();
+    let names: Vec<&str> = hp.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "kernel.variance",
+            "kernel.inner.lengthscale[0]",
+            "kernel.inner.lengthscale[1]",
+            "mean.constant",
+            "likelihood.variance"
+        ]
+    );
+    assert!(hp.iter().all(|(_, v)| v.is_finite()) && hp[0].1 > 0.0);
     // joint draws over 3 points: shape, and the sample mean / covariance approach the posterior's
     let xs = x.subrows(0, 3).to_owned();
     let mut rng = ChaCha8Rng::seed_from_u64(4);

@@ -356,6 +356,19 @@ impl DeepGp {
         self.config.learn_noise = learn;
     }
 
+    /// Hyperparameters of every unit in natural units (`"layer{l}.unit{j}.kernel.variance"`,
+    /// ...) and `likelihood.variance`.
+    pub fn hyperparameters(&self) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        for (l, units) in self.layers.iter().enumerate() {
+            for (j, u) in units.iter().enumerate() {
+                out.extend(u.hyperparameters(&format!("layer{l}.unit{j}.")));
+            }
+        }
+        out.push(("likelihood.variance".into(), self.noise()));
+        out
+    }
+
     /// Sum of the units' KL divergences.
     pub fn kl(&self) -> f64 {
         self.layers.iter().flatten().map(|u| u.kl()).sum()

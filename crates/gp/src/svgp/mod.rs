@@ -306,6 +306,14 @@ impl Svgp {
         self.unit.validate()
     }
 
+    /// Fitted hyperparameters in natural units (kernel, mean, `likelihood.variance`), as
+    /// [`crate::exact::ExactGp::hyperparameters`] reports them; `Z` and `q(u)` are not included.
+    pub fn hyperparameters(&self) -> Vec<(String, f64)> {
+        let mut out = self.unit.hyperparameters("");
+        out.push(("likelihood.variance".into(), self.noise()));
+        out
+    }
+
     /// Number of inducing points.
     pub fn num_inducing(&self) -> usize {
         self.unit.num_inducing()

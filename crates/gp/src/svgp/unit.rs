@@ -572,6 +572,26 @@ impl SvgpUnit {
         k
     }
 
+    /// Kernel and mean hyperparameters in natural units, names prefixed by `prefix`
+    /// (`"{prefix}kernel.variance"`, `"{prefix}mean.constant"`, ...); not `Z` or `q(v)`.
+    pub fn hyperparameters(&self, prefix: &str) -> Vec<(String, f64)> {
+        let mut out: Vec<(String, f64)> = self
+            .kernel
+            .param_names()
+            .into_iter()
+            .zip(self.kernel.natural_params())
+            .map(|(n, v)| (format!("{prefix}kernel.{n}"), v))
+            .collect();
+        out.extend(
+            self.mean
+                .param_names()
+                .into_iter()
+                .zip(self.mean.params())
+                .map(|(n, v)| (format!("{prefix}mean.{n}"), v)),
+        );
+        out
+    }
+
     /// Number of parameters in the flat layout used by [`SvgpUnit::visit_params`]: kernel,
     /// Z (column-major), m, the lower triangle of S (column-major), prior mean.
     pub fn n_params(&self) -> usize {
