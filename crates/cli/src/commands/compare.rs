@@ -14,6 +14,10 @@ pub enum Suite {
     Blackbox,
     /// MPC: methods x priors on an environment (K = 64, H = 30).
     Mpc,
+    /// CartPole-v1: GP-Q (SVGP, DGP), DQN (MLP, linear), random (thesis Tables 4.1, 4.2).
+    Cartpole,
+    /// LunarLander-v3: the above plus GP-SARSA (DGP) (thesis Tables 4.3, 4.4).
+    Lunarlander,
 }
 
 /// `gprl compare`.
@@ -22,9 +26,24 @@ pub struct CompareArgs {
     /// Suite to run.
     #[arg(long, value_enum)]
     pub suite: Suite,
-    /// Seeds per cell (blackbox).
-    #[arg(long, default_value_t = 5)]
-    pub seeds: usize,
+    /// Seeds per cell (default: blackbox 5, cartpole 10, lunarlander 7).
+    #[arg(long)]
+    pub seeds: Option<usize>,
+    /// Training episodes per run (cartpole / lunarlander; default: the thesis budgets).
+    #[arg(long)]
+    pub train_episodes: Option<u64>,
+    /// Evaluation episodes per run (cartpole / lunarlander; default 30).
+    #[arg(long)]
+    pub eval_episodes: Option<usize>,
+    /// Only these presets, comma separated (cartpole / lunarlander).
+    #[arg(long, value_delimiter = ',')]
+    pub presets: Option<Vec<String>>,
+    /// Measure the wall time to solve: evaluate every N training episodes.
+    #[arg(long)]
+    pub solve_check_every: Option<u64>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Episodes per cell (mpc).
     #[arg(long, default_value_t = 10)]
     pub episodes: usize,
@@ -43,11 +62,33 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             let dir = a
                 .out
                 .unwrap_or_else(|| PathBuf::from("runs/compare-blackbox"));
-            super::control::compare_blackbox_suite(a.seeds, &dir, out)
+            super::control::compare_blackbox_suite(a.seeds.unwrap_or(5), &dir, out)
         }
         Suite::Mpc => {
             let dir = a.out.unwrap_or_else(|| PathBuf::from("runs/compare-mpc"));
             super::control::compare_mpc_suite(&a.env, a.episodes, &dir, out)
+        }
+        Suite::Cartpole | Suite::Lunarlander => {
+            let (suite, name, seeds) = match a.suite {
+                Suite::Cartpole => (gprl_rl::compare::Suite::Cartpole, "cartpole", 10),
+                _ => (gprl_rl::compare::Suite::Lunarlander, "lunarlander", 7),
+            };
+            let dir = a
+                .out
+                .unwrap_or_else(|| PathBuf::from(format!("runs/compare-{name}")));
+            super::rl_compare::run(
+                super::rl_compare::RlCompareArgs {
+                    suite,
+                    seeds: a.seeds.unwrap_or(seeds) as u64,
+                    episodes: a.train_episodes,
+                    eval_episodes: a.eval_episodes,
+                    presets: a.presets,
+                    solve_check_every: a.solve_check_every,
+                    threads: a.threads,
+                    dir,
+                },
+                out,
+            )
         }
     }
 }

@@ -5,4 +5,5 @@ pub mod default;
 pub mod env;
 pub mod gp;
 pub mod rl;
+pub mod rl_compare;
 pub mod step_function;

@@ -1,0 +1,237 @@
+//! `gprl compare --suite cartpole|lunarlander`: every agent of the thesis, seeds in parallel;
+//! writes Tables 4.1-4.4 (markdown), the JSON report and figures 4.1 / 4.2 (reward curves),
+//! B.4 (ELBO curve) and B.5 (per-action Q posterior at a state).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use gprl_plot::{Chart, Legend, Series};
+use gprl_rl::compare::{compare, CompareOptions, CompareReport, Suite};
+
+use crate::output::{write_json, Out};
+
+/// Options from the command line.
+pub struct RlCompareArgs {
+    /// Suite.
+    pub suite: Suite,
+    /// Seeds per agent.
+    pub seeds: u64,
+    /// Override of the training episodes.
+    pub episodes: Option<u64>,
+    /// Override of the evaluation episodes.
+    pub eval_episodes: Option<usize>,
+    /// Only these presets.
+    pub presets: Option<Vec<String>>,
+    /// Solve check every N episodes (time to solve).
+    pub solve_check_every: Option<u64>,
+    /// Worker threads.
+    pub threads: Option<usize>,
+    /// Output folder.
+    pub dir: PathBuf,
+}
+
+/// Run the suite and write the report.
+pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
+    let mut opts = CompareOptions::new(a.suite, a.seeds);
+    opts.episodes = a.episodes;
+    opts.eval_episodes = a.eval_episodes;
+    opts.presets = a.presets;
+    opts.solve_check_every = a.solve_check_every;
+    opts.threads = a.threads;
+    let t0 = std::time::Instant::now();
+    out.progress(format!(
+        "compare {:?}: {} seeds per agent, runs in parallel",
+        a.suite, a.seeds
+    ));
+    let progress = |r: &gprl_rl::compare::RunResult| {
+        let mean = if r.eval_returns.is_empty() {
+            f64::NAN
+        } else {
+            r.eval_returns.iter().sum::<f64>() / r.eval_returns.len() as f64
+        };
+        eprintln!(
+            "  done: {:<28} seed {:>2}: eval mean {:>8.1}, {:>7.1} s train ({} steps)",
+            r.preset, r.seed, mean, r.train_wall_s, r.train_steps
+        );
+    };
+    let report = compare(&opts, &progress)?;
+    let wall = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.dir)
+        .with_context(|| format!("cannot create {}", a.dir.display()))?;
+    write_json(&a.dir.join("report.json"), &report)?;
+    let md = tables(&report, wall);
+    std::fs::write(a.dir.join("tables.md"), &md)?;
+    let figures = figures(&report, &a.dir)?;
+    out.say(md.trim_end());
+    out.say(format!("wrote {} ({wall:.0} s)", a.dir.display()));
+    out.summary(&serde_json::json!({
+        "suite": report.suite, "seeds": report.seeds, "machine": report.machine, "wall_s": wall,
+        "out": a.dir, "figures": figures, "rows": report.rows,
+    }))
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or_else(|| "n/a".to_string(), |x| format!("{x:.prec$}"))
+}
+
+/// Markdown tables in the layout of Tables 4.1 / 4.3 (returns) and 4.2 / 4.4 (cost).
+pub fn tables(r: &CompareReport, wall: f64) -> String {
+    let mut s = format!(
+        "Machine: {}; {} seeds per agent; suite wall time {wall:.0} s.\n\n\
+         | agent | train avg ± sd | train max | eval avg ± sd | eval max | p (vs random) | sig. BTR | stable runs | solved runs |\n\
+         |---|---:|---:|---:|---:|---:|:---:|---:|---:|\n",
+        r.machine, r.seeds
+    );
+    for row in &r.rows {
+        s += &format!(
+            "| {} | {:.1} ± {:.1} | {:.1} | {:.1} ± {:.1} | {:.1} | {} | {} | {}/{} | {}/{} |\n",
+            row.agent,
+            row.train_mean,
+            row.train_std,
+            row.train_max,
+            row.eval_mean,
+            row.eval_std,
+            row.eval_max,
+            row.p_value
+                .map_or_else(|| "–".into(), |p| format!("{p:.2e}")),
+            row.sig_btr.map_or("–", |b| if b { "yes" } else { "no" }),
+            row.stable_runs,
+            row.seeds,
+            row.solved_runs,
+            row.seeds
+        );
+    }
+    s += "\n| agent | train time / run (s) | eval time / run (s) | ms / env step | peak memory (MiB) | energy (kJ) | time to solve (s) |\n|---|---:|---:|---:|---:|---:|---:|\n";
+    for row in &r.rows {
+        s += &format!(
+            "| {} | {:.1} | {:.2} | {:.3} | {} | {} | {} |\n",
+            row.agent,
+            row.train_wall_s,
+            row.eval_wall_s,
+            row.wall_s_per_step * 1e3,
+            opt(row.peak_mem_mib, 1),
+            opt(row.energy_kj, 1),
+            opt(row.time_to_solve_s, 1)
+        );
+    }
+    s
+}
+
+/// Reward curves (mean over seeds of a 20-episode running mean), ELBO curves, Q posterior.
+fn figures(r: &CompareReport, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    let mut curves = Chart::new(
+        format!(
+            "{:?}: training return (running mean of 20 episodes, mean over seeds)",
+            r.suite
+        ),
+        "episode",
+        "return",
+    )
+    .legend(Legend::LowerRight);
+    let mut agents: Vec<&str> = r.runs.iter().map(|x| x.agent.as_str()).collect();
+    agents.dedup();
+    agents.sort();
+    agents.dedup();
+    for agent in &agents {
+        let runs: Vec<&Vec<f64>> = r
+            .runs
+            .iter()
+            .filter(|x| x.agent == *agent)
+            .map(|x| &x.train_returns)
+            .collect();
+        let n = runs.iter().map(|v| v.len()).min().unwrap_or(0);
+        if n == 0 {
+            continue;
+        }
+        let smoothed: Vec<Vec<f64>> = runs.iter().map(|v| running_mean(&v[..n], 20)).collect();
+        let mean: Vec<f64> = (0..n)
+            .map(|i| smoothed.iter().map(|v| v[i]).sum::<f64>() / smoothed.len() as f64)
+            .collect();
+        let lo: Vec<f64> = (0..n)
+            .map(|i| smoothed.iter().map(|v| v[i]).fold(f64::INFINITY, f64::min))
+            .collect();
+        let hi: Vec<f64> = (0..n)
+            .map(|i| {
+                smoothed
+                    .iter()
+                    .map(|v| v[i])
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect();
+        let x = (1..=n).map(|i| i as f64).collect();
+        curves = curves.with(Series::line(agent.to_string(), x, mean).band(lo, hi));
+    }
+    let mut elbo = Chart::new(
+        "GP refits: negative ELBO per datum (figure B.4)",
+        "env step",
+        "-ELBO / N",
+    );
+    let mut any_elbo = false;
+    for run in r
+        .runs
+        .iter()
+        .filter(|x| !x.neg_elbo.is_empty() && x.seed == 0)
+    {
+        any_elbo = true;
+        let x = run.neg_elbo.iter().map(|p| p.0 as f64).collect();
+        let y = run.neg_elbo.iter().map(|p| p.1).collect();
+        elbo = elbo.with(Series::line(run.agent.clone(), x, y));
+    }
+    let mut q = Chart::new(
+        "Q posterior per action at the evaluation start state, seed 0 (figure B.5)",
+        "Q",
+        "density",
+    );
+    let mut any_q = false;
+    for run in r.runs.iter().filter(|x| x.seed == 0) {
+        if let Some(qs) = &run.q_at_start {
+            if qs.iter().all(|(_, v)| *v > 0.0) {
+                any_q = true;
+                for (a, (m, v)) in qs.iter().enumerate() {
+                    let sd = v.sqrt();
+                    let x: Vec<f64> = (0..200)
+                        .map(|i| m - 4.0 * sd + 8.0 * sd * i as f64 / 199.0)
+                        .collect();
+                    let y = x
+                        .iter()
+                        .map(|t| {
+                            (-(t - m).powi(2) / (2.0 * v)).exp()
+                                / (sd * (2.0 * std::f64::consts::PI).sqrt())
+                        })
+                        .collect();
+                    q = q.with(Series::line(format!("{} a={a}", run.agent), x, y));
+                }
+            }
+        }
+    }
+    for ext in ["png", "svg"] {
+        let p = dir.join(format!("reward_curves.{ext}"));
+        curves.save(&p)?;
+        written.push(p);
+        if any_elbo {
+            let p = dir.join(format!("elbo.{ext}"));
+            elbo.save(&p)?;
+            written.push(p);
+        }
+        if any_q {
+            let p = dir.join(format!("q_posterior.{ext}"));
+            q.save(&p)?;
+            written.push(p);
+        }
+    }
+    Ok(written)
+}
+
+fn running_mean(v: &[f64], w: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(v.len());
+    let mut sum = 0.0;
+    for i in 0..v.len() {
+        sum += v[i];
+        if i >= w {
+            sum -= v[i - w];
+        }
+        out.push(sum / (i + 1).min(w) as f64);
+    }
+    out
+}
