@@ -28,10 +28,11 @@ impl LinearSchedule {
 }
 
 /// Behaviour policy of a GP value agent (thesis section 3.3).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Exploration {
     /// argmax over actions of one draw from the joint posterior of q(s, a) over all a (default).
+    #[default]
     Thompson,
     /// argmax of mean + β · sd (thesis: β = 1.5).
     Ucb {
@@ -47,12 +48,6 @@ pub enum Exploration {
         /// Steps of linear decay (thesis, Lunar Lander: 100 000).
         steps: u64,
     },
-}
-
-impl Default for Exploration {
-    fn default() -> Self {
-        Exploration::Thompson
-    }
 }
 
 #[cfg(test)]

@@ -63,6 +63,9 @@ pub fn dgp_config(cfg: &GpqConfig, seed: u64) -> DeepGpConfig {
     }
 }
 
+/// Means, variances and (optionally) the full covariance.
+type Prediction = (Vec<f64>, Vec<f64>, Option<faer::Mat<f64>>);
+
 enum Inner {
     Svgp(Box<Svgp>),
     Dgp(Box<DeepGp>),
@@ -84,12 +87,7 @@ impl GpQModel {
     }
 
     /// SVGP predictive mean, variance and (optionally) full covariance with the cached factor.
-    fn svgp_predict(
-        &self,
-        g: &Svgp,
-        x: &[f64],
-        full: bool,
-    ) -> Result<(Vec<f64>, Vec<f64>, Option<faer::Mat<f64>>)> {
+    fn svgp_predict(&self, g: &Svgp, x: &[f64], full: bool) -> Result<Prediction> {
         let xm = self.mat(x);
         let mut slot = self.factor.borrow_mut();
         if slot.is_none() {

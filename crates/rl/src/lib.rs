@@ -26,6 +26,9 @@
 //! assert!(step.reward >= 0.0);
 //! # Ok::<(), gprl_rl::RlError>(())
 //! ```
+// `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod agent;
 pub mod buffer;
 pub mod chain;

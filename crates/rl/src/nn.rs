@@ -324,14 +324,14 @@ mod tests {
         };
         let h = 1e-2f32;
         let mut max_err = 0.0f64;
-        for i in 0..net.num_params() {
+        for (i, g) in grad.iter().enumerate() {
             let mut p = net.clone();
             p.params[i] += h;
             let lp = loss(&p);
             p.params[i] -= 2.0 * h;
             let lm = loss(&p);
             let fd = (lp - lm) / (2.0 * h as f64);
-            max_err = max_err.max((fd - grad[i] as f64).abs());
+            max_err = max_err.max((fd - *g as f64).abs());
         }
         // f32 with a piecewise-linear net: central differences are exact away from ReLU kinks.
         assert!(max_err < 2e-3, "max |fd - grad| = {max_err}");

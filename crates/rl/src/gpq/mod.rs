@@ -677,8 +677,8 @@ impl GpqAgent {
         }
         if self.cfg.targets == TargetMode::Refit && self.refits > 0 {
             // fresh targets for every sample this refit uses, from the model before any step
-            for mi in 0..n_models {
-                let mut used: Vec<usize> = plans[mi].iter().flatten().copied().collect();
+            for (mi, plan) in plans.iter().enumerate() {
+                let mut used: Vec<usize> = plan.iter().flatten().copied().collect();
                 if self.cfg.model == ModelKind::Exact {
                     used = (0..self.data_y[mi].len()).collect();
                 }
