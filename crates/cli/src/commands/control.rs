@@ -9,7 +9,7 @@ use gprl_control::blackbox::{optimize, OptimizeConfig, TestFunction};
 use gprl_control::compare::{
     compare_blackbox, compare_mpc, CompareBlackboxConfig, CompareMpcConfig,
 };
-use gprl_control::mpc::{plan, PlanConfig};
+use gprl_control::mpc::{plan, time_shift_figure, PlanConfig, TimeShiftConfig};
 use gprl_control::priors::{PriorConfig, PriorKind};
 use gprl_control::Method;
 use gprl_plot::{Chart, Series};
@@ -345,9 +345,13 @@ pub fn compare_mpc_suite(env: &str, episodes: usize, dir: &Path, out: Out) -> Re
         chart = chart.with(Series::line(format!("{} / {}", r.method, r.prior), t, y));
     }
     let mut figures = Vec::new();
+    let shift = time_shift_chart()?;
     for ext in ["png", "svg"] {
         let p = dir.join(format!("mpc_actions.{ext}"));
         chart.save(&p)?;
+        figures.push(p);
+        let p = dir.join(format!("time_shift.{ext}"));
+        shift.save(&p)?;
         figures.push(p);
     }
     out.say(md.trim_end());
@@ -359,4 +363,24 @@ pub fn compare_mpc_suite(env: &str, episodes: usize, dir: &Path, out: Out) -> Re
             "mean_smoothness": r.mean_smoothness, "mean_power": r.mean_power, "mean_step_ms": r.mean_step_ms,
         })).collect::<Vec<_>>(),
     }))
+}
+
+/// The GP time shift of the appendix: a posterior over one planning window and its shift to the
+/// next window (conditioning the time-extended prior on the old solution), mean ± 2σ.
+fn time_shift_chart() -> Result<Chart> {
+    let cfg = TimeShiftConfig::default();
+    let f = time_shift_figure(&cfg)?;
+    let band = |m: &[f64], s: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        (m.iter().zip(s).map(|(a, b)| a - 2.0 * b).collect(), m.iter().zip(s).map(|(a, b)| a + 2.0 * b).collect())
+    };
+    let (lo_o, hi_o) = band(&f.mean_old, &f.std_old);
+    let (lo_n, hi_n) = band(&f.mean_new, &f.std_new);
+    Ok(Chart::new(
+        format!("GP time shift by {} steps: old window vs shifted prior (mean ± 2σ)", cfg.shift_steps),
+        "time [s]",
+        "action",
+    )
+    .with(Series::line("old posterior", f.t_old.clone(), f.mean_old.clone()).band(lo_o, hi_o))
+    .with(Series::line("shifted prior", f.t_new.clone(), f.mean_new.clone()).band(lo_n, hi_n))
+    .with(Series::points("pseudo-observations", f.t_obs.clone(), f.y_obs.clone())))
 }
