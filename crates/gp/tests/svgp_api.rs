@@ -89,6 +89,27 @@ fn fit_step_save_load_sample() {
 }
 
 #[test]
+fn fixed_inducing_inputs_and_noise_stay_fixed() {
+    let (x, y) = data(50);
+    let cfg = SvgpConfig {
+        num_inducing: 8,
+        learn_inducing: false,
+        learn_noise: false,
+        init_noise: 0.05,
+        ..SvgpConfig::default()
+    };
+    let mut gp = Svgp::new(&cfg, x.as_ref(), &y).unwrap();
+    let z0 = gp.unit().z.clone();
+    let q0 = gp.unit().q_mu.clone();
+    for _ in 0..5 {
+        gp.step(x.as_ref(), &y, 50).unwrap();
+    }
+    assert_eq!(gp.unit().z, z0);
+    assert!((gp.noise() - 0.05).abs() < 1e-12);
+    assert_ne!(gp.unit().q_mu, q0);
+}
+
+#[test]
 fn bad_input_gives_typed_errors() {
     let (x, y) = data(30);
     assert!(matches!(
