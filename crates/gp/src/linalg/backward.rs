@@ -2,46 +2,23 @@
 
 use faer::{Mat, MatRef};
 
-use super::{matmul, mm_nt, solve_lower_in_place, solve_lower_transpose_in_place};
-use faer::Accum;
+use super::{mm_nt, solve_lower_in_place, solve_lower_transpose_in_place};
 
-/// Backward of `L = chol(K)` (Murray 2016, eq. 10; PyTorch `cholesky_backward`).
+/// Backward of `L = chol(K)` (Murray 2016; equal to PyTorch's `cholesky_backward`).
 ///
 /// Given the factor `L` and `dL_bar = dL/dL` (only its lower triangle matters), returns the
-/// *symmetric* `dL/dK`: `Φ(Lᵀ L̄)` with Φ taking the lower triangle and halving the diagonal,
-/// symmetrised, then `K̄ = L⁻ᵀ P L⁻¹`. Contracting the result with a symmetric perturbation
-/// `dK` gives the directional derivative; for a kernel matrix whose entries `K_ij` and `K_ji`
-/// both depend on the same inputs, pass it unchanged to [`crate::kernels::Kernel::backward`].
+/// *symmetric* `dL/dK` (`K̄ = L⁻ᵀ Φ(Lᵀ L̄) L⁻¹`, symmetrised), computed with the blocked reverse
+/// sweep of [`super::cholrev`] (≈ 2n³/3 flops instead of the ≈ 2n³ of two dense triangular
+/// solves). Contracting the result with a symmetric perturbation `dK` gives the directional
+/// derivative; for a kernel matrix whose entries `K_ij` and `K_ji` both depend on the same
+/// inputs, pass it unchanged to [`crate::kernels::Kernel::backward`].
 pub fn cholesky_backward(l: MatRef<'_, f64>, dl_bar: MatRef<'_, f64>) -> Mat<f64> {
     let n = l.nrows();
-    // lower part of dL_bar only
-    let gl = Mat::from_fn(n, n, |i, j| if i >= j { dl_bar[(i, j)] } else { 0.0 });
-    // P = tril(Lᵀ gL)
-    let mut p = Mat::<f64>::zeros(n, n);
-    matmul(p.as_mut(), Accum::Replace, l.transpose(), gl.as_ref(), 1.0);
-    // S = 0.5 (tril(P) + tril(P, -1)ᵀ) : symmetric with halved off-diagonals and diagonal
-    let mut s = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        s[(j, j)] = 0.5 * p[(j, j)];
-        for i in (j + 1)..n {
-            let v = 0.5 * p[(i, j)];
-            s[(i, j)] = v;
-            s[(j, i)] = v;
-        }
-    }
-    // K̄ = L⁻ᵀ S L⁻¹ : left solve, then right solve via transpose
-    solve_lower_transpose_in_place(l, s.as_mut());
-    let mut t = s.transpose().to_owned();
-    solve_lower_transpose_in_place(l, t.as_mut());
-    // t = (L⁻ᵀ S L⁻¹)ᵀ; symmetrise
-    for j in 0..n {
-        for i in (j + 1)..n {
-            let v = 0.5 * (t[(i, j)] + t[(j, i)]);
-            t[(i, j)] = v;
-            t[(j, i)] = v;
-        }
-    }
-    t
+    let mut a = Mat::from_fn(n, n, |i, j| if i >= j { dl_bar[(i, j)] } else { 0.0 });
+    let mut tmp = Mat::<f64>::zeros(0, 0);
+    super::cholrev::cholesky_rev_in_place(l, a.as_mut(), &mut tmp);
+    super::cholrev::lower_grad_to_symmetric(a.as_mut());
+    a
 }
 
 /// Backward of `X = L⁻¹ B` (lower-triangular `L`). Given `L`, the solution `X` and `X̄`, returns

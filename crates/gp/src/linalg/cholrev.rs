@@ -2,11 +2,11 @@
 //! decomposition", arXiv:1602.07527, algorithm `chol_blocked_rev`), written on faer level-3
 //! kernels with `Par::Seq`.
 //!
-//! [`crate::linalg::cholesky_backward`] uses the symbolic formula `L⁻ᵀ Φ(Lᵀ L̄) L⁻¹`, which costs
+//! The symbolic formula `L⁻ᵀ Φ(Lᵀ L̄) L⁻¹`, which costs
 //! two dense `n × n` triangular solves (≈ 2n³ flops). The blocked algorithm below reverses the
 //! left-looking blocked factorisation block by block and costs ≈ 2n³/3 flops, the price of
 //! about two forward factorisations; at the SVGP's n = M = 512 that is the difference between
-//! ≈ 6 ms and ≈ 2 ms. (Kept in `svgp/` because it is the SVGP's hot path.)
+//! ≈ 6 ms and ≈ 2 ms. [`crate::linalg::cholesky_backward`] is built on it.
 //!
 //! Convention (Murray's): on entry `abar` holds `L̄ = ∂f/∂L` in its lower triangle; on exit its
 //! lower triangle holds `Ā` with `df = Σ_{i ≥ j} Ā_ij dK_ij`, i.e. the gradient with respect to
@@ -15,7 +15,7 @@
 //! [`crate::kernels::Kernel::backward`] wants) is `½(Ā + Āᵀ)` off the diagonal and `Ā_ii` on
 //! it: see [`lower_grad_to_symmetric`].
 
-use super::simd::clear_upper_simd;
+use super::clear_simd_upper as clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
 use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
@@ -170,7 +170,24 @@ pub fn lower_grad_to_symmetric(mut a: MatMut<'_, f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::{cholesky, cholesky_backward, mm_nt};
+    use crate::linalg::{cholesky, mm_nt, solve_lower_transpose_in_place};
+
+    /// The unblocked symbolic formula `K̄ = L⁻ᵀ Φ(Lᵀ L̄) L⁻¹` (PyTorch's `cholesky_backward`),
+    /// symmetrised: the independent reference for the blocked sweep.
+    fn symbolic_reference(l: MatRef<'_, f64>, lbar: MatRef<'_, f64>) -> Mat<f64> {
+        let n = l.nrows();
+        let gl = Mat::from_fn(n, n, |i, j| if i >= j { lbar[(i, j)] } else { 0.0 });
+        let p = l.transpose() * gl.as_ref();
+        let mut s = Mat::from_fn(n, n, |i, j| match i.cmp(&j) {
+            std::cmp::Ordering::Equal => 0.5 * p[(i, i)],
+            std::cmp::Ordering::Greater => 0.5 * p[(i, j)],
+            std::cmp::Ordering::Less => 0.5 * p[(j, i)],
+        });
+        solve_lower_transpose_in_place(l, s.as_mut());
+        let mut t = s.transpose().to_owned();
+        solve_lower_transpose_in_place(l, t.as_mut());
+        Mat::from_fn(n, n, |i, j| 0.5 * (t[(i, j)] + t[(j, i)]))
+    }
 
     fn spd(n: usize) -> Mat<f64> {
         let a = Mat::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
@@ -193,7 +210,7 @@ mod tests {
                     7.0
                 }
             });
-            let reference = cholesky_backward(l.as_ref(), lbar.as_ref());
+            let reference = symbolic_reference(l.as_ref(), lbar.as_ref());
             let mut a = lbar.clone();
             let mut tmp = Mat::zeros(0, 0);
             cholesky_rev_in_place(l.as_ref(), a.as_mut(), &mut tmp);

@@ -29,10 +29,8 @@
 //! ```
 
 pub mod adam;
-pub mod cholrev;
 pub mod init;
 pub mod sekernel;
-pub mod simd;
 pub mod unit;
 
 use faer::{Mat, MatRef};

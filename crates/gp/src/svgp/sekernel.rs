@@ -13,7 +13,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
 
-use super::simd::clear_upper_simd;
+use crate::linalg::clear_simd_upper as clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 

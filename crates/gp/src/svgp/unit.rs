@@ -24,11 +24,11 @@
 //! then the kernel's own backward for `Kzz`, `Kzx` and `kdiag` (hyperparameters, `Z`, and `X`
 //! when a deep GP needs `∂/∂X`). Every product is a faer level-3 kernel (`Par::Seq`); there is no
 //! `M × M` inverse and no `M × M` triangular solve (the Cholesky reverse is the blocked one of
-//! [`super::cholrev`]). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
+//! [`crate::linalg::cholrev`]). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
 
 #![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
 
-use super::simd::clear_upper_simd;
+use crate::linalg::clear_simd_upper as clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
 use faer::linalg::triangular_solve::{
@@ -37,7 +37,7 @@ use faer::linalg::triangular_solve::{
 use faer::prelude::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
-use super::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
+use crate::linalg::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
 use super::sekernel::FastSe;
 use crate::error::{GpError, Result};
 use crate::kernels::Kernel;
