@@ -3,7 +3,7 @@
 //! tests/fixtures/lunar_stats.json).
 
 use gprl_envs::lunar_lander::{
-    heuristic, LunarLander, LunarLanderConfig, NumpyPcg64, ResetOptions,
+    heuristic, LunarLander, LunarLanderConfig, NpRandom, ResetOptions,
 };
 use gprl_envs::{Action, Env, Vector};
 use serde_json::Value;
@@ -130,7 +130,7 @@ fn first_steps_match_gymnasium_from_the_same_seed() {
         );
         let mut env = make(cont, wind);
         let obs = env.reset(Some(run["seed"].as_u64().unwrap())).unwrap();
-        // NumpyPcg64 reproduces Gymnasium's generator: the same terrain and force, bit for bit.
+        // NpRandom reproduces Gymnasium's generator: the same terrain and force, bit for bit.
         let (h, f) = env.episode_inputs().unwrap();
         assert_eq!(
             h.to_vec(),
@@ -263,7 +263,7 @@ fn stats(cfg: LunarLanderConfig, policy: &str, episodes: u64) -> (Vec<f64>, Vec<
     let (mut rets, mut lens) = (Vec::new(), Vec::new());
     for seed in 0..episodes {
         let mut obs = env.reset(Some(seed)).unwrap();
-        let mut arng = NumpyPcg64::new(10_000 + seed);
+        let mut arng = NpRandom::new(10_000 + seed);
         let (mut ret, mut n) = (0.0, 0usize);
         // Gymnasium's registry wraps LunarLander-v3 in TimeLimit(1000).
         while n < 1000 {

@@ -57,7 +57,7 @@
 //! Gymnasium's registry adds `TimeLimit(1000)`, which is the crate's `TimeLimit` wrapper.
 //!
 //! ## Randomness
-//! The env's generator is [`NumpyPcg64`], a bit-exact copy of NumPy's `default_rng` (PCG64 through
+//! The env's generator is [`NpRandom`], a bit-exact copy of NumPy's `default_rng` (PCG64 through
 //! `SeedSequence`), the generator Gymnasium seeds with `reset(seed=...)`. Draws are made in
 //! Gymnasium's order (heights, force, wind indices, then two dispersion draws `U(−1, 1)/SCALE`
 //! every step including no-ops and the no-op of reset), so `reset(Some(s))` produces Gymnasium's
@@ -116,10 +116,10 @@
 mod consts;
 mod draw;
 mod physics;
-mod rng;
+
 
 pub use consts::{FPS, SCALE, VIEWPORT_H, VIEWPORT_W};
-pub use rng::NumpyPcg64;
+pub use crate::np_random::NpRandom;
 
 use consts::*;
 use physics::{BodyState, Physics};
@@ -449,7 +449,7 @@ pub struct ResetOptions {
 /// LunarLander-v3 (see the module docs). Build with [`LunarLander::new`].
 pub struct LunarLander {
     config: LunarLanderConfig,
-    rng: NumpyPcg64,
+    rng: NpRandom,
     ep: Option<Episode>,
 }
 
@@ -464,7 +464,7 @@ impl LunarLander {
         config.validate()?;
         Ok(Self {
             config,
-            rng: NumpyPcg64::new(0),
+            rng: NpRandom::new(0),
             ep: None,
         })
     }
@@ -512,7 +512,7 @@ impl LunarLander {
             check_range("dispersion", d, MAX_DISPERSION)?;
         }
         if let Some(s) = seed {
-            self.rng = NumpyPcg64::new(s);
+            self.rng = NpRandom::new(s);
         }
         let mut drawn = [0.0; CHUNKS + 1];
         for d in drawn.iter_mut() {
@@ -777,7 +777,7 @@ mod tests {
     #[test]
     fn numpy_rng_matches_numpy() {
         // tools/.venv/bin/python: seeding.np_random(0)[0].bit_generator.random_raw(3)
-        let mut r = NumpyPcg64::new(0);
+        let mut r = NpRandom::new(0);
         assert_eq!(
             [r.next_u64(), r.next_u64(), r.next_u64()],
             [
@@ -787,7 +787,7 @@ mod tests {
             ]
         );
         // default_rng(42): random(), random(), uniform(-1000, 1000), integers(-9999, 9999) x2, random()
-        let mut r = NumpyPcg64::new(42);
+        let mut r = NpRandom::new(42);
         assert_eq!(r.random(), 0.7739560485559633);
         assert_eq!(r.random(), 0.4388784397520523);
         assert_eq!(r.uniform(-1000.0, 1000.0), 717.1958398227648);
@@ -796,7 +796,7 @@ mod tests {
         assert_eq!(r.random(), 0.09417734788764953);
         // default_rng(2**40 + 5).random(): a two-word seed
         assert_eq!(
-            NumpyPcg64::new((1 << 40) + 5).random(),
+            NpRandom::new((1 << 40) + 5).random(),
             0.004739459374490829
         );
     }
