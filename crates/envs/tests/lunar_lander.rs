@@ -2,9 +2,7 @@
 //! `tools/.venv/bin/python tools/lunar_fixtures.py` (tests/fixtures/lunar_steps.json,
 //! tests/fixtures/lunar_stats.json).
 
-use gprl_envs::lunar_lander::{
-    heuristic, LunarLander, LunarLanderConfig, NpRandom, ResetOptions,
-};
+use gprl_envs::lunar_lander::{heuristic, LunarLander, LunarLanderConfig, NpRandom, ResetOptions};
 use gprl_envs::{Action, Env, Vector};
 use serde_json::Value;
 

@@ -59,10 +59,10 @@ pub mod optim;
 pub mod svgp;
 
 pub use error::{GpError, Result};
-pub use kernels::{Kernel, KernelSpec};
-pub use linalg::Cholesky;
 pub use exact::{ExactGp, ExactGpConfig, ExactGpSpec, FitReport};
+pub use kernels::{Kernel, KernelSpec};
 pub use likelihood::{Gaussian, Likelihood, LikelihoodSpec};
+pub use linalg::Cholesky;
 pub use mean::{MeanFunction, MeanSpec};
 pub use model::GpModel;
 pub use optim::Transform;

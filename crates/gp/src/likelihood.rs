@@ -272,7 +272,8 @@ mod tests {
         g.set_params(&[-200.0]);
         let v = g.variance();
         assert_eq!(v, 1e-6);
-        let back = Gaussian::with_lower_bound(v, 1e-6).expect("a variance at the bound must reload");
+        let back =
+            Gaussian::with_lower_bound(v, 1e-6).expect("a variance at the bound must reload");
         assert!((back.variance() - v).abs() <= 1e-18);
         assert!(back.params()[0].is_finite());
         assert!(Gaussian::with_lower_bound(0.9e-6, 1e-6).is_err());

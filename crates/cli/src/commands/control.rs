@@ -371,16 +371,26 @@ fn time_shift_chart() -> Result<Chart> {
     let cfg = TimeShiftConfig::default();
     let f = time_shift_figure(&cfg)?;
     let band = |m: &[f64], s: &[f64]| -> (Vec<f64>, Vec<f64>) {
-        (m.iter().zip(s).map(|(a, b)| a - 2.0 * b).collect(), m.iter().zip(s).map(|(a, b)| a + 2.0 * b).collect())
+        (
+            m.iter().zip(s).map(|(a, b)| a - 2.0 * b).collect(),
+            m.iter().zip(s).map(|(a, b)| a + 2.0 * b).collect(),
+        )
     };
     let (lo_o, hi_o) = band(&f.mean_old, &f.std_old);
     let (lo_n, hi_n) = band(&f.mean_new, &f.std_new);
     Ok(Chart::new(
-        format!("GP time shift by {} steps: old window vs shifted prior (mean ± 2σ)", cfg.shift_steps),
+        format!(
+            "GP time shift by {} steps: old window vs shifted prior (mean ± 2σ)",
+            cfg.shift_steps
+        ),
         "time [s]",
         "action",
     )
     .with(Series::line("old posterior", f.t_old.clone(), f.mean_old.clone()).band(lo_o, hi_o))
     .with(Series::line("shifted prior", f.t_new.clone(), f.mean_new.clone()).band(lo_n, hi_n))
-    .with(Series::points("pseudo-observations", f.t_obs.clone(), f.y_obs.clone())))
+    .with(Series::points(
+        "pseudo-observations",
+        f.t_obs.clone(),
+        f.y_obs.clone(),
+    )))
 }

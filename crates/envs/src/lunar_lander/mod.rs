@@ -117,9 +117,8 @@ mod consts;
 mod draw;
 mod physics;
 
-
-pub use consts::{FPS, SCALE, VIEWPORT_H, VIEWPORT_W};
 pub use crate::np_random::NpRandom;
+pub use consts::{FPS, SCALE, VIEWPORT_H, VIEWPORT_W};
 
 use consts::*;
 use physics::{BodyState, Physics};
@@ -795,10 +794,7 @@ mod tests {
         assert_eq!(r.integers(-9999, 9999), 3946);
         assert_eq!(r.random(), 0.09417734788764953);
         // default_rng(2**40 + 5).random(): a two-word seed
-        assert_eq!(
-            NpRandom::new((1 << 40) + 5).random(),
-            0.004739459374490829
-        );
+        assert_eq!(NpRandom::new((1 << 40) + 5).random(), 0.004739459374490829);
     }
 
     #[test]

@@ -37,10 +37,10 @@ use faer::linalg::triangular_solve::{
 use faer::prelude::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
-use crate::linalg::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
 use super::sekernel::FastSe;
 use crate::error::{GpError, Result};
 use crate::kernels::Kernel;
+use crate::linalg::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
 use crate::linalg::JITTER_LADDER;
 use crate::mean::MeanFunction;
 
