@@ -416,3 +416,26 @@ fn rl_bad_input_is_one_line_error() {
         "broken.toml",
     );
 }
+
+#[test]
+fn exact_gp_on_noiseless_data_saves_and_reloads() {
+    // The fitted noise reaches its lower bound; the saved model must still load and predict.
+    let p = tmp("noiseless.csv");
+    let mut s = String::from("x,y\n");
+    for i in 0..30 {
+        let x = i as f64 / 10.0;
+        s += &format!("{x},{}\n", x.sin());
+    }
+    std::fs::write(&p, s).unwrap();
+    let d = p.display().to_string();
+    let m = tmp("noiseless.json").display().to_string();
+    let (code, _, err) = gprl(&["gp", "fit", "--data", &d, "--target", "y", "--out", &m]);
+    assert_eq!(code, 0, "{err}");
+    let out = tmp("noiseless_pred.csv").display().to_string();
+    let (code, stdout, err) = gprl(&[
+        "gp", "predict", "--model", &m, "--data", &d, "--out", &out, "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rmse = last_json(&stdout)["rmse"].as_f64().unwrap();
+    assert!(rmse < 1e-3, "interpolating GP: training RMSE {rmse}");
+}
