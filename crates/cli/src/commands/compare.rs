@@ -41,6 +41,9 @@ pub struct CompareArgs {
     /// Measure the wall time to solve: evaluate every N training episodes.
     #[arg(long)]
     pub solve_check_every: Option<u64>,
+    /// End a run's training once its solve check passes (needs --solve-check-every).
+    #[arg(long, requires = "solve_check_every")]
+    pub stop_when_solved: bool,
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -84,6 +87,7 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
                     eval_episodes: a.eval_episodes,
                     presets: a.presets,
                     solve_check_every: a.solve_check_every,
+                    stop_when_solved: a.stop_when_solved,
                     threads: a.threads,
                     dir,
                 },

@@ -24,6 +24,8 @@ pub struct RlCompareArgs {
     pub presets: Option<Vec<String>>,
     /// Solve check every N episodes (time to solve).
     pub solve_check_every: Option<u64>,
+    /// End a run's training once its solve check passes.
+    pub stop_when_solved: bool,
     /// Worker threads.
     pub threads: Option<usize>,
     /// Output folder.
@@ -37,6 +39,7 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
     opts.eval_episodes = a.eval_episodes;
     opts.presets = a.presets;
     opts.solve_check_every = a.solve_check_every;
+    opts.stop_when_solved = a.stop_when_solved;
     opts.threads = a.threads;
     let t0 = std::time::Instant::now();
     out.progress(format!(
@@ -59,7 +62,7 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
     std::fs::create_dir_all(&a.dir)
         .with_context(|| format!("cannot create {}", a.dir.display()))?;
     write_json(&a.dir.join("report.json"), &report)?;
-    let md = tables(&report, wall);
+    let md = format!("{}\nSuite wall time: {wall:.0} s.\n", report.to_markdown());
     std::fs::write(a.dir.join("tables.md"), &md)?;
     let figures = figures(&report, &a.dir)?;
     out.say(md.trim_end());
@@ -68,53 +71,6 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
         "suite": report.suite, "seeds": report.seeds, "machine": report.machine, "wall_s": wall,
         "out": a.dir, "figures": figures, "rows": report.rows,
     }))
-}
-
-fn opt(v: Option<f64>, prec: usize) -> String {
-    v.map_or_else(|| "n/a".to_string(), |x| format!("{x:.prec$}"))
-}
-
-/// Markdown tables in the layout of Tables 4.1 / 4.3 (returns) and 4.2 / 4.4 (cost).
-pub fn tables(r: &CompareReport, wall: f64) -> String {
-    let mut s = format!(
-        "Machine: {}; {} seeds per agent; suite wall time {wall:.0} s.\n\n\
-         | agent | train avg ± sd | train max | eval avg ± sd | eval max | p (vs random) | sig. BTR | stable runs | solved runs |\n\
-         |---|---:|---:|---:|---:|---:|:---:|---:|---:|\n",
-        r.machine, r.seeds
-    );
-    for row in &r.rows {
-        s += &format!(
-            "| {} | {:.1} ± {:.1} | {:.1} | {:.1} ± {:.1} | {:.1} | {} | {} | {}/{} | {}/{} |\n",
-            row.agent,
-            row.train_mean,
-            row.train_std,
-            row.train_max,
-            row.eval_mean,
-            row.eval_std,
-            row.eval_max,
-            row.p_value
-                .map_or_else(|| "–".into(), |p| format!("{p:.2e}")),
-            row.sig_btr.map_or("–", |b| if b { "yes" } else { "no" }),
-            row.stable_runs,
-            row.seeds,
-            row.solved_runs,
-            row.seeds
-        );
-    }
-    s += "\n| agent | train time / run (s) | eval time / run (s) | ms / env step | peak memory (MiB) | energy (kJ) | time to solve (s) |\n|---|---:|---:|---:|---:|---:|---:|\n";
-    for row in &r.rows {
-        s += &format!(
-            "| {} | {:.1} | {:.2} | {:.3} | {} | {} | {} |\n",
-            row.agent,
-            row.train_wall_s,
-            row.eval_wall_s,
-            row.wall_s_per_step * 1e3,
-            opt(row.peak_mem_mib, 1),
-            opt(row.energy_kj, 1),
-            opt(row.time_to_solve_s, 1)
-        );
-    }
-    s
 }
 
 /// Reward curves (mean over seeds of a 20-episode running mean), ELBO curves, Q posterior.
