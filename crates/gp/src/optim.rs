@@ -694,3 +694,59 @@ mod tests {
         assert!(softplus(800.0).is_finite() && softplus(-800.0) >= 0.0);
     }
 }
+
+/// Minibatches for the variational models' `fit`: shuffled epochs of `batch_size` rows (seeded by
+/// the caller's RNG), or the full data when `batch_size` is 0 or at least N. The batch buffers are
+/// allocated once and reused.
+#[derive(Debug, Clone)]
+pub struct Minibatches {
+    order: Vec<usize>,
+    pos: usize,
+    xb: faer::Mat<f64>,
+    yb: Vec<f64>,
+}
+
+impl Minibatches {
+    /// Batches of `batch_size` (0 = full batch) over `n` rows of dimension `d`.
+    pub fn new(n: usize, d: usize, batch_size: usize) -> Self {
+        let bsz = if batch_size == 0 || batch_size >= n {
+            n
+        } else {
+            batch_size
+        };
+        Self {
+            order: (0..n).collect(),
+            pos: n,
+            xb: faer::Mat::zeros(bsz, d),
+            yb: vec![0.0; bsz],
+        }
+    }
+
+    /// Whether every batch is the whole data set.
+    pub fn is_full(&self) -> bool {
+        self.yb.len() == self.order.len()
+    }
+
+    /// The next minibatch of `(x, y)`; reshuffles (with `rng`) when an epoch runs out.
+    pub fn next_batch<R: rand::Rng + ?Sized>(
+        &mut self,
+        x: faer::MatRef<'_, f64>,
+        y: &[f64],
+        rng: &mut R,
+    ) -> (faer::MatRef<'_, f64>, &[f64]) {
+        use rand::seq::SliceRandom;
+        let (n, bsz) = (self.order.len(), self.yb.len());
+        if self.pos + bsz > n {
+            self.order.shuffle(rng);
+            self.pos = 0;
+        }
+        for (r, &i) in self.order[self.pos..self.pos + bsz].iter().enumerate() {
+            self.yb[r] = y[i];
+            for d in 0..x.ncols() {
+                self.xb[(r, d)] = x[(i, d)];
+            }
+        }
+        self.pos += bsz;
+        (self.xb.as_ref(), &self.yb)
+    }
+}

@@ -22,7 +22,6 @@
 
 use faer::{Mat, MatRef, Side};
 use rand::rngs::StdRng;
-use rand::seq::SliceRandom;
 use rand::{RngCore, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -651,32 +650,14 @@ impl DeepGp {
         check_finite("training targets", y.iter().copied())?;
         let n = x.nrows();
         let initial_elbo = self.elbo(x, y, n)?;
-        let bsz = if self.config.batch_size == 0 || self.config.batch_size >= n {
-            n
-        } else {
-            self.config.batch_size
-        };
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut pos = n;
-        let mut xb = Mat::<f64>::zeros(bsz, x.ncols());
-        let mut yb = vec![0.0; bsz];
+        let mut batches = crate::optim::Minibatches::new(n, x.ncols(), self.config.batch_size);
         let mut trace = Vec::with_capacity(self.config.iters);
         for _ in 0..self.config.iters {
-            let e = if bsz == n {
+            let e = if batches.is_full() {
                 self.step(x, y, n)?
             } else {
-                if pos + bsz > n {
-                    order.shuffle(&mut self.rng);
-                    pos = 0;
-                }
-                for (r, &i) in order[pos..pos + bsz].iter().enumerate() {
-                    yb[r] = y[i];
-                    for d in 0..x.ncols() {
-                        xb[(r, d)] = x[(i, d)];
-                    }
-                }
-                pos += bsz;
-                self.step(xb.as_ref(), &yb, n)?
+                let (xb, yb) = batches.next_batch(x, y, &mut self.rng);
+                self.step(xb, yb, n)?
             };
             trace.push(e);
         }

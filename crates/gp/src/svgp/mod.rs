@@ -35,7 +35,6 @@ pub mod unit;
 
 use faer::{Mat, MatRef};
 use rand::rngs::StdRng;
-use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
@@ -465,32 +464,14 @@ impl Svgp {
         check_finite("training targets", y.iter().copied())?;
         let n = x.nrows();
         let initial_elbo = self.elbo(x, y, n)?;
-        let bsz = if self.config.batch_size == 0 || self.config.batch_size >= n {
-            n
-        } else {
-            self.config.batch_size
-        };
+        let mut batches = crate::optim::Minibatches::new(n, x.ncols(), self.config.batch_size);
         let mut trace = Vec::with_capacity(self.config.iters);
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut pos = n;
-        let mut xb = Mat::<f64>::zeros(bsz, x.ncols());
-        let mut yb = vec![0.0; bsz];
         for _ in 0..self.config.iters {
-            let e = if bsz == n {
+            let e = if batches.is_full() {
                 self.step(x, y, n)?
             } else {
-                if pos + bsz > n {
-                    order.shuffle(&mut self.rng);
-                    pos = 0;
-                }
-                for (r, &i) in order[pos..pos + bsz].iter().enumerate() {
-                    yb[r] = y[i];
-                    for d in 0..x.ncols() {
-                        xb[(r, d)] = x[(i, d)];
-                    }
-                }
-                pos += bsz;
-                self.step(xb.as_ref(), &yb, n)?
+                let (xb, yb) = batches.next_batch(x, y, &mut self.rng);
+                self.step(xb, yb, n)?
             };
             trace.push(e);
         }
