@@ -4,7 +4,7 @@
 use crate::classic::{
     Acrobot, CartPole, CartPoleSwingUp, ContinuousMountainCar, MountainCar, Pendulum,
 };
-use crate::core::{Action, Env, Frame, Obs, Space, Step};
+use crate::core::{Action, Env, Obs, Space, Step};
 use crate::error::{EnvError, Result};
 use crate::lunar_lander::{LunarLander, LunarLanderConfig};
 use crate::wrappers::TimeLimit;
@@ -209,34 +209,8 @@ impl Env for Registered {
     fn step(&mut self, action: &Action) -> Result<Step> {
         self.env.step(action)
     }
-    fn observation_space(&self) -> Space {
-        self.env.observation_space()
-    }
-    fn action_space(&self) -> Space {
-        self.env.action_space()
-    }
-    fn state(&self) -> Vec<f64> {
-        self.env.state()
-    }
-    fn set_state(&mut self, state: &[f64]) -> Result<()> {
-        self.env.set_state(state)
-    }
-    fn observe(&self) -> Obs {
-        self.env.observe()
-    }
-    fn render(&self) -> Frame {
-        self.env.render()
-    }
     fn boxed_clone(&self) -> Box<dyn Env> {
         Box::new(self.clone())
     }
-    fn dt(&self) -> f64 {
-        self.env.dt()
-    }
-    fn render_fps(&self) -> f64 {
-        self.env.render_fps()
-    }
-    fn max_episode_steps(&self) -> Option<usize> {
-        self.env.max_episode_steps()
-    }
+    forward_env!(env: observation_space, action_space, state, set_state, observe, render, dt, render_fps, max_episode_steps);
 }

@@ -3,7 +3,7 @@
 //! Chan et al. parallel updates of `RunningMeanStd` (initial count 1e-4, mean 0, var 1), updated
 //! on every `reset` and `step` while training, frozen for evaluation.
 
-use crate::core::{Action, Env, Frame, Obs, Space, Step};
+use crate::core::{Action, Env, Obs, Space, Step};
 use crate::error::{EnvError, Result};
 
 /// Stable-Baselines3's `RunningMeanStd(epsilon=1e-4)`.
@@ -206,31 +206,11 @@ impl<E: Env + Clone + 'static> Env for NormalizeObservation<E> {
             s => s,
         }
     }
-    fn action_space(&self) -> Space {
-        self.env.action_space()
-    }
-    fn state(&self) -> Vec<f64> {
-        self.env.state()
-    }
-    fn set_state(&mut self, state: &[f64]) -> Result<()> {
-        self.env.set_state(state)
-    }
     fn observe(&self) -> Obs {
         self.normalize(&self.env.observe())
-    }
-    fn render(&self) -> Frame {
-        self.env.render()
     }
     fn boxed_clone(&self) -> Box<dyn Env> {
         Box::new(self.clone())
     }
-    fn dt(&self) -> f64 {
-        self.env.dt()
-    }
-    fn render_fps(&self) -> f64 {
-        self.env.render_fps()
-    }
-    fn max_episode_steps(&self) -> Option<usize> {
-        self.env.max_episode_steps()
-    }
+    forward_env!(env: action_space, state, set_state, render, dt, render_fps, max_episode_steps);
 }

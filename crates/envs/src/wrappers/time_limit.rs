@@ -1,6 +1,6 @@
 //! Gymnasium's `TimeLimit` wrapper.
 
-use crate::core::{Action, Env, Frame, Obs, Space, Step};
+use crate::core::{Action, Env, Obs, Step};
 use crate::error::{EnvError, Result};
 
 /// Truncate episodes after `max_episode_steps` steps (Gymnasium's `TimeLimit`, applied by
@@ -80,36 +80,13 @@ impl<E: Env + Clone + 'static> Env for TimeLimit<E> {
         }
         Ok(step)
     }
-    fn observation_space(&self) -> Space {
-        self.env.observation_space()
-    }
-    fn action_space(&self) -> Space {
-        self.env.action_space()
-    }
-    fn state(&self) -> Vec<f64> {
-        self.env.state()
-    }
     /// Sets the inner env's state; the step counter is kept (reset it with
     /// [`TimeLimit::set_elapsed_steps`]).
-    fn set_state(&mut self, state: &[f64]) -> Result<()> {
-        self.env.set_state(state)
-    }
-    fn observe(&self) -> Obs {
-        self.env.observe()
-    }
-    fn render(&self) -> Frame {
-        self.env.render()
-    }
     fn boxed_clone(&self) -> Box<dyn Env> {
         Box::new(self.clone())
-    }
-    fn dt(&self) -> f64 {
-        self.env.dt()
-    }
-    fn render_fps(&self) -> f64 {
-        self.env.render_fps()
     }
     fn max_episode_steps(&self) -> Option<usize> {
         Some(self.max_episode_steps)
     }
+    forward_env!(env: observation_space, action_space, state, set_state, observe, render, dt, render_fps);
 }
