@@ -256,8 +256,16 @@ pub fn compare(
         None => opts.suite.presets().iter().map(|s| s.to_string()).collect(),
     };
     let mut jobs = Vec::new();
-    for name in &names {
-        let base = preset_config(name)?;
+    let mut labels = Vec::with_capacity(names.len());
+    for file_or_name in &names {
+        let base = preset_config(file_or_name)?;
+        // A config file is labelled by its `name`.
+        let name = if file_or_name.ends_with(".toml") {
+            &base.name
+        } else {
+            file_or_name
+        };
+        labels.push(name.clone());
         for seed in 0..opts.seeds {
             let mut cfg = base.clone();
             cfg.seed = seed;
@@ -303,7 +311,7 @@ pub fn compare(
         None => exec(),
     };
     let runs: Vec<RunResult> = results.into_iter().collect::<Result<_>>()?;
-    let rows = table_rows(&names, &runs, opts.suite.solved_threshold());
+    let rows = table_rows(&labels, &runs, opts.suite.solved_threshold());
     Ok(CompareReport {
         suite: opts.suite,
         seeds: opts.seeds,

@@ -45,8 +45,14 @@ pub fn list_presets() -> Vec<&'static str> {
     PRESETS.iter().map(|(n, _)| *n).collect()
 }
 
-/// Parse and validate preset `name`.
+/// Parse and validate preset `name`; a name ending in `.toml` is read as a config file instead
+/// (so experiments can be compared before they become presets).
 pub fn preset_config(name: &str) -> Result<RunConfig> {
+    if name.ends_with(".toml") {
+        let text = std::fs::read_to_string(name)
+            .map_err(|e| RlError::io(std::path::Path::new(name), e))?;
+        return RunConfig::from_toml(&text);
+    }
     RunConfig::from_toml(preset(name)?)
 }
 
@@ -71,5 +77,18 @@ mod tests {
             assert!(!describe(name).unwrap().is_empty());
         }
         assert!(matches!(preset("nope"), Err(RlError::UnknownPreset { .. })));
+    }
+
+    #[test]
+    fn a_toml_path_is_read_as_a_config_file() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../configs/cartpole-random.toml"
+        );
+        assert_eq!(preset_config(path).unwrap().name, "cartpole-random");
+        assert!(matches!(
+            preset_config("/no/such/dir/x.toml"),
+            Err(RlError::Io { .. })
+        ));
     }
 }
