@@ -6,7 +6,9 @@
 //! one-tailed rank-sum test of the pooled evaluation returns against the random agent's pooled
 //! evaluation returns (p < 0.05); the stability count is the number of seeds whose own
 //! evaluation returns are significantly better than random's. Peak memory is the process's
-//! VmHWM (shared by parallel runs: an upper bound per run). Energy is not measured ('n/a').
+//! VmHWM (shared by parallel runs: an upper bound per run). Energy is the CPU packages' RAPL counter
+//! over the run (training and evaluation; [`crate::energy`]), likewise shared by parallel runs,
+//! and 'n/a' where the machine does not expose it.
 
 use crate::config::{AgentConfig, RunConfig};
 use crate::error::{Result, RlError};
@@ -141,6 +143,9 @@ pub struct RunResult {
     pub q_at_start: Option<Vec<(f64, f64)>>,
     /// Training wall seconds until the solve check passed.
     pub time_to_solve_s: Option<f64>,
+    /// Package energy (kJ) over the run (training and evaluation), where RAPL is exposed.
+    #[serde(default)]
+    pub energy_kj: Option<f64>,
 }
 
 /// One line of Tables 4.1-4.4.
@@ -182,7 +187,7 @@ pub struct CompareRow {
     pub wall_s_per_step: f64,
     /// Largest process peak memory seen (MiB).
     pub peak_mem_mib: Option<f64>,
-    /// Energy (kJ): not measured on this machine.
+    /// Mean package energy per run (kJ, training and evaluation); `None` where not exposed.
     pub energy_kj: Option<f64>,
     /// Mean wall time to solve over the seeds that solved.
     pub time_to_solve_s: Option<f64>,
@@ -221,7 +226,9 @@ pub fn machine_description() -> String {
 }
 
 fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
+    let meter = crate::energy::EnergyMeter::start();
     let (summary, outcome) = train_and_eval(cfg, None, &mut [])?;
+    let energy_kj = meter.and_then(|m| m.kj_since_start());
     let eval = summary.eval.clone();
     Ok(RunResult {
         preset: preset.to_string(),
@@ -240,6 +247,7 @@ fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
             .collect(),
         q_at_start: summary.q_at_start.clone(),
         time_to_solve_s: summary.time_to_solve_s,
+        energy_kj,
     })
 }
 
@@ -380,7 +388,11 @@ pub fn table_rows(presets: &[String], runs: &[RunResult], threshold: f64) -> Vec
                 f64::NAN
             },
             peak_mem_mib: mine.iter().filter_map(|r| r.peak_mem_mib).reduce(f64::max),
-            energy_kj: None,
+            energy_kj: {
+                let e: Vec<f64> = mine.iter().filter_map(|r| r.energy_kj).collect();
+                (!e.is_empty() && e.len() == mine.len())
+                    .then(|| e.iter().sum::<f64>() / e.len() as f64)
+            },
             time_to_solve_s: if solved_times.is_empty() {
                 None
             } else {
@@ -420,12 +432,15 @@ impl CompareReport {
         s.push_str("\n| Algorithm | Train time (s) | s / step | Peak memory (MiB) | Energy (kJ) | Eval time (s) | Time to solve (s) |\n|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
             s.push_str(&format!(
-                "| {} | {:.2} | {:.2e} | {} | n/a | {:.2} | {} |\n",
+                "| {} | {:.2} | {:.2e} | {} | {} | {:.2} | {} |\n",
                 r.agent,
                 r.train_wall_s,
                 r.wall_s_per_step,
                 r.peak_mem_mib
                     .map(|m| format!("{m:.0}"))
+                    .unwrap_or_else(|| "n/a".into()),
+                r.energy_kj
+                    .map(|e| format!("{e:.2}"))
                     .unwrap_or_else(|| "n/a".into()),
                 r.eval_wall_s,
                 r.time_to_solve_s
@@ -455,6 +470,7 @@ mod tests {
             neg_elbo: vec![],
             q_at_start: None,
             time_to_solve_s: None,
+            energy_kj: None,
         }
     }
 

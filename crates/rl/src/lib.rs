@@ -35,6 +35,7 @@ pub mod chain;
 pub mod compare;
 pub mod config;
 pub mod dqn;
+pub mod energy;
 pub mod error;
 pub mod exploration;
 pub mod gpq;
