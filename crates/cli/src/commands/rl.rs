@@ -84,6 +84,17 @@ pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
     let dir = a
         .out
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", cfg.name, cfg.seed)));
+    train_config(&cfg, &dir, out)?;
+    Ok(())
+}
+
+/// Train (and evaluate) `cfg` into the run folder `dir` with a progress bar; prints the summary
+/// and returns it.
+pub fn train_config(
+    cfg: &RunConfig,
+    dir: &std::path::Path,
+    out: Out,
+) -> Result<gprl_rl::results::RunSummary> {
     out.progress(format!(
         "training {} on {} (seed {}, {} episodes) -> {}",
         cfg.agent_label(),
@@ -123,7 +134,7 @@ pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
         ControlFlow::Continue(())
     });
     let callbacks: &mut [&mut dyn Callback] = &mut [&mut cb];
-    let (summary, _) = train_and_eval(&cfg, Some(&dir), callbacks)?;
+    let (summary, _) = train_and_eval(cfg, Some(dir), callbacks)?;
     pb.finish_and_clear();
     out.say(format!(
         "{} on {}: {} episodes, {} steps in {:.1} s; train return {:.1} ± {:.1} (max {:.1})",
@@ -142,8 +153,14 @@ pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
             e.episodes, e.mean_return, e.std_return, e.max_return
         ));
     }
+    if let Some(t) = summary.time_to_solve_s {
+        out.say(format!(
+            "solved (solve check passed) after {t:.1} s of training"
+        ));
+    }
     out.say(format!("wrote {}", dir.display()));
-    out.summary(&serde_json::json!({ "run": dir, "summary": summary }))
+    out.summary(&serde_json::json!({ "run": dir, "summary": summary }))?;
+    Ok(summary)
 }
 
 /// Run `gprl eval`.
