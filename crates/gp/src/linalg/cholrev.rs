@@ -31,11 +31,22 @@ pub fn cholesky_rev_in_place(l: MatRef<'_, f64>, mut abar: MatMut<'_, f64>, tmp:
     let n = l.nrows();
     debug_assert_eq!(abar.nrows(), n);
     debug_assert_eq!(abar.ncols(), n);
-    for j in 0..n {
-        for i in 0..j {
-            abar[(i, j)] = 0.0;
-        }
+    for j in 1..n {
+        abar.rb_mut().col_mut(j).subrows_mut(0, j).fill(0.0);
     }
+    cholesky_rev_upper_zero(l, abar, tmp);
+}
+
+/// [`cholesky_rev_in_place`] for an `abar` whose strict upper triangle is already zero (it stays
+/// zero): skips clearing it.
+pub(crate) fn cholesky_rev_upper_zero(
+    l: MatRef<'_, f64>,
+    mut abar: MatMut<'_, f64>,
+    tmp: &mut Mat<f64>,
+) {
+    let n = l.nrows();
+    debug_assert_eq!(abar.nrows(), n);
+    debug_assert_eq!(abar.ncols(), n);
     if tmp.nrows() < BLOCK || tmp.ncols() < BLOCK {
         *tmp = Mat::zeros(BLOCK, BLOCK);
     }
@@ -200,7 +211,7 @@ mod tests {
 
     #[test]
     fn blocked_rev_matches_symbolic_formula() {
-        for &n in &[1usize, 5, 64, 65, 150, 200] {
+        for &n in &[1usize, 5, 64, 65, 150, 200, 300] {
             let k = spd(n);
             let (l, _) = cholesky(k.as_ref()).unwrap();
             let lbar = Mat::from_fn(n, n, |i, j| {

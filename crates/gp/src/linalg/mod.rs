@@ -14,6 +14,7 @@
 mod backward;
 mod cholesky;
 pub mod cholrev;
+pub(crate) mod simd;
 mod triangular;
 
 pub use backward::{cholesky_backward, solve_lower_backward, solve_lower_transpose_backward};

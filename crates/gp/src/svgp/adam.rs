@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::linalg::simd::{adam_block, adam_block_kl};
+
 /// Adam hyperparameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AdamParams {
@@ -94,12 +96,27 @@ impl AdamState {
         let v = &mut self.v[o..o + p.len()];
         let step = lr / self.c1;
         let inv_c2 = 1.0 / self.c2;
-        for i in 0..p.len() {
-            let gi = g[i];
-            m[i] = beta1 * m[i] + (1.0 - beta1) * gi;
-            v[i] = beta2 * v[i] + (1.0 - beta2) * gi * gi;
-            p[i] -= step * m[i] / ((v[i] * inv_c2).sqrt() + eps);
-        }
+        adam_block(p, g, m, v, 1.0, beta1, beta2, step, inv_c2, eps);
+        self.cursor += p.len();
+    }
+
+    /// [`AdamState::ascend_block`] for one column `p = S[j.., j]` of a variational square root,
+    /// its data gradient `g` and the KL term `kl_scale · ∂KL/∂S` added on the fly, exactly as
+    /// `SvgpUnit::kl_backward(kl_scale, ·)` followed by `ascend_block` would (same operations,
+    /// same bits): `g_i + kl_scale · p_i`, minus `kl_scale / p_0` on the diagonal `p_0`.
+    pub fn ascend_block_kl(&mut self, p: &mut [f64], g: &[f64], kl_scale: f64) {
+        let AdamParams {
+            lr,
+            beta1,
+            beta2,
+            eps,
+        } = self.hp;
+        let o = self.cursor;
+        let m = &mut self.m[o..o + p.len()];
+        let v = &mut self.v[o..o + p.len()];
+        let step = lr / self.c1;
+        let inv_c2 = 1.0 / self.c2;
+        adam_block_kl(p, g, m, v, kl_scale, beta1, beta2, step, inv_c2, eps);
         self.cursor += p.len();
     }
 
@@ -121,12 +138,7 @@ impl AdamState {
         let v = &mut self.v[o..o + p.len()];
         let step = lr / self.c1;
         let inv_c2 = 1.0 / self.c2;
-        for i in 0..p.len() {
-            let gi = -g[i];
-            m[i] = beta1 * m[i] + (1.0 - beta1) * gi;
-            v[i] = beta2 * v[i] + (1.0 - beta2) * gi * gi;
-            p[i] -= step * m[i] / ((v[i] * inv_c2).sqrt() + eps);
-        }
+        adam_block(p, g, m, v, -1.0, beta1, beta2, step, inv_c2, eps);
         self.cursor += p.len();
     }
 }

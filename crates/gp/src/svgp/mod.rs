@@ -358,6 +358,20 @@ impl Svgp {
         y: &[f64],
         n_total: usize,
     ) -> Result<(f64, &SvgpGrad)> {
+        let elbo = self.elbo_and_grad_impl(x, y, n_total, true)?;
+        Ok((elbo, self.grad.as_ref().expect("set by elbo_and_grad_impl")))
+    }
+
+    /// The ELBO and its gradient into `self.grad`. With `with_kl_sqrt` false the KL term's
+    /// gradient with respect to `S` is left out (and `grad.unit.q_sqrt` is overwritten rather
+    /// than cleared and accumulated): [`Svgp::step`] adds it inside the Adam pass.
+    fn elbo_and_grad_impl(
+        &mut self,
+        x: MatRef<'_, f64>,
+        y: &[f64],
+        n_total: usize,
+        with_kl_sqrt: bool,
+    ) -> Result<f64> {
         self.check_xy("Svgp::elbo_and_grad", x, y)?;
         let b = x.nrows();
         let mut cache = std::mem::take(&mut self.cache);
@@ -384,14 +398,28 @@ impl Svgp {
                 likelihood: Vec::new(),
             },
         };
-        grad.unit.clear();
-        self.unit
-            .backward(x, &mut cache, &dmu, &dvar, &mut grad.unit, None);
-        self.unit.kl_backward(-1.0, &mut grad.unit);
+        if with_kl_sqrt {
+            grad.unit.clear();
+            self.unit
+                .backward(x, &mut cache, &dmu, &dvar, &mut grad.unit, None);
+            self.unit.kl_backward(-1.0, &mut grad.unit);
+        } else {
+            let g = &mut grad.unit;
+            g.kernel.fill(0.0);
+            g.z.fill(0.0);
+            g.q_mu.fill(0.0);
+            g.mean.fill(0.0);
+            self.unit
+                .backward_impl(x, &mut cache, &dmu, &dvar, g, None, faer::Accum::Replace);
+            // the KL's m-gradient (the S part is added in the Adam pass)
+            for (gm, &v) in g.q_mu.iter_mut().zip(&self.unit.q_mu) {
+                *gm += -v;
+            }
+        }
         grad.likelihood = ve.d_params.iter().map(|g| scale * g).collect();
         self.cache = cache;
         self.grad = Some(grad);
-        Ok((elbo, self.grad.as_ref().expect("set above")))
+        Ok(elbo)
     }
 
     /// One Adam step on the negative ELBO of the minibatch `(x_batch, y_batch)` out of `n_total`
@@ -403,7 +431,7 @@ impl Svgp {
         y_batch: &[f64],
         n_total: usize,
     ) -> Result<f64> {
-        let (elbo, _) = self.elbo_and_grad(x_batch, y_batch, n_total)?;
+        let elbo = self.elbo_and_grad_impl(x_batch, y_batch, n_total, false)?;
         if !elbo.is_finite() {
             return Err(GpError::NonFinite {
                 what: "ELBO".into(),
@@ -421,11 +449,16 @@ impl Svgp {
         let learn_inducing = self.learn_inducing;
         let mut block = 0usize;
         let nz = self.unit.input_dim();
+        // blocks: kernel, the D columns of Z, m, the M columns of S, the prior mean
+        let first_s = 2 + nz;
+        let last_s = first_s + self.unit.num_inducing();
         self.unit.visit_params(&grad.unit, &mut |p, g| {
-            // block 1..=D are the columns of Z
             let is_z = block >= 1 && block <= nz;
             if is_z && !learn_inducing {
                 adam.skip_block(p.len());
+            } else if block >= first_s && block < last_s {
+                // S column (diagonal first), with the KL gradient −(S − diag(1/S_jj)) added
+                adam.ascend_block_kl(p, g, -1.0);
             } else {
                 adam.ascend_block(p, g);
             }
@@ -767,5 +800,58 @@ pub(crate) fn check_finite(what: &str, v: impl IntoIterator<Item = f64>) -> Resu
         Err(GpError::NonFinite {
             what: what.to_string(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problem() -> (Svgp, Mat<f64>, Vec<f64>) {
+        let n = 60;
+        let x = Mat::from_fn(n, 2, |i, d| ((i * (d + 3)) % 17) as f64 / 8.0 - 1.0);
+        let y: Vec<f64> = (0..n)
+            .map(|i| (x[(i, 0)] * 2.0).sin() + x[(i, 1)])
+            .collect();
+        let cfg = SvgpConfig {
+            num_inducing: 23,
+            lr: 0.05,
+            inducing_init: InducingInit::RandomSubset,
+            ..SvgpConfig::default()
+        };
+        let mut gp = Svgp::new(&cfg, x.as_ref(), &y).expect("svgp");
+        for _ in 0..3 {
+            gp.step(x.as_ref(), &y, n).expect("step");
+        }
+        (gp, x, y)
+    }
+
+    /// `step` (KL gradient of S folded into the Adam pass, S̄ overwritten instead of cleared)
+    /// takes exactly the step that `elbo_and_grad` + a plain Adam pass over its gradient takes.
+    #[test]
+    fn fused_step_equals_gradient_then_adam() {
+        let (mut a, x, y) = problem();
+        let mut b = a.clone();
+        let n = x.nrows();
+        let ea = a.step(x.as_ref(), &y, n).expect("step");
+        let (eb, g) = b.elbo_and_grad(x.as_ref(), &y, n).expect("grad");
+        let g = g.clone();
+        assert_eq!(ea, eb);
+        let mut adam = b.adam.take().expect("adam state");
+        adam.begin();
+        b.unit
+            .visit_params(&g.unit, &mut |p, gr| adam.ascend_block(p, gr));
+        let mut lp = b.likelihood.params();
+        adam.ascend_block(&mut lp, &g.likelihood);
+        b.likelihood.set_params(&lp);
+        assert_eq!(a.params(), b.params());
+        // and the q_sqrt gradient buffer of the fused path holds the data term's S̄ only
+        let m = a.num_inducing();
+        let (_, g2) = a.elbo_and_grad(x.as_ref(), &y, n).expect("grad");
+        for j in 0..m {
+            for i in 0..j {
+                assert_eq!(g2.unit.q_sqrt[(i, j)], 0.0);
+            }
+        }
     }
 }

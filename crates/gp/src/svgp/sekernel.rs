@@ -14,7 +14,10 @@
 #![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
 
 use crate::linalg::clear_simd_upper as clear_upper_simd;
+use crate::linalg::simd::{dot8_many, multiversion, se_column_from_dots, sum8};
 use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
+use faer::prelude::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use crate::kernels::{Kernel, KernelSpec};
@@ -118,17 +121,14 @@ impl FastSe {
         let var = self.var;
         for j in 0..nb {
             let bj = nb2[j];
-            for (i, v) in out.col_as_slice_mut(j).iter_mut().enumerate() {
-                // −½ r² = a·b − ½|a|² − ½|b|²
-                let e = (*v - 0.5 * (na2[i] + bj)).min(0.0);
-                *v = var * e.exp();
-            }
+            // −½ r² = a·b − ½|a|² − ½|b|²
+            se_column_from_dots(out.col_as_slice_mut(j), &na2, bj, var);
         }
     }
 
-    /// `out = k(z, z)` on and below the diagonal only (the strict upper triangle is set to 0):
-    /// half the exponentials of [`FastSe::k`]; the Cholesky and its reverse read only the lower
-    /// triangle.
+    /// `out = k(z, z)` on and below the diagonal only (the strict upper triangle is not written:
+    /// it stays zero in a fresh matrix): half the exponentials and half the inner products of
+    /// [`FastSe::k`]; the Cholesky and its reverse read only the lower triangle.
     pub fn k_sym_lower(&self, z: MatRef<'_, f64>, out: &mut Mat<f64>) {
         let m = z.nrows();
         if out.nrows() != m || out.ncols() != m {
@@ -141,11 +141,14 @@ impl FastSe {
                 n2[i] += x * x;
             }
         }
-        matmul(
+        tri_matmul(
             out.as_mut(),
+            BlockStructure::TriangularLower,
             Accum::Replace,
             sz.as_ref(),
+            BlockStructure::Rectangular,
             sz.as_ref().transpose(),
+            BlockStructure::Rectangular,
             1.0,
             Par::Seq,
         );
@@ -154,11 +157,7 @@ impl FastSe {
         for j in 0..m {
             let nj = n2[j];
             let col = out.col_as_slice_mut(j);
-            col[..j].fill(0.0);
-            for i in j..m {
-                let e = (col[i] - 0.5 * (n2[i] + nj)).min(0.0);
-                col[i] = var * e.exp();
-            }
+            se_column_from_dots(&mut col[j..], &n2[j..], nj, var);
             col[j] = var;
         }
     }
@@ -194,17 +193,23 @@ impl FastSe {
         let mut r = vec![0.0; na];
         let mut c = vec![0.0; nb];
         let mut sum = 0.0;
+        let (g_o, k_o) = (
+            g.try_as_col_major().is_none().then(|| g.to_owned()),
+            k.try_as_col_major().is_none().then(|| k.to_owned()),
+        );
+        let g = g_o.as_ref().map_or(g, |x| x.as_ref());
+        let k = k_o.as_ref().map_or(k, |x| x.as_ref());
+        let (gc_major, kc_major) = (
+            g.try_as_col_major().expect("column-major"),
+            k.try_as_col_major().expect("column-major"),
+        );
         for j in 0..nb {
-            let gc = g.col(j);
-            let kc = k.col(j);
-            let wc = w.col_as_slice_mut(j);
-            let mut cj = 0.0;
-            for i in 0..na {
-                let v = gc[i] * kc[i];
-                wc[i] = v;
-                r[i] += v;
-                cj += v;
-            }
+            let cj = hadamard_column(
+                gc_major.col(j).as_slice(),
+                kc_major.col(j).as_slice(),
+                w.col_as_slice_mut(j),
+                &mut r,
+            );
             c[j] = cj;
             sum += cj;
         }
@@ -266,42 +271,60 @@ impl FastSe {
         mut dz: MatMut<'_, f64>,
         p: &mut Mat<f64>,
     ) {
-        // the symmetric gradient is ½(P + Pᵀ) with P = Ā ∘ K (lower): W = that ∘ K
+        // the symmetric gradient is ½(P + Pᵀ) with P = Ā ∘ K (lower): W = that ∘ K.
+        // One pass over the lower triangle gives P 1, Pᵀ 1, P Z and Pᵀ Z (P is never stored).
         let (m, dim) = (z.nrows(), z.ncols());
-        if p.nrows() != m || p.ncols() != m {
-            *p = Mat::zeros(m, m);
+        let own = |x: MatRef<'_, f64>| x.try_as_col_major().is_none().then(|| x.to_owned());
+        let (abar_o, k_o, z_o) = (own(abar), own(k), own(z));
+        let abar = abar_o.as_ref().map_or(abar, |x| x.as_ref());
+        let k = k_o.as_ref().map_or(k, |x| x.as_ref());
+        let z = z_o.as_ref().map_or(z, |x| x.as_ref());
+        let (abar, k, z) = (
+            abar.try_as_col_major().expect("column-major"),
+            k.try_as_col_major().expect("column-major"),
+            z.try_as_col_major().expect("column-major"),
+        );
+        if p.nrows() < m || p.ncols() < 1 + 2 * dim {
+            *p = Mat::zeros(m, 1 + 2 * dim);
         }
         let mut rs = vec![0.0; m]; // P 1
         let mut cs = vec![0.0; m]; // Pᵀ 1
+        let zcols: Vec<&[f64]> = (0..dim).map(|d| z.col(d).as_slice()).collect();
+        let mut work = p.as_mut().subrows_mut(0, m);
+        work.fill(0.0);
+        let (mut v, rest) = work.split_at_col_mut(1);
+        let (mut pz, mut ptz) = rest.split_at_col_mut(dim);
+        let v = v
+            .rb_mut()
+            .col_mut(0)
+            .try_as_col_major_mut()
+            .expect("contiguous");
+        let v = v.as_slice_mut();
+        let mut pzc: Vec<&mut [f64]> = Vec::with_capacity(dim);
+        for c in pz.rb_mut().col_iter_mut() {
+            pzc.push(c.try_as_col_major_mut().expect("contiguous").as_slice_mut());
+        }
+        let mut ptzc: Vec<&mut [f64]> = Vec::with_capacity(dim);
+        for c in ptz.rb_mut().col_iter_mut() {
+            ptzc.push(c.try_as_col_major_mut().expect("contiguous").as_slice_mut());
+        }
         let mut sum = 0.0;
         for j in 0..m {
-            let ac = abar.col(j);
-            let kc = k.col(j);
-            let pc = p.col_as_slice_mut(j);
-            pc[..j].fill(0.0);
-            let mut cj = 0.0;
-            for i in j..m {
-                let v = ac[i] * kc[i];
-                pc[i] = v;
-                rs[i] += v;
-                cj += v;
-            }
+            let cj = sym_lower_column(
+                &abar.col(j).as_slice()[j..],
+                &k.col(j).as_slice()[j..],
+                &mut v[j..],
+                &mut rs[j..],
+                &zcols,
+                j,
+                &mut pzc,
+                &mut ptzc,
+            );
             cs[j] = cj;
             sum += cj;
         }
         // W Z = ½(P Z + Pᵀ Z), r = ½(P1 + Pᵀ1)
-        let mut wz = Mat::<f64>::zeros(m, dim);
-        matmul(wz.as_mut(), Accum::Replace, p.as_ref(), z, 0.5, Par::Seq);
-        clear_upper_simd();
-        matmul(
-            wz.as_mut(),
-            Accum::Add,
-            p.as_ref().transpose(),
-            z,
-            0.5,
-            Par::Seq,
-        );
-        clear_upper_simd();
+        let wz = Mat::<f64>::from_fn(m, dim, |i, d| 0.5 * pzc[d][i] + 0.5 * ptzc[d][i]);
         let r: Vec<f64> = (0..m).map(|i| 0.5 * (rs[i] + cs[i])).collect();
         let mut ls_sums = vec![0.0; dim];
         for d in 0..dim {
@@ -320,5 +343,60 @@ impl FastSe {
                 dz[(i, d)] -= 2.0 * (zc[i] * r[i] - wz[(i, d)]) * il2;
             }
         }
+    }
+}
+
+multiversion! {
+    /// One column `j` of the fused `Kzz` reverse: `v = Ā[j.., j] ∘ K[j.., j]`, `rs[j..] += v`,
+    /// `(P Z)[j.., d] += v z_jd`, `(Pᵀ Z)[j, d] = v · z[j.., d]`; returns `Σ v` (`(Pᵀ 1)_j`).
+    fn sym_lower_column(
+        abar: &[f64],
+        k: &[f64],
+        v: &mut [f64],
+        rs: &mut [f64],
+        zcols: &[&[f64]],
+        j: usize,
+        pz: &mut [&mut [f64]],
+        ptz: &mut [&mut [f64]],
+    ) -> f64 {
+        let n = abar.len();
+        let (k, v, rs) = (&k[..n], &mut v[..n], &mut rs[..n]);
+        for i in 0..n {
+            let x = abar[i] * k[i];
+            v[i] = x;
+            rs[i] += x;
+        }
+        let ones_sum = sum8(v);
+        for (d, zc) in zcols.iter().enumerate() {
+            let zc = &zc[j..j + n];
+            let zj = zc[0];
+            let pzd = &mut pz[d][j..j + n];
+            for i in 0..n {
+                pzd[i] += v[i] * zj;
+            }
+        }
+        let mut dots = [0.0f64; 8];
+        for (c, chunk) in zcols.chunks(4).enumerate() {
+            let out = &mut dots[..chunk.len()];
+            dot8_many(v, chunk, j, out);
+            for (q, &x) in out.iter().enumerate() {
+                ptz[4 * c + q][j] = x;
+            }
+        }
+        ones_sum
+    }
+}
+
+multiversion! {
+    /// `w = g ∘ k` (one column), `r += w`; returns `Σ w`.
+    fn hadamard_column(g: &[f64], k: &[f64], w: &mut [f64], r: &mut [f64]) -> f64 {
+        let n = w.len();
+        let (g, k, r) = (&g[..n], &k[..n], &mut r[..n]);
+        for i in 0..n {
+            let x = g[i] * k[i];
+            w[i] = x;
+            r[i] += x;
+        }
+        sum8(w)
     }
 }

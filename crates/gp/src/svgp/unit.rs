@@ -40,7 +40,10 @@ use faer::{Accum, Mat, MatMut, MatRef, Par};
 use super::sekernel::FastSe;
 use crate::error::{GpError, Result};
 use crate::kernels::Kernel;
-use crate::linalg::cholrev::{cholesky_rev_in_place, lower_grad_to_symmetric};
+use crate::linalg::cholrev::{
+    cholesky_rev_in_place, cholesky_rev_upper_zero, lower_grad_to_symmetric,
+};
+use crate::linalg::simd::{dot8, multiversion, sumsq8};
 use crate::linalg::JITTER_LADDER;
 use crate::mean::MeanFunction;
 
@@ -121,6 +124,8 @@ pub struct UnitCache {
     abar: Mat<f64>,
     cv: Mat<f64>,
     lbar: Mat<f64>,
+    /// Whether the strict upper triangle of `lbar` is known to be zero.
+    lbar_upper_zero: bool,
     dz: Mat<f64>,
     tmp: Mat<f64>,
     chol_buf: Option<faer::dyn_stack::MemBuffer>,
@@ -144,6 +149,7 @@ impl Default for UnitCache {
             abar: e(),
             cv: e(),
             lbar: e(),
+            lbar_upper_zero: false,
             dz: e(),
             tmp: e(),
             chol_buf: None,
@@ -343,16 +349,8 @@ impl SvgpUnit {
         cache.var.resize(b, 0.0);
         let jit = self.jitter;
         for i in 0..b {
-            let ac = cache.a.col_as_slice(i);
-            let cc = cache.c.col_as_slice(i);
-            let mut dot_m = 0.0;
-            let mut sa = 0.0;
-            let mut sc = 0.0;
-            for k in 0..m {
-                dot_m += ac[k] * self.q_mu[k];
-                sa += ac[k] * ac[k];
-                sc += cc[k] * cc[k];
-            }
+            let (dot_m, sa, sc) =
+                forward_column(cache.a.col_as_slice(i), cache.c.col_as_slice(i), &self.q_mu);
             cache.mean[i] += dot_m;
             cache.var[i] = kdiag[i] + jit - sa + sc;
         }
@@ -368,41 +366,47 @@ impl SvgpUnit {
         dmu: &[f64],
         dvar: &[f64],
         grad: &mut UnitGrad,
+        dx: Option<MatMut<'_, f64>>,
+    ) {
+        self.backward_impl(x, cache, dmu, dvar, grad, dx, Accum::Add);
+    }
+
+    /// [`SvgpUnit::backward`], with `q_sqrt_accum = Accum::Replace` writing `∂L/∂S` over the
+    /// lower triangle of `grad.q_sqrt` instead of adding to it (saves clearing it first).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn backward_impl(
+        &self,
+        x: MatRef<'_, f64>,
+        cache: &mut UnitCache,
+        dmu: &[f64],
+        dvar: &[f64],
+        grad: &mut UnitGrad,
         mut dx: Option<MatMut<'_, f64>>,
+        q_sqrt_accum: Accum,
     ) {
         let m = self.num_inducing();
         let b = x.nrows();
         let d = self.input_dim();
-        // m̄ = A μ̄
-        for i in 0..b {
-            let ac = cache.a.col_as_slice(i);
-            let g = dmu[i];
-            for (k, q) in grad.q_mu.iter_mut().enumerate() {
-                *q += ac[k] * g;
-            }
-        }
-        // Cv = C diag(σ̄²); Ā = m μ̄ᵀ − 2 A diag(σ̄²)
+        // m̄ = A μ̄;  Cv = C diag(σ̄²);  Ā = m μ̄ᵀ − 2 A diag(σ̄²)
         ensure(&mut cache.cv, m, b);
         ensure(&mut cache.abar, m, b);
         for i in 0..b {
-            let dv = dvar[i];
-            let g = dmu[i];
-            let cc = cache.c.col_as_slice(i);
-            let ac = cache.a.col_as_slice(i);
-            let cvc = cache.cv.col_as_slice_mut(i);
-            for k in 0..m {
-                cvc[k] = cc[k] * dv;
-            }
-            let abc = cache.abar.col_as_slice_mut(i);
-            for k in 0..m {
-                abc[k] = self.q_mu[k] * g - 2.0 * dv * ac[k];
-            }
+            backward_column(
+                cache.a.col_as_slice(i),
+                cache.c.col_as_slice(i),
+                &self.q_mu,
+                dmu[i],
+                dvar[i],
+                &mut grad.q_mu,
+                cache.cv.col_as_slice_mut(i),
+                cache.abar.col_as_slice_mut(i),
+            );
         }
         // S̄ += 2 tril(A Cvᵀ)
         tri_matmul(
             grad.q_sqrt.as_mut(),
             BlockStructure::TriangularLower,
-            Accum::Add,
+            q_sqrt_accum,
             cache.a.as_ref(),
             BlockStructure::Rectangular,
             cache.cv.as_ref().transpose(),
@@ -432,7 +436,10 @@ impl SvgpUnit {
         );
         clear_upper_simd();
         // L̄ = −tril(W Aᵀ)
-        ensure(&mut cache.lbar, m, m);
+        if cache.lbar.nrows() != m || cache.lbar.ncols() != m {
+            cache.lbar = Mat::zeros(m, m);
+            cache.lbar_upper_zero = true;
+        }
         tri_matmul(
             cache.lbar.as_mut(),
             BlockStructure::TriangularLower,
@@ -445,7 +452,13 @@ impl SvgpUnit {
             Par::Seq,
         );
         clear_upper_simd();
-        cholesky_rev_in_place(cache.l.as_ref(), cache.lbar.as_mut(), &mut cache.tmp);
+        // (the product above writes only the lower triangle)
+        if cache.lbar_upper_zero {
+            cholesky_rev_upper_zero(cache.l.as_ref(), cache.lbar.as_mut(), &mut cache.tmp);
+        } else {
+            cholesky_rev_in_place(cache.l.as_ref(), cache.lbar.as_mut(), &mut cache.tmp);
+            cache.lbar_upper_zero = true;
+        }
         if let Some(fast) = cache.fast.take() {
             // fused SE path: Kzz from the lower-triangle gradient, Kzx from W
             fast.backward_sym_lower(
@@ -469,6 +482,7 @@ impl SvgpUnit {
             cache.fast = Some(fast);
         } else {
             lower_grad_to_symmetric(cache.lbar.as_mut());
+            cache.lbar_upper_zero = false;
             // Kzz (both arguments are Z: for a symmetric kernel and a symmetric K̄ the two
             // input contributions are equal, so take one and double it)
             ensure(&mut cache.dz, m, d);
@@ -508,12 +522,11 @@ impl SvgpUnit {
     /// `KL(q(v) ‖ N(0, I))`.
     pub fn kl(&self) -> f64 {
         let m = self.num_inducing();
-        let mut tr = 0.0;
+        let tr = lower_sumsq(&self.q_sqrt);
         let mut logdet = 0.0;
         for j in 0..m {
-            let col = &self.q_sqrt.col_as_slice(j)[j..];
-            tr += col.iter().map(|v| v * v).sum::<f64>();
-            logdet += (col[0] * col[0]).ln();
+            let d = self.q_sqrt[(j, j)];
+            logdet += (d * d).ln();
         }
         let mm: f64 = self.q_mu.iter().map(|v| v * v).sum();
         0.5 * (tr + mm - m as f64 - logdet)
@@ -701,5 +714,47 @@ impl SvgpUnit {
         let nm = self.mean.n_params();
         self.mean.set_params(&p[o..o + nm]);
         o + nm
+    }
+}
+
+multiversion! {
+    /// One column of the forward pass: `(a · m, |a|², |c|²)`.
+    fn forward_column(a: &[f64], c: &[f64], q_mu: &[f64]) -> (f64, f64, f64) {
+        (dot8(a, q_mu), sumsq8(a), sumsq8(c))
+    }
+}
+
+multiversion! {
+    /// One column `b` of the reverse pass' elementwise part: `m̄ += a μ̄_b`, `cv = c σ̄²_b`,
+    /// `ā = m μ̄_b − 2 σ̄²_b a`.
+    fn backward_column(
+        a: &[f64],
+        c: &[f64],
+        q_mu: &[f64],
+        g: f64,
+        dv: f64,
+        q_mu_bar: &mut [f64],
+        cv: &mut [f64],
+        abar: &mut [f64],
+    ) {
+        let n = a.len();
+        let (c, q_mu, q_mu_bar, cv, abar) =
+            (&c[..n], &q_mu[..n], &mut q_mu_bar[..n], &mut cv[..n], &mut abar[..n]);
+        for k in 0..n {
+            q_mu_bar[k] += a[k] * g;
+            cv[k] = c[k] * dv;
+            abar[k] = q_mu[k] * g - 2.0 * dv * a[k];
+        }
+    }
+}
+
+multiversion! {
+    /// `Σ_{i ≥ j} S_ij²` over the lower triangle.
+    fn lower_sumsq(s: &Mat<f64>) -> f64 {
+        let mut tr = 0.0;
+        for j in 0..s.ncols() {
+            tr += sumsq8(&s.col_as_slice(j)[j..]);
+        }
+        tr
     }
 }
