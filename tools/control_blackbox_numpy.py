@@ -8,7 +8,14 @@ LBPS delta = 0.5, ESSPS target ESS = 10; CEM diagonal, others full covariance. F
 f(mean) after the last iteration. `--scipy-brent` uses minimize_scalar(method="brent") with the
 bounds ignored, as the original did; the default is a bounded search.
 
-Run: tools/.venv/bin/python tools/control_blackbox_numpy.py [--scipy-brent]
+`--rng legacy` draws the samples exactly as the reference does (np.random.seed(seed), then the
+global numpy.random.multivariate_normal): with `--rng legacy --scipy-brent` this script reproduces
+the reference code's per-seed final costs (tools/mcppi_ref/run_ref.py) to the printed digits on
+Rosenbrock for CEM, REPS, LBPS and ESSPS -- the updates are the same, only the random stream
+differs from the default PCG64 one. `--seeds N` runs seeds 0..N-1 (the seed-to-seed spread is
+large: see notes/blackbox.md).
+
+Run: tools/.venv/bin/python tools/control_blackbox_numpy.py [--scipy-brent] [--rng legacy] [--seeds N]
 """
 import argparse
 import json
@@ -77,12 +84,17 @@ def log_weights(method, c, brent):
     raise ValueError(method)
 
 
-def run(f, method, seed, brent):
-    rng = np.random.default_rng(seed)
+def run(f, method, seed, brent, rng_kind="pcg64"):
+    if rng_kind == "legacy":
+        # the reference's stream: np.random.seed(seed) + the global numpy.random.multivariate_normal
+        np.random.seed(seed)
+        draw = np.random.multivariate_normal
+    else:
+        draw = np.random.default_rng(seed).multivariate_normal
     d = 5
     mu, sigma = np.ones(d), 0.5 * np.eye(d)
     for _ in range(50):
-        x = rng.multivariate_normal(mu, sigma, size=100)
+        x = draw(mu, sigma, size=(100,))
         c = f(x)
         lw = log_weights(method, c, brent)
         w = np.exp(lw - logsumexp(lw))
@@ -104,14 +116,23 @@ def run(f, method, seed, brent):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scipy-brent", action="store_true")
+    ap.add_argument("--rng", choices=["pcg64", "legacy"], default="pcg64")
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--out", default=None, help="also write the JSON here")
     args = ap.parse_args()
     out = {}
     for name, f in [("rosenbrock", rosenbrock), ("rastrigin", rastrigin)]:
         for m in ["lbps", "reps", "essps", "cem"]:
-            finals = [run(f, m, s, args.scipy_brent) for s in range(5)]
+            with np.errstate(all="ignore"):
+                finals = [run(f, m, s, args.scipy_brent, args.rng) for s in range(args.seeds)]
             out[f"{name}/{m}"] = {"median": float(np.median(finals)), "finals": finals}
-            print(f"{name:10s} {m:6s} median {np.median(finals):.4f}  {np.round(finals, 4).tolist()}", flush=True)
-    print(json.dumps(out))
+            shown = np.round(finals[:10], 4).tolist()
+            print(f"{name:10s} {m:6s} median {np.median(finals):.4f}  {shown}", flush=True)
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump(out, fh)
+    else:
+        print(json.dumps(out))
 
 
 if __name__ == "__main__":

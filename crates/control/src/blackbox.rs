@@ -15,6 +15,7 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
+use crate::numpy_normals::NUMPY_SEED0_NORMALS;
 use crate::priors::{Gaussian, Policy};
 use crate::solver::{iterate, IterStats, Method, MethodConfig, Workspace};
 
@@ -36,7 +37,8 @@ pub enum TestFunction {
     Rastrigin,
     /// `½ Σ x_i⁴ − 16 x_i² + 5 x_i − d · (−39.166…)`, min 0 at `x = −2.9035…`.
     StyblinskiTang,
-    /// `xᵀ A x + σ ε`, `A = C Cᵀ` with `C` standard normal (seed 0), `σ = 0.01`; min 0 at 0.
+    /// `xᵀ A x + σ ε`, `A = C Cᵀ` with `C` the reference's `default_rng(0).standard_normal((d, d))`
+    /// (d ≤ 20; a ChaCha8 seed-0 draw beyond), `σ = 0.01`; min 0 at 0.
     NoisySphere,
 }
 
@@ -127,8 +129,13 @@ impl Objective {
     pub fn new(function: TestFunction, dim: usize) -> Self {
         let mut a = Vec::new();
         if function == TestFunction::NoisySphere {
-            let mut rng = ChaCha8Rng::seed_from_u64(0);
-            let c: Vec<f64> = (0..dim * dim).map(|_| rng.sample(StandardNormal)).collect();
+            // the reference's matrix: C = numpy default_rng(0).standard_normal((d, d))
+            let c: Vec<f64> = if dim * dim <= NUMPY_SEED0_NORMALS.len() {
+                NUMPY_SEED0_NORMALS[..dim * dim].to_vec()
+            } else {
+                let mut rng = ChaCha8Rng::seed_from_u64(0);
+                (0..dim * dim).map(|_| rng.sample(StandardNormal)).collect()
+            };
             a = vec![0.0; dim * dim];
             for i in 0..dim {
                 for j in 0..dim {
@@ -194,6 +201,10 @@ impl Objective {
     }
 }
 
+/// The inverse temperature the reference's black-box runner gives MPPI and AIS (its `--alpha`
+/// default, 0.9).
+pub const REFERENCE_ALPHA: f64 = 0.9;
+
 /// Configuration of `gprl optimize`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -243,11 +254,18 @@ impl OptimizeConfig {
         0.5
     }
 
-    /// The reference setting: d = 5, K = 100, 50 iterations, start `N(1, 0.5 I)`, 10 elites,
-    /// REPS ε = 0.1, LBPS δ = 0.5, MPPI α = 1.
+    /// The reference setting (`optimization/run_opt.py` with its argparse defaults): d = 5,
+    /// K = 100, 50 iterations, start `N(1, 0.5 I)` (0.5 is the covariance), 10 elites (also the
+    /// ESSPS target), REPS ε = 0.1, LBPS δ = 0.5, MPPI α = 0.9 on `c − min c` (run_opt passes its
+    /// `--alpha` default, documented there as "CEM smoothing" but unused by CEM, to MPPI as the
+    /// inverse temperature). AIS keeps α = 10 on normalised costs: run_opt hands it the same 0.9,
+    /// which leaves the weights nearly uniform (ESS ≈ 97 of 100) and AIS barely moving
+    /// (reference, seeds 0–4: Rosenbrock 3.4, Rastrigin 16; set `method.ais_alpha` to
+    /// [`REFERENCE_ALPHA`] to run that).
     pub fn new(function: TestFunction, method: Method, seed: u64) -> Self {
         let mut m = MethodConfig::new(method);
         m.lbps_delta = 0.5;
+        m.mppi_alpha = REFERENCE_ALPHA;
         Self {
             function,
             dim: 5,
@@ -308,7 +326,8 @@ pub struct OptimizeResult {
     pub seed: u64,
     /// Noise-free `f(μ_final) − f*` at the final search mean: the figure the thresholds use.
     pub final_cost: f64,
-    /// Mean sampled cost in the last iteration.
+    /// Mean observed cost of the K samples drawn in the last iteration: the figure the reference
+    /// code logs and saves (`trace["mean"][-1]`, `costs.mean()` before the last update).
     pub final_mean_sample_cost: f64,
     /// Lowest noise-free cost of any sample evaluated.
     pub best_cost: f64,

@@ -93,6 +93,13 @@ pub struct BlackboxRow {
     pub median_final_cost: f64,
     /// Final cost per seed.
     pub final_costs: Vec<f64>,
+    /// Median over seeds of the reference code's logged figure: the mean observed cost of the K
+    /// samples of the last iteration (`trace["mean"][-1]` in `ppi/algorithms.py`).
+    pub median_final_mean_sample_cost: f64,
+    /// That figure per seed.
+    pub final_mean_sample_costs: Vec<f64>,
+    /// Median over seeds of the lowest noise-free cost of any sample evaluated.
+    pub median_best_sample_cost: f64,
     /// Median over seeds of the cost of the mean after each iteration (for plots).
     pub median_cost_trace: Vec<f64>,
     /// Median over seeds of the ESS per iteration.
@@ -145,6 +152,8 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
     let mut rows = Vec::new();
     for cell in results.chunks(cfg.seeds.max(1)) {
         let finals: Vec<f64> = cell.iter().map(|(r, _)| r.final_cost).collect();
+        let sample_means: Vec<f64> = cell.iter().map(|(r, _)| r.final_mean_sample_cost).collect();
+        let bests: Vec<f64> = cell.iter().map(|(r, _)| r.best_cost).collect();
         let iters = cell[0].0.cost_trace.len();
         let trace = (0..iters)
             .map(|i| {
@@ -164,6 +173,9 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
             method: cell[0].0.method.clone(),
             median_final_cost: median(&finals),
             final_costs: finals,
+            median_final_mean_sample_cost: median(&sample_means),
+            final_mean_sample_costs: sample_means,
+            median_best_sample_cost: median(&bests),
             median_cost_trace: trace,
             median_ess_trace: ess,
             ms_per_iter: cell.iter().map(|(_, t)| t).sum::<f64>() / cell.len() as f64,

@@ -39,6 +39,7 @@ pub mod error;
 pub mod linalg;
 pub mod metrics;
 pub mod mpc;
+mod numpy_normals;
 pub mod policy_search;
 pub mod priors;
 pub mod solver;

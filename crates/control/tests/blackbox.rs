@@ -1,9 +1,16 @@
 //! Black-box suite at the reference setting (d = 5, K = 100, 50 iterations, start N(1, 0.5 I),
 //! seeds 0..5, median final cost f(μ) − f*). The targets are < 0.05 on Rosenbrock and
-//! < 5 on Rastrigin (the CoRL 2022 code is reported to reach 0.013–0.034 and 3.0–4.1). Measured
-//! here: ESSPS 0.0056 / 4.97 and REPS with ε = 1 0.018 / 2.98 meet both; LBPS (δ = 0.5) and CEM
-//! (10 elites, diagonal) meet Rastrigin but stall in Rosenbrock's curved valley (0.19 and 0.30),
-//! so their Rosenbrock check below is the looser < 0.5.
+//! < 5 on Rastrigin (the CoRL 2022 code reaches 0.013–0.034 and 3.0–4.1 on *its* seeds 0–4).
+//! Measured here: ESSPS 0.0056 / 4.97 and REPS with ε = 1 0.018 / 2.98 meet both; LBPS (δ = 0.5)
+//! and CEM (10 elites, diagonal) meet Rastrigin, and on Rosenbrock reach 0.19 and 0.34, so their
+//! Rosenbrock check below is the looser < 0.5.
+//!
+//! Why the gap to the reference's 5-seed figures is not a porting error: `blackbox_reference.rs`
+//! replays the reference's own iterations (our updates on its samples land on its updates), and
+//! over seeds 0–99 the reference code itself has medians 0.286 (CEM), 0.098 (REPS), 0.064 (LBPS),
+//! 0.018 (ESSPS) on Rosenbrock against our 0.335, 0.120, 0.065, 0.0067 (Mann–Whitney p ≥ 0.36);
+//! only 5 % of its 5-seed blocks give CEM a median below 0.05 (notes/blackbox.md,
+//! `tools/mcppi_ref/`).
 
 use gprl_control::blackbox::{optimize, Objective, OptimizeConfig, TestFunction};
 use gprl_control::{ControlError, Method};
