@@ -9,8 +9,14 @@
 //!   Adam steps (−1: as many as steps collected, i.e. `train_freq`) on minibatches sampled with
 //!   replacement, Huber loss between Q(s, a) and r + γ (1 − done) max_a' Q_target(s', a'),
 //!   gradient-norm clip `max_grad_norm`;
-//! * after `total_timesteps` the agent stops learning and acts with the final ε (the thesis ran
-//!   the RL-Zoo step budget, then the remaining episodes without training).
+//! * learning stops at the end of the rollout in which `total_timesteps` is reached (SB3's
+//!   `learn` loop collects whole `train_freq` rollouts while `num_timesteps < total_timesteps`,
+//!   so CartPole's 5·10⁴ with `train_freq` 256 trains on 50 176 steps); after that the agent acts
+//!   with the final ε, without learning (the thesis ran the
+//!   RL-Zoo step budget, then the remaining episodes without training);
+//! * evaluation (`Mode::Evaluate`) uses `eval_epsilon`: the presets set 0 (greedy, SB3's
+//!   `evaluate_policy` / `EvalCallback` default `deterministic=True`); unset, it is the final ε
+//!   (what the thesis did).
 //!
 //! Observation normalisation (`normalize`, SB3 `VecNormalize(norm_reward=False)` semantics): the
 //! replay buffer stores **raw** observations and minibatches are normalised at sampling time
@@ -213,6 +219,9 @@ pub struct Dqn {
     n_updates: u64,
     rms: Option<RunningMeanStd>,
     expect_reset: bool,
+    /// The last `observe` counted a training step (so `update` may train on it at most once;
+    /// after the learning budget `num_timesteps` stops, and must not retrain every step).
+    fresh_step: bool,
     // scratch
     batch: Batch,
     cache: Cache,
@@ -252,6 +261,7 @@ impl Dqn {
             schedule,
             n_updates: 0,
             expect_reset: true,
+            fresh_step: false,
             batch: Batch::default(),
             cache: Cache::default(),
             tcache: Cache::default(),
@@ -267,6 +277,13 @@ impl Dqn {
     /// Env steps seen in training.
     pub fn num_timesteps(&self) -> u64 {
         self.num_timesteps
+    }
+
+    /// Env steps after which learning stops: `total_timesteps` rounded up to whole `train_freq`
+    /// rollouts (SB3's `OffPolicyAlgorithm.learn` collects a full rollout of `train_freq` steps
+    /// while `num_timesteps < total_timesteps`, then trains on it).
+    pub fn learning_budget(&self) -> u64 {
+        self.cfg.total_timesteps.div_ceil(self.cfg.train_freq) * self.cfg.train_freq
     }
 
     /// Normalise rows of `x` (`[n, obs_dim]`) in place with the current statistics.
@@ -397,7 +414,7 @@ impl Agent for Dqn {
                 got: obs.len(),
             });
         }
-        let learning = self.num_timesteps < self.cfg.total_timesteps;
+        let learning = self.num_timesteps < self.learning_budget();
         if mode == Mode::Explore && self.expect_reset && learning {
             if let Some(rms) = self.rms.as_mut() {
                 rms.update(obs); // the first observation of an episode (VecNormalize on reset)
@@ -421,7 +438,8 @@ impl Agent for Dqn {
     }
 
     fn observe(&mut self, t: &Transition) -> Result<()> {
-        if self.num_timesteps >= self.cfg.total_timesteps {
+        self.fresh_step = false;
+        if self.num_timesteps >= self.learning_budget() {
             return Ok(()); // learning budget spent
         }
         let a = match t.action {
@@ -435,6 +453,7 @@ impl Agent for Dqn {
         };
         self.buffer.push(t, a);
         self.num_timesteps += 1;
+        self.fresh_step = true;
         if t.done() {
             self.expect_reset = true;
         } else if let Some(rms) = self.rms.as_mut() {
@@ -451,10 +470,10 @@ impl Agent for Dqn {
 
     fn update(&mut self) -> Result<Metrics> {
         let n = self.num_timesteps;
-        if n == 0
+        if !std::mem::take(&mut self.fresh_step)
             || n % self.cfg.train_freq != 0
             || n <= self.cfg.learning_starts
-            || n > self.cfg.total_timesteps
+            || n > self.learning_budget()
         {
             return Ok(Metrics::none());
         }
@@ -530,5 +549,116 @@ impl Agent for Dqn {
                 .map(|q| (q as f64, 0.0))
                 .collect(),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small(total: u64, train_freq: u64, gradient_steps: i64) -> DqnConfig {
+        DqnConfig {
+            learning_rate: 1e-3,
+            buffer_size: 1000,
+            learning_starts: 0,
+            batch_size: 4,
+            train_freq,
+            gradient_steps,
+            target_update_interval: 5,
+            exploration_fraction: 0.5,
+            exploration_final_eps: 0.1,
+            total_timesteps: total,
+            net_arch: vec![8],
+            eval_epsilon: Some(0.0),
+            ..DqnConfig::default()
+        }
+    }
+
+    fn observe(agent: &mut Dqn, k: u64) {
+        let x = (k % 7) as f64 / 7.0;
+        let obs = Obs::from([x, -x]);
+        let action = agent.act(&obs, Mode::Explore).unwrap();
+        agent
+            .observe(&Transition {
+                obs,
+                action,
+                reward: 1.0,
+                next_obs: Obs::from([x + 0.1, -x]),
+                terminated: k % 11 == 10,
+                truncated: false,
+            })
+            .unwrap();
+    }
+
+    fn step(agent: &mut Dqn, k: u64) -> Metrics {
+        observe(agent, k);
+        agent.update().unwrap()
+    }
+
+    /// SB3 trains on whole `train_freq` rollouts: `learn(total_timesteps=10)` with
+    /// `train_freq=4` collects 12 steps and trains after steps 4, 8 and 12.
+    #[test]
+    fn learning_ends_with_the_rollout_that_reaches_total_timesteps() {
+        let space = Space::Discrete { n: 2 };
+        let mut a = Dqn::new(small(10, 4, 3), 2, &space, 0).unwrap();
+        assert_eq!(a.learning_budget(), 12);
+        let mut trained_at = Vec::new();
+        for k in 1..=30 {
+            if step(&mut a, k).updated {
+                trained_at.push(k);
+            }
+        }
+        assert_eq!(trained_at, vec![4, 8, 12]);
+        assert_eq!(a.num_timesteps(), 12);
+        assert_eq!(a.n_updates, 9);
+        // CartPole's zoo budget: 5e4 steps in rollouts of 256 is 196 rollouts.
+        let z = Dqn::new(small(50_000, 256, 1), 2, &space, 0).unwrap();
+        assert_eq!(z.learning_budget(), 50_176);
+    }
+
+    /// Target copied every `target_update_interval` env steps (SB3 `_on_step`), not per
+    /// gradient step; ε follows SB3's LinearSchedule over `exploration_fraction · total`.
+    #[test]
+    fn target_updates_count_env_steps_and_epsilon_is_linear() {
+        let space = Space::Discrete { n: 2 };
+        let mut a = Dqn::new(small(40, 2, 4), 2, &space, 1).unwrap();
+        let mut trained_since_copy = false;
+        for k in 1..=40 {
+            observe(&mut a, k);
+            // SB3 order: `_on_step` (the copy) after each env step, training after the rollout.
+            if k % 5 == 0 {
+                trained_since_copy = false;
+            }
+            assert_eq!(
+                a.target.params == a.q.params,
+                !trained_since_copy,
+                "step {k}"
+            );
+            let trained = a.update().unwrap().updated;
+            assert_eq!(trained, k % 2 == 0, "step {k}");
+            trained_since_copy |= trained;
+            let progress = k as f64 / 40.0;
+            let want = if progress > 0.5 {
+                0.1
+            } else {
+                1.0 + progress * (0.1 - 1.0) / 0.5
+            };
+            assert!((a.epsilon() - want).abs() < 1e-12, "eps at {k}");
+        }
+    }
+
+    /// `eval_epsilon = 0` evaluates greedily (SB3 `predict(deterministic=True)`).
+    #[test]
+    fn greedy_evaluation_is_the_argmax_of_q() {
+        let space = Space::Discrete { n: 3 };
+        let mut a = Dqn::new(small(100, 4, 1), 2, &space, 2).unwrap();
+        for k in 0..50 {
+            let obs = Obs::from([k as f64 * 0.37 - 3.0, (k as f64).sin()]);
+            let q = a.q_values(&obs).unwrap().unwrap();
+            let want = (0..3)
+                .max_by(|&i, &j| q[i].0.partial_cmp(&q[j].0).unwrap())
+                .unwrap();
+            assert_eq!(a.act(&obs, Mode::Evaluate).unwrap(), Action::Discrete(want));
+        }
     }
 }
