@@ -241,14 +241,19 @@ pub fn compare_blackbox_suite(seeds: usize, dir: &Path, out: Out) -> Result<()> 
     let wall = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     write_json(&dir.join("blackbox.json"), &res)?;
-    let mut md =
-        String::from("| function | method | median final cost | per seed | ms / iteration |\n|---|---|---:|---|---:|\n");
+    let mut md = String::from(
+        "Cells: median over seeds. f(μ) − f*: the final mean's cost; last-iteration sample mean: \
+         the reference code's logged figure (`trace[\"mean\"][-1]`, the mean observed cost of the \
+         last iteration's K samples).\n\n\
+         | function | method | median f(μ) − f* | median last-iteration sample mean | per seed (f(μ) − f*) | ms / iteration |\n|---|---|---:|---:|---|---:|\n",
+    );
     for r in &res.rows {
         md += &format!(
-            "| {} | {} | {:.4} | {} | {:.3} |\n",
+            "| {} | {} | {:.4} | {:.4} | {} | {:.3} |\n",
             r.function,
             r.method,
             r.median_final_cost,
+            r.median_final_mean_sample_cost,
             r.final_costs
                 .iter()
                 .map(|c| format!("{c:.3}"))
@@ -288,6 +293,7 @@ pub fn compare_blackbox_suite(seeds: usize, dir: &Path, out: Out) -> Result<()> 
         "rows": res.rows.iter().map(|r| serde_json::json!({
             "function": r.function, "method": r.method, "median_final_cost": r.median_final_cost,
             "final_costs": r.final_costs, "ms_per_iter": r.ms_per_iter,
+            "median_final_mean_sample_cost": r.median_final_mean_sample_cost,
         })).collect::<Vec<_>>(),
     }))
 }
