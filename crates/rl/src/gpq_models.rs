@@ -9,15 +9,17 @@
 //!
 //! Speed: the SVGP adapter factors `Kzz` once per refit and reuses it for every prediction and
 //! Thompson draw until the next Adam step (`SvgpUnit::factor_kzz` / `forward_with_factor`), so
-//! acting costs O(M² · actions) instead of an O(M³) Cholesky per step.
+//! acting costs O(M² · actions) instead of an O(M³) Cholesky per step. The deep-GP adapter does
+//! the same for every unit ([`DeepGp::factor`]): predictions and Thompson draws between two
+//! Adam steps reuse the factors (same numbers, no per-step factorisations).
 
 use crate::error::{Result, RlError};
 use crate::gpq::model::QModel;
 use crate::gpq::{GpqConfig, ModelKind};
 use faer::MatRef;
-use gprl_gp::dgp::{DeepGp, DeepGpConfig};
+use gprl_gp::dgp::{DeepGp, DeepGpConfig, DgpFactors};
 use gprl_gp::svgp::{MeanKind, Svgp, SvgpConfig, UnitCache};
-use gprl_gp::{GpError, GpModel, KernelSpec};
+use gprl_gp::{GpError, KernelSpec};
 use rand::RngCore;
 use std::cell::RefCell;
 
@@ -52,12 +54,14 @@ pub fn dgp_config(cfg: &GpqConfig, seed: u64) -> DeepGpConfig {
         hidden_units: cfg.hidden_units,
         num_inducing: cfg.num_inducing,
         num_samples: cfg.mc_samples,
+        train_samples: cfg.train_mc_samples,
         lr: cfg.learning_rate,
         seed,
         init_noise: cfg.noise_variance,
         learn_noise: true,
         lengthscale: cfg.lengthscale,
         kernel_variance: cfg.signal_variance,
+        output_kernel_variance: cfg.output_signal_variance,
         inducing_init: cfg.inducing_init.into(),
         ..DeepGpConfig::default()
     }
@@ -79,6 +83,8 @@ pub struct GpQModel {
     inner: Option<Inner>,
     /// SVGP: `Kzz` factor valid until the next parameter change (`None` = stale).
     factor: RefCell<Option<UnitCache>>,
+    /// DGP: every unit's `Kzz` factor, valid until the next parameter change (`None` = stale).
+    dgp_factors: RefCell<Option<DgpFactors>>,
 }
 
 impl GpQModel {
@@ -108,6 +114,19 @@ impl GpQModel {
             cov,
         ))
     }
+
+    /// Runs `f` with the deep GP's cached factors (computed on first use after a change).
+    fn with_dgp_factors<T>(
+        &self,
+        g: &DeepGp,
+        f: impl FnOnce(&mut DgpFactors) -> gprl_gp::Result<T>,
+    ) -> Result<T> {
+        let mut slot = self.dgp_factors.borrow_mut();
+        if slot.is_none() {
+            *slot = Some(g.factor().map_err(gp_err)?);
+        }
+        f(slot.as_mut().expect("set above")).map_err(gp_err)
+    }
 }
 
 /// Build the SVGP / DGP model of `cfg` for `dim`-dimensional inputs from the first data
@@ -122,9 +141,13 @@ pub fn build(
     let mut m = GpQModel {
         dim,
         kind: cfg.model,
-        prior_var: cfg.signal_variance,
+        prior_var: match cfg.model {
+            ModelKind::Dgp => cfg.output_signal_variance.unwrap_or(cfg.signal_variance),
+            _ => cfg.signal_variance,
+        },
         inner: None,
         factor: RefCell::new(None),
+        dgp_factors: RefCell::new(None),
     };
     if !y.is_empty() {
         let xm = m.mat(x);
@@ -154,6 +177,7 @@ impl QModel for GpQModel {
     fn step(&mut self, x: &[f64], y: &[f64], n_total: usize) -> Result<f64> {
         let xm = MatRef::from_row_major_slice(x, y.len(), self.dim);
         *self.factor.borrow_mut() = None;
+        *self.dgp_factors.borrow_mut() = None;
         let elbo = match self.inner.as_mut() {
             Some(Inner::Svgp(g)) => g.step(xm, y, n_total).map_err(gp_err)?,
             Some(Inner::Dgp(g)) => g.step(xm, y, n_total).map_err(gp_err)?,
@@ -165,7 +189,7 @@ impl QModel for GpQModel {
         let n = x.len() / self.dim;
         match &self.inner {
             Some(Inner::Svgp(g)) => self.svgp_predict(g, x, false).map(|(m, v, _)| (m, v)),
-            Some(Inner::Dgp(g)) => g.predict_f(self.mat(x)).map_err(gp_err),
+            Some(Inner::Dgp(g)) => self.with_dgp_factors(g, |f| g.predict_f_with(f, self.mat(x))),
             None => Ok((vec![0.0; n], vec![self.prior_var; n])),
         }
     }
@@ -175,7 +199,9 @@ impl QModel for GpQModel {
                 let (m, _, cov) = self.svgp_predict(g, x, true)?;
                 crate::gpq::model::joint_draw(&m, &cov.expect("full covariance requested"), rng)
             }
-            Some(Inner::Dgp(g)) => g.sample_joint_once(self.mat(x), rng).map_err(gp_err),
+            Some(Inner::Dgp(g)) => {
+                self.with_dgp_factors(g, |f| g.sample_joint_with(f, self.mat(x), rng))
+            }
             None => {
                 let (m, c) = {
                     let n = x.len() / self.dim;
@@ -210,6 +236,7 @@ impl QModel for GpQModel {
         }
         let text = v.to_string();
         *self.factor.borrow_mut() = None;
+        *self.dgp_factors.borrow_mut() = None;
         self.inner = Some(match self.kind {
             ModelKind::Svgp => Inner::Svgp(Box::new(Svgp::from_json(&text).map_err(gp_err)?)),
             ModelKind::Dgp => Inner::Dgp(Box::new(DeepGp::from_json(&text).map_err(gp_err)?)),

@@ -46,8 +46,13 @@ pub struct DeepGpConfig {
     pub hidden_units: usize,
     /// Inducing points per unit M (default 128).
     pub num_inducing: usize,
-    /// Monte Carlo samples S in the ELBO and in prediction (default 10, the thesis').
+    /// Monte Carlo samples S in prediction, and in the ELBO unless `train_samples` is set
+    /// (default 10, the thesis').
     pub num_samples: usize,
+    /// Monte Carlo samples in the training ELBO, if different from `num_samples` (default: the
+    /// same). Doubly stochastic VI is unbiased for any S ≥ 1; Salimbeni & Deisenroth train with
+    /// S = 1.
+    pub train_samples: Option<usize>,
     /// Adam steps taken by [`DeepGp::fit`] (default 1000).
     pub iters: usize,
     /// Minibatch size; 0 means full batch (default 0).
@@ -68,6 +73,10 @@ pub struct DeepGpConfig {
     pub lengthscale: f64,
     /// Initial kernel variance of every unit (default 1).
     pub kernel_variance: f64,
+    /// Initial kernel variance of the output unit, if different from `kernel_variance` (default:
+    /// the same). Lets the output layer start at the scale of the targets while the hidden
+    /// layers stay close to their mean functions.
+    pub output_kernel_variance: Option<f64>,
     /// Inducing-point initialisation of the first layer (default k-means).
     pub inducing_init: InducingInit,
 }
@@ -79,6 +88,7 @@ impl Default for DeepGpConfig {
             hidden_units: 5,
             num_inducing: 128,
             num_samples: 10,
+            train_samples: None,
             iters: 1000,
             batch_size: 0,
             lr: 0.01,
@@ -89,12 +99,18 @@ impl Default for DeepGpConfig {
             hidden_q_sqrt_init: 1e-5,
             lengthscale: 1.0,
             kernel_variance: 1.0,
+            output_kernel_variance: None,
             inducing_init: InducingInit::Kmeans,
         }
     }
 }
 
 impl DeepGpConfig {
+    /// Monte Carlo samples of the training ELBO (`train_samples`, else `num_samples`).
+    pub fn elbo_samples(&self) -> usize {
+        self.train_samples.unwrap_or(self.num_samples)
+    }
+
     /// Checks the values; [`GpError::InvalidConfig`] names the first bad field.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: String| Err(GpError::InvalidConfig { what });
@@ -110,6 +126,9 @@ impl DeepGpConfig {
         if self.num_samples == 0 {
             return bad("num_samples must be at least 1".into());
         }
+        if self.train_samples == Some(0) {
+            return bad("train_samples must be at least 1".into());
+        }
         for (name, v) in [
             ("lr", self.lr),
             ("init_noise", self.init_noise),
@@ -119,6 +138,13 @@ impl DeepGpConfig {
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("{name} must be positive and finite, got {v}"));
+            }
+        }
+        if let Some(v) = self.output_kernel_variance {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!(
+                    "output_kernel_variance must be positive and finite, got {v}"
+                ));
             }
         }
         if !(self.jitter.is_finite() && self.jitter >= 0.0) {
@@ -150,7 +176,7 @@ pub type SampleMoments = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 /// Per layer, per unit `(mean [N], variance [N])`.
 pub type LayerCurves = Vec<Vec<(Vec<f64>, Vec<f64>)>>;
 
-/// Forward state of one training / prediction pass.
+/// Forward state of one training / prediction pass (buffers reused from call to call).
 #[derive(Debug, Clone, Default)]
 struct Pass {
     /// Per layer, per unit caches.
@@ -159,6 +185,28 @@ struct Pass {
     f: Vec<Mat<f64>>,
     /// Per hidden layer: the standard normals used.
     eps: Vec<Mat<f64>>,
+    /// Per layer `l ≥ 1`: `∂ELBO/∂(input of layer l)` (index 0 unused).
+    dx: Vec<Mat<f64>>,
+    /// Reverse-pass scratch: targets repeated per sample, `∂/∂μ`, `∂/∂σ²`.
+    yrep: Vec<f64>,
+    dmu: Vec<f64>,
+    dvar: Vec<f64>,
+}
+
+/// Every unit's factor of `Kzz + jitter·I` for repeated predictions and joint draws with the
+/// same parameters ([`DeepGp::factor`]); stale once the parameters change. Results computed
+/// through it are identical to the unfactored calls (the factor is the same number).
+#[derive(Debug, Default)]
+pub struct DgpFactors {
+    pass: Pass,
+    /// Parameter version of the model these factors belong to.
+    version: u64,
+}
+
+fn ensure(m: &mut Mat<f64>, r: usize, c: usize) {
+    if m.nrows() != r || m.ncols() != c {
+        *m = Mat::zeros(r, c);
+    }
 }
 
 /// A deep GP; see the module docs.
@@ -171,6 +219,8 @@ pub struct DeepGp {
     grads: Vec<Vec<UnitGrad>>,
     pass: Pass,
     rng: StdRng,
+    /// Bumped at every parameter change (so stale [`DgpFactors`] are refused).
+    version: u64,
 }
 
 /// PCA / identity projection `W [d_in, d_out]` (Salimbeni & Deisenroth's initialisation): identity
@@ -222,8 +272,14 @@ impl DeepGp {
             let d_in = xl.ncols();
             let last = l + 1 == config.num_layers;
             let d_out = if last { 1 } else { config.hidden_units };
-            let kernel =
-                KernelSpec::scaled_se(d_in, config.lengthscale, config.kernel_variance).build()?;
+            let variance = if last {
+                config
+                    .output_kernel_variance
+                    .unwrap_or(config.kernel_variance)
+            } else {
+                config.kernel_variance
+            };
+            let kernel = KernelSpec::scaled_se(d_in, config.lengthscale, variance).build()?;
             let mut units = Vec::with_capacity(d_out);
             if last {
                 let unit = SvgpUnit {
@@ -317,6 +373,7 @@ impl DeepGp {
             grads,
             pass: Pass::default(),
             rng: StdRng::seed_from_u64(config.seed.wrapping_add(0xd9)),
+            version: 0,
         })
     }
 
@@ -328,6 +385,7 @@ impl DeepGp {
     /// Mutable layers (resets the optimiser).
     pub fn layers_mut(&mut self) -> &mut [Vec<SvgpUnit>] {
         self.adam = None;
+        self.version += 1;
         &mut self.layers
     }
 
@@ -373,14 +431,17 @@ impl DeepGp {
         self.layers.iter().flatten().map(|u| u.kl()).sum()
     }
 
-    /// Forward pass with standard normals drawn from `rng` (`s` samples). Returns the final
-    /// layer's (mean, var) over `rows·s` rows (`rows` if there is a single layer), sample-major.
+    /// Forward pass with standard normals drawn from `rng` (`s` samples). Leaves the final
+    /// layer's (mean, var) over `rows·s` rows (`rows` if there is a single layer), sample-major,
+    /// in `pass.caches[L−1][0]`. With `factored`, the caches already hold every unit's `Kzz`
+    /// factor ([`DeepGp::factor`]) and it is reused instead of recomputed.
     fn forward(
         &self,
         x: MatRef<'_, f64>,
         s: usize,
         pass: &mut Pass,
         rng: &mut dyn RngCore,
+        factored: bool,
     ) -> Result<()> {
         check_dim(
             "DeepGp",
@@ -397,33 +458,40 @@ impl DeepGp {
         let b = x.nrows();
         for l in 0..nl {
             let units = &self.layers[l];
+            if factored && pass.caches[l].len() != units.len() {
+                return Err(GpError::InvalidConfig {
+                    what: "DeepGp: factors do not match the layers".into(),
+                });
+            }
             pass.caches[l].resize_with(units.len(), UnitCache::default);
             {
                 let (prev, _) = pass.f.split_at(l);
                 let input: MatRef<'_, f64> = if l == 0 { x } else { prev[l - 1].as_ref() };
                 for (u, c) in units.iter().zip(pass.caches[l].iter_mut()) {
-                    u.forward(input, c)?;
+                    if factored {
+                        u.forward_with_factor(input, c);
+                    } else {
+                        u.forward(input, c)?;
+                    }
                 }
             }
             if l + 1 < nl {
                 let rows_in = if l == 0 { b } else { b * s };
                 let h = units.len();
-                let mut f = Mat::<f64>::zeros(b * s, h);
-                let mut e = Mat::<f64>::zeros(b * s, h);
+                ensure(&mut pass.f[l], b * s, h);
+                ensure(&mut pass.eps[l], b * s, h);
                 for j in 0..h {
                     let c = &pass.caches[l][j];
-                    let ec = e.col_as_slice_mut(j);
+                    let ec = pass.eps[l].col_as_slice_mut(j);
                     for v in ec.iter_mut() {
                         *v = StandardNormal.sample(rng);
                     }
-                    let fc = f.col_as_slice_mut(j);
+                    let fc = pass.f[l].col_as_slice_mut(j);
                     for r in 0..b * s {
                         let src = if rows_in == b { r % b } else { r };
                         fc[r] = c.mean[src] + c.var[src].max(1e-12).sqrt() * ec[r];
                     }
                 }
-                pass.f[l] = f;
-                pass.eps[l] = e;
             }
         }
         Ok(())
@@ -443,12 +511,12 @@ impl DeepGp {
                 what: "DeepGp: empty batch".into(),
             });
         }
-        let s = self.config.num_samples;
+        let s = self.config.elbo_samples();
         let b = x.nrows();
         let nl = self.layers.len();
         let mut pass = std::mem::take(&mut self.pass);
         let mut rng = self.rng.clone();
-        let r = self.forward(x, s, &mut pass, &mut rng);
+        let r = self.forward(x, s, &mut pass, &mut rng, false);
         self.rng = rng;
         if let Err(e) = r {
             self.pass = pass;
@@ -456,11 +524,12 @@ impl DeepGp {
         }
         let rows = if nl == 1 { b } else { b * s };
         let reps = rows / b;
-        let yrep: Vec<f64> = (0..rows).map(|r| y[r % b]).collect();
+        pass.yrep.clear();
+        pass.yrep.extend((0..rows).map(|r| y[r % b]));
         let fc = &pass.caches[nl - 1][0];
         let ve = self
             .likelihood
-            .variational_expectations(&yrep, &fc.mean, &fc.var);
+            .variational_expectations(&pass.yrep, &fc.mean, &fc.var);
         let scale = n_total as f64 / (b * reps) as f64;
         let elbo = scale * ve.value - self.kl();
         if !with_grad {
@@ -470,40 +539,54 @@ impl DeepGp {
         for g in self.grads.iter_mut().flatten() {
             g.clear();
         }
-        let mut dmu: Vec<f64> = ve.d_mean.iter().map(|g| scale * g).collect();
-        let mut dvar: Vec<f64> = ve.d_var.iter().map(|g| scale * g).collect();
+        let Pass {
+            caches,
+            f,
+            eps,
+            dx: dxs,
+            dmu,
+            dvar,
+            ..
+        } = &mut pass;
+        dmu.clear();
+        dmu.extend(ve.d_mean.iter().map(|g| scale * g));
+        dvar.clear();
+        dvar.extend(ve.d_var.iter().map(|g| scale * g));
         let lik_grad: Vec<f64> = ve.d_params.iter().map(|g| scale * g).collect();
-        // reverse through the layers
-        let mut dx_next: Option<Mat<f64>> = None;
+        dxs.resize_with(nl, || Mat::zeros(0, 0));
+        // reverse through the layers; dxs[l] = ∂/∂(input of layer l), l ≥ 1
         for l in (0..nl).rev() {
             let units = &self.layers[l];
             let rows_in = if l == 0 { b } else { b * s };
-            let input: MatRef<'_, f64> = if l == 0 { x } else { pass.f[l - 1].as_ref() };
+            let input: MatRef<'_, f64> = if l == 0 { x } else { f[l - 1].as_ref() };
+            let (below, above) = dxs.split_at_mut(l + 1);
             let mut dx = if l > 0 {
-                Some(Mat::<f64>::zeros(rows_in, input.ncols()))
+                let m = &mut below[l];
+                ensure(m, rows_in, input.ncols());
+                m.fill(0.0);
+                Some(m)
             } else {
                 None
             };
             if l + 1 == nl {
-                let c = &mut pass.caches[l][0];
                 units[0].backward(
                     input,
-                    c,
-                    &dmu,
-                    &dvar,
+                    &mut caches[l][0],
+                    dmu,
+                    dvar,
                     &mut self.grads[l][0],
                     dx.as_mut().map(|m| m.as_mut()),
                 );
             } else {
-                let df = dx_next.take().expect("gradient from the layer above");
+                let df = &above[0];
                 for (j, u) in units.iter().enumerate() {
-                    let c = &mut pass.caches[l][j];
+                    let c = &mut caches[l][j];
                     dmu.clear();
                     dmu.resize(rows_in, 0.0);
                     dvar.clear();
                     dvar.resize(rows_in, 0.0);
                     let dfc = df.col_as_slice(j);
-                    let ec = pass.eps[l].col_as_slice(j);
+                    let ec = eps[l].col_as_slice(j);
                     for r in 0..b * s {
                         let src = if rows_in == b { r % b } else { r };
                         let sd = c.var[src].max(1e-12).sqrt();
@@ -515,14 +598,13 @@ impl DeepGp {
                     u.backward(
                         input,
                         c,
-                        &dmu,
-                        &dvar,
+                        dmu,
+                        dvar,
                         &mut self.grads[l][j],
                         dx.as_mut().map(|m| m.as_mut()),
                     );
                 }
             }
-            dx_next = dx;
         }
         for (units, grads) in self.layers.iter().zip(self.grads.iter_mut()) {
             for (u, g) in units.iter().zip(grads.iter_mut()) {
@@ -623,6 +705,7 @@ impl DeepGp {
         adam.ascend_block(&mut lp, &lik);
         self.likelihood.set_params(&lp);
         self.adam = Some(adam);
+        self.version += 1;
         Ok(elbo)
     }
 
@@ -670,9 +753,54 @@ impl DeepGp {
         })
     }
 
+    /// Every unit's `Kzz` factor at the current parameters, for [`DeepGp::predict_samples_with`],
+    /// [`DeepGp::predict_f_with`] and [`DeepGp::sample_joint_with`] (valid until the next
+    /// parameter change; the `_with` calls refuse stale factors).
+    pub fn factor(&self) -> Result<DgpFactors> {
+        let mut pass = Pass::default();
+        pass.caches = self
+            .layers
+            .iter()
+            .map(|units| {
+                units
+                    .iter()
+                    .map(|u| {
+                        let mut c = UnitCache::default();
+                        u.factor_kzz(&mut c)?;
+                        Ok(c)
+                    })
+                    .collect::<Result<Vec<_>>>()
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(DgpFactors {
+            pass,
+            version: self.version,
+        })
+    }
+
+    fn check_factors(&self, f: &DgpFactors) -> Result<()> {
+        if f.version != self.version {
+            return Err(GpError::InvalidConfig {
+                what: "DeepGp: stale factors (the parameters changed since DeepGp::factor)".into(),
+            });
+        }
+        Ok(())
+    }
+
     /// Per-sample final-layer means and variances `[S][N]` at `x` (marginal propagation with
     /// a fixed-seed RNG, so predictions are repeatable).
     pub fn predict_samples(&self, x: MatRef<'_, f64>) -> Result<SampleMoments> {
+        let mut f = self.factor()?;
+        self.predict_samples_with(&mut f, x)
+    }
+
+    /// [`DeepGp::predict_samples`] with precomputed factors (same numbers).
+    pub fn predict_samples_with(
+        &self,
+        factors: &mut DgpFactors,
+        x: MatRef<'_, f64>,
+    ) -> Result<SampleMoments> {
+        self.check_factors(factors)?;
         let s = self.config.num_samples;
         let n = x.nrows();
         let nl = self.layers.len();
@@ -681,11 +809,11 @@ impl DeepGp {
         let mut vars = vec![Vec::with_capacity(n); s];
         let chunk = 512;
         let mut start = 0;
-        let mut pass = Pass::default();
+        let pass = &mut factors.pass;
         while start < n {
             let end = (start + chunk).min(n);
             let xc = x.subrows(start, end - start);
-            self.forward(xc, s, &mut pass, &mut rng)?;
+            self.forward(xc, s, pass, &mut rng, true)?;
             let fc = &pass.caches[nl - 1][0];
             let bc = end - start;
             for k in 0..s {
@@ -698,6 +826,17 @@ impl DeepGp {
             start = end;
         }
         Ok((means, vars))
+    }
+
+    /// Mean and variance of the `S`-sample Gaussian mixture ([`GpModel::predict_f`]) with
+    /// precomputed factors (same numbers).
+    pub fn predict_f_with(
+        &self,
+        factors: &mut DgpFactors,
+        x: MatRef<'_, f64>,
+    ) -> Result<(Vec<f64>, Vec<f64>)> {
+        let (means, vars) = self.predict_samples_with(factors, x)?;
+        Ok(mixture_moments(&means, &vars, x.nrows()))
     }
 
     /// Per-layer predictive (mean, variance) of every unit at `x`, each layer fed with its
@@ -732,7 +871,20 @@ impl DeepGp {
     /// One joint draw of the deep GP's output at the rows of `x`: each layer's units are sampled
     /// jointly over all points (full covariance), and the draw is fed to the next layer.
     pub fn sample_joint_once(&self, x: MatRef<'_, f64>, rng: &mut dyn RngCore) -> Result<Vec<f64>> {
-        let (mean, cov) = self.joint_final_gaussian(x, rng)?;
+        let mut f = self.factor()?;
+        self.sample_joint_with(&mut f, x, rng)
+    }
+
+    /// [`DeepGp::sample_joint_once`] with precomputed factors (the same draw for the same
+    /// `rng` state): O(M² N) per unit instead of an O(M³) factorisation per unit — the cheap
+    /// Thompson draw over the actions of a state.
+    pub fn sample_joint_with(
+        &self,
+        factors: &mut DgpFactors,
+        x: MatRef<'_, f64>,
+        rng: &mut dyn RngCore,
+    ) -> Result<Vec<f64>> {
+        let (mean, cov) = self.joint_final_gaussian(factors, x, rng)?;
         let d = sample_mvn(&mean, cov.as_ref(), 1, rng)?;
         Ok((0..mean.len()).map(|i| d[(0, i)]).collect())
     }
@@ -740,6 +892,7 @@ impl DeepGp {
     /// Joint draws through the hidden layers, then the final layer's Gaussian (mean, full cov).
     fn joint_final_gaussian(
         &self,
+        factors: &mut DgpFactors,
         x: MatRef<'_, f64>,
         rng: &mut dyn RngCore,
     ) -> Result<(Vec<f64>, Mat<f64>)> {
@@ -749,15 +902,16 @@ impl DeepGp {
             self.layers[0][0].input_dim(),
             x.ncols(),
         )?;
+        self.check_factors(factors)?;
+        let caches = &mut factors.pass.caches;
         let n = x.nrows();
         let mut input = x.to_owned();
         let nl = self.layers.len();
-        for units in &self.layers[..nl - 1] {
+        for (units, cs) in self.layers[..nl - 1].iter().zip(caches.iter_mut()) {
             let mut next = Mat::<f64>::zeros(n, units.len());
-            for (j, u) in units.iter().enumerate() {
-                let mut c = UnitCache::default();
-                u.forward(input.as_ref(), &mut c)?;
-                let cov = u.full_cov(input.as_ref(), &c);
+            for (j, (u, c)) in units.iter().zip(cs.iter_mut()).enumerate() {
+                u.forward_with_factor(input.as_ref(), c);
+                let cov = u.full_cov(input.as_ref(), c);
                 let d = sample_mvn(&c.mean, cov.as_ref(), 1, rng)?;
                 for i in 0..n {
                     next[(i, j)] = d[(0, i)];
@@ -766,9 +920,9 @@ impl DeepGp {
             input = next;
         }
         let u = &self.layers[nl - 1][0];
-        let mut c = UnitCache::default();
-        u.forward(input.as_ref(), &mut c)?;
-        let cov = u.full_cov(input.as_ref(), &c);
+        let c = &mut caches[nl - 1][0];
+        u.forward_with_factor(input.as_ref(), c);
+        let cov = u.full_cov(input.as_ref(), c);
         Ok((c.mean.clone(), cov))
     }
 
@@ -839,6 +993,23 @@ pub struct DeepGpState {
     pub noise: f64,
 }
 
+/// Mean and variance of the equal-weight mixture of `N(means[s][i], vars[s][i])`.
+fn mixture_moments(means: &[Vec<f64>], vars: &[Vec<f64>], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let s = means.len() as f64;
+    let mut mean = vec![0.0; n];
+    let mut second = vec![0.0; n];
+    for (m, v) in means.iter().zip(vars) {
+        for i in 0..n {
+            mean[i] += m[i] / s;
+            second[i] += (v[i] + m[i] * m[i]) / s;
+        }
+    }
+    let var = (0..n)
+        .map(|i| (second[i] - mean[i] * mean[i]).max(0.0))
+        .collect();
+    (mean, var)
+}
+
 impl GpModel for DeepGp {
     fn input_dim(&self) -> usize {
         self.layers[0][0].input_dim()
@@ -847,20 +1018,7 @@ impl GpModel for DeepGp {
     /// Mean and variance of the `S`-sample Gaussian mixture.
     fn predict_f(&self, x: MatRef<'_, f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         let (means, vars) = self.predict_samples(x)?;
-        let s = means.len() as f64;
-        let n = x.nrows();
-        let mut mean = vec![0.0; n];
-        let mut second = vec![0.0; n];
-        for (m, v) in means.iter().zip(&vars) {
-            for i in 0..n {
-                mean[i] += m[i] / s;
-                second[i] += (v[i] + m[i] * m[i]) / s;
-            }
-        }
-        let var = (0..n)
-            .map(|i| (second[i] - mean[i] * mean[i]).max(0.0))
-            .collect();
-        Ok((mean, var))
+        Ok(mixture_moments(&means, &vars, x.nrows()))
     }
 
     fn predict_y(&self, x: MatRef<'_, f64>) -> Result<(Vec<f64>, Vec<f64>)> {
@@ -875,8 +1033,9 @@ impl GpModel for DeepGp {
         let mut rng = StdRng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
         let mut mean = vec![0.0; n];
         let mut second = Mat::<f64>::zeros(n, n);
+        let mut factors = self.factor()?;
         for _ in 0..s {
-            let (m, c) = self.joint_final_gaussian(x, &mut rng)?;
+            let (m, c) = self.joint_final_gaussian(&mut factors, x, &mut rng)?;
             for j in 0..n {
                 mean[j] += m[j] / s as f64;
                 for i in 0..n {
@@ -891,8 +1050,9 @@ impl GpModel for DeepGp {
     /// `n` joint draws `[n, N]`, each propagated jointly through the layers.
     fn sample_f(&self, x: MatRef<'_, f64>, n: usize, rng: &mut dyn RngCore) -> Result<Mat<f64>> {
         let mut out = Mat::<f64>::zeros(n, x.nrows());
+        let mut factors = self.factor()?;
         for k in 0..n {
-            let d = self.sample_joint_once(x, rng)?;
+            let d = self.sample_joint_with(&mut factors, x, rng)?;
             for (i, v) in d.into_iter().enumerate() {
                 out[(k, i)] = v;
             }
@@ -947,6 +1107,7 @@ impl GpModel for DeepGp {
             self.n_params(),
             p.len(),
         )?;
+        self.version += 1;
         let mut o = 0;
         for u in self.layers.iter_mut().flatten() {
             o += u.set_params_from(&p[o..]);
@@ -969,5 +1130,109 @@ impl GpModel for DeepGp {
                 .map(|s| format!("likelihood.{s}")),
         );
         n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    fn toy(num_samples: usize, train_samples: Option<usize>) -> (DeepGp, Mat<f64>, Vec<f64>) {
+        let mut rng = StdRng::seed_from_u64(1);
+        let n = 40;
+        let x: Mat<f64> = Mat::from_fn(n, 3, |_, _| rng.random_range(-2.0..2.0));
+        let y: Vec<f64> = (0..n).map(|i| x[(i, 0)].sin() + 0.2 * x[(i, 1)]).collect();
+        let cfg = DeepGpConfig {
+            num_layers: 3,
+            hidden_units: 2,
+            num_inducing: 8,
+            num_samples,
+            train_samples,
+            hidden_q_sqrt_init: 0.2,
+            inducing_init: InducingInit::RandomSubset,
+            ..DeepGpConfig::default()
+        };
+        let gp = DeepGp::new(&cfg, x.as_ref(), &y).unwrap();
+        (gp, x, y)
+    }
+
+    /// The factored prediction and joint-draw paths give the numbers of a pass that factors
+    /// every unit afresh (the pre-factoring code path).
+    #[test]
+    fn factored_paths_equal_fresh_factorisations() {
+        let (mut gp, x, y) = toy(3, None);
+        gp.step(x.as_ref(), &y, 40).unwrap();
+        let mut f = gp.factor().unwrap();
+        let (means, vars) = gp.predict_samples_with(&mut f, x.as_ref()).unwrap();
+        let mut pass = Pass::default();
+        let mut rng = StdRng::seed_from_u64(gp.config.seed.wrapping_add(0x9e37));
+        gp.forward(x.as_ref(), 3, &mut pass, &mut rng, false)
+            .unwrap();
+        let fc = &pass.caches[2][0];
+        for k in 0..3 {
+            for r in 0..40 {
+                assert_eq!(means[k][r], fc.mean[k * 40 + r]);
+                assert_eq!(vars[k][r], fc.var[k * 40 + r].max(0.0));
+            }
+        }
+        // joint draw: fresh unit forwards, full covariances and draws layer by layer
+        let xs = x.subrows(0, 4);
+        let mut r1 = StdRng::seed_from_u64(9);
+        let mut r2 = r1.clone();
+        let got = gp.sample_joint_with(&mut f, xs, &mut r1).unwrap();
+        let mut input = xs.to_owned();
+        for units in &gp.layers()[..2] {
+            let mut next = Mat::<f64>::zeros(4, units.len());
+            for (j, u) in units.iter().enumerate() {
+                let mut c = UnitCache::default();
+                u.forward(input.as_ref(), &mut c).unwrap();
+                let cov = u.full_cov(input.as_ref(), &c);
+                let d = sample_mvn(&c.mean, cov.as_ref(), 1, &mut r2).unwrap();
+                for i in 0..4 {
+                    next[(i, j)] = d[(0, i)];
+                }
+            }
+            input = next;
+        }
+        let u = &gp.layers()[2][0];
+        let mut c = UnitCache::default();
+        u.forward(input.as_ref(), &mut c).unwrap();
+        let cov = u.full_cov(input.as_ref(), &c);
+        let d = sample_mvn(&c.mean, cov.as_ref(), 1, &mut r2).unwrap();
+        for i in 0..4 {
+            assert_eq!(got[i], d[(0, i)]);
+        }
+        // a parameter change makes the factors stale
+        gp.step(x.as_ref(), &y, 40).unwrap();
+        assert!(matches!(
+            gp.predict_f_with(&mut f, x.as_ref()),
+            Err(GpError::InvalidConfig { .. })
+        ));
+    }
+
+    /// `train_samples` sets the ELBO's S (and only it); 0 is refused.
+    #[test]
+    fn train_samples_sets_the_elbo_sample_count() {
+        let (mut a, x, y) = toy(5, Some(1));
+        let (mut b, _, _) = toy(1, None);
+        assert_eq!(
+            a.elbo_seeded(x.as_ref(), &y, 40, 7).unwrap(),
+            b.elbo_seeded(x.as_ref(), &y, 40, 7).unwrap()
+        );
+        let (pa, _) = a.predict_samples(x.as_ref()).unwrap();
+        assert_eq!(pa.len(), 5);
+        let bad = DeepGpConfig {
+            train_samples: Some(0),
+            ..DeepGpConfig::default()
+        };
+        assert!(matches!(bad.validate(), Err(GpError::InvalidConfig { .. })));
+        for v in [0.0, -1.0, f64::NAN] {
+            let bad = DeepGpConfig {
+                output_kernel_variance: Some(v),
+                ..DeepGpConfig::default()
+            };
+            assert!(matches!(bad.validate(), Err(GpError::InvalidConfig { .. })));
+        }
     }
 }

@@ -113,12 +113,21 @@ pub struct GpqConfig {
     pub hidden_layers: usize,
     /// DGP units per hidden layer (thesis: CartPole 4, Lunar 9 = input dim).
     pub hidden_units: usize,
-    /// DGP Monte Carlo samples in the ELBO and prediction (thesis: 10).
+    /// DGP Monte Carlo samples in prediction, and in the ELBO unless `train_mc_samples` is set
+    /// (thesis: 10).
     pub mc_samples: usize,
+    /// DGP Monte Carlo samples in the training ELBO if different from `mc_samples` (default: the
+    /// same). Doubly stochastic VI is unbiased for any S ≥ 1 (Salimbeni & Deisenroth train with
+    /// S = 1); the cost of an Adam step is proportional to S.
+    pub train_mc_samples: Option<usize>,
     /// Initial kernel lengthscale (also the exact model's fixed one).
     pub lengthscale: f64,
     /// Initial signal variance.
     pub signal_variance: f64,
+    /// DGP: initial signal variance of the output layer if different from `signal_variance`
+    /// (default: the same), so the output can start at the scale of the Q values while the
+    /// hidden layers stay near their (identity / PCA) mean functions.
+    pub output_signal_variance: Option<f64>,
     /// Initial likelihood noise variance.
     pub noise_variance: f64,
     /// Discount γ (0.99).
@@ -185,8 +194,10 @@ impl Default for GpqConfig {
             hidden_layers: 0,
             hidden_units: 4,
             mc_samples: 10,
+            train_mc_samples: None,
             lengthscale: 1.0,
             signal_variance: 1.0,
+            output_signal_variance: None,
             noise_variance: 1.0,
             gamma: 0.99,
             batch_size: 32,
@@ -238,6 +249,9 @@ impl GpqConfig {
         pos("lengthscale", self.lengthscale)?;
         pos("signal_variance", self.signal_variance)?;
         pos("noise_variance", self.noise_variance)?;
+        if let Some(v) = self.output_signal_variance {
+            pos("output_signal_variance", v)?;
+        }
         pos("learning_rate", self.learning_rate)?;
         if !(self.lr_decay > 0.0 && self.lr_decay <= 1.0) {
             return Err(RlError::invalid(
@@ -265,6 +279,9 @@ impl GpqConfig {
             if v == 0 {
                 return Err(RlError::invalid(f(n), v, "must be >= 1"));
             }
+        }
+        if self.train_mc_samples == Some(0) {
+            return Err(RlError::invalid(f("train_mc_samples"), 0, "must be >= 1"));
         }
         if self.batch_size == 0 {
             return Err(RlError::invalid(
@@ -919,5 +936,45 @@ impl Agent for GpqAgent {
 
     fn q_values(&self, obs: &Obs) -> Result<Option<Vec<(f64, f64)>>> {
         Ok(Some(self.q_posterior(obs)?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn train_mc_samples_out_of_range_is_refused() {
+        let bad = GpqConfig {
+            model: ModelKind::Dgp,
+            hidden_layers: 1,
+            train_mc_samples: Some(0),
+            ..GpqConfig::default()
+        };
+        match bad.validate() {
+            Err(RlError::InvalidConfig { field, .. }) => assert_eq!(field, "gpq.train_mc_samples"),
+            other => panic!("expected an InvalidConfig error, got {other:?}"),
+        }
+        let ok = GpqConfig {
+            train_mc_samples: Some(1),
+            ..bad
+        };
+        assert!(ok.validate().is_ok());
+        for v in [0.0, -2.0, f64::INFINITY] {
+            let bad = GpqConfig {
+                output_signal_variance: Some(v),
+                ..ok.clone()
+            };
+            match bad.validate() {
+                Err(RlError::InvalidConfig { field, .. }) => {
+                    assert_eq!(field, "gpq.output_signal_variance")
+                }
+                other => panic!("expected an InvalidConfig error, got {other:?}"),
+            }
+        }
+        // the key parses from TOML and unknown keys are still refused
+        let c: GpqConfig = toml::from_str("model = \"dgp\"\ntrain_mc_samples = 2").unwrap();
+        assert_eq!(c.train_mc_samples, Some(2));
+        assert!(toml::from_str::<GpqConfig>("train_samples = 2").is_err());
     }
 }
