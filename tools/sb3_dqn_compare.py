@@ -50,7 +50,8 @@ def main():
     if len(s_pool):
         u2 = stats.mannwhitneyu(o_pool, s_pool, alternative="two-sided")
         ks = stats.ks_2samp(o_pool, s_pool)
-        print(f"rank-sum on pooled episodes ({len(o_pool)} vs {len(s_pool)}): p = {u2.pvalue:.3g}; "
+        print(f"rank-sum on pooled episodes ({len(o_pool)} vs {len(s_pool)}; episodes of one seed are "
+              f"not independent, so the per-seed test is the one to read): p = {u2.pvalue:.3g}; "
               f"KS: D = {ks.statistic:.3f}, p = {ks.pvalue:.3g}")
     ot = [r["time_to_solve_s"] for r in ours if r["time_to_solve_s"] is not None]
     st = [r["time_to_solve_s"] for r in sb3 if r["time_to_solve_s"] is not None]
@@ -60,7 +61,7 @@ def main():
               f"(median time {md(ot)} s), SB3 {len(st)}/{len(sb3)} (median time {md(st)} s)")
     ow = np.array([r["train_wall_s"] for r in ours])
     sw = np.array([r["train_wall_s"] for r in sb3])
-    print(f"train wall (s, as recorded; gprl includes the episodes after the step budget): "
+    print(f"train wall (s, as recorded by each; solve checks excluded): "
           f"gprl median {np.median(ow):.1f}, SB3 median {np.median(sw):.1f}")
 
 
