@@ -439,3 +439,76 @@ fn exact_gp_on_noiseless_data_saves_and_reloads() {
     let rmse = last_json(&stdout)["rmse"].as_f64().unwrap();
     assert!(rmse < 1e-3, "interpolating GP: training RMSE {rmse}");
 }
+
+#[test]
+fn compare_merge_pools_reports_and_rejects_bad_ones() {
+    let a = tmp("cmp_random");
+    let b = tmp("cmp_dqn");
+    for (dir, preset) in [(&a, "cartpole-random"), (&b, "cartpole-dqn-linear")] {
+        let d = dir.display().to_string();
+        let (code, _, err) = gprl(&[
+            "compare",
+            "--suite",
+            "cartpole",
+            "--presets",
+            preset,
+            "--seeds",
+            "2",
+            "--train-episodes",
+            "2",
+            "--eval-episodes",
+            "5",
+            "--threads",
+            "1",
+            "--out",
+            &d,
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        assert!(dir.join("report.json").is_file());
+    }
+    let ra = a.join("report.json").display().to_string();
+    let rb = b.join("report.json").display().to_string();
+    let m = tmp("cmp_merged").display().to_string();
+    let (code, out, err) = gprl(&[
+        "compare",
+        "--suite",
+        "cartpole",
+        "--merge",
+        &format!("{ra},{rb}"),
+        "--out",
+        &m,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{v}");
+    assert!(rows[1]["p_value"].as_f64().is_some(), "{v}");
+    assert_one_line_error(
+        &[
+            "compare",
+            "--suite",
+            "cartpole",
+            "--merge",
+            &format!("{ra},{ra}"),
+        ],
+        "appears in two reports",
+    );
+    assert_one_line_error(
+        &["compare", "--suite", "lunarlander", "--merge", &ra],
+        "not Lunarlander",
+    );
+    let junk = tmp("junk.json");
+    std::fs::write(&junk, "{}").unwrap();
+    assert_one_line_error(
+        &[
+            "compare",
+            "--suite",
+            "cartpole",
+            "--merge",
+            &junk.display().to_string(),
+        ],
+        "not a gprl compare report.json",
+    );
+}

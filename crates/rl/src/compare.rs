@@ -329,6 +329,57 @@ pub fn compare(
     })
 }
 
+/// Merge the reports of separate `compare` calls on the same suite (for example an expensive
+/// agent run on its own and the random baseline) into one report whose rows — p-values against
+/// random and stability counts included — are recomputed from the pooled runs. Rows keep the
+/// order in which presets first appear; the same (preset, seed) twice is an error.
+pub fn merge(reports: Vec<CompareReport>) -> Result<CompareReport> {
+    let Some(first) = reports.first() else {
+        return Err(RlError::invalid("merge", "[]", "needs at least one report"));
+    };
+    let suite = first.suite;
+    let machine = first.machine.clone();
+    let mut labels: Vec<String> = Vec::new();
+    let mut runs: Vec<RunResult> = Vec::new();
+    let mut seeds = 0;
+    for r in reports {
+        if r.suite != suite {
+            return Err(RlError::invalid(
+                "merge",
+                format!("{:?}", r.suite),
+                format!("all reports must be of suite {suite:?}"),
+            ));
+        }
+        seeds = seeds.max(r.seeds);
+        for row in &r.rows {
+            if !labels.contains(&row.preset) {
+                labels.push(row.preset.clone());
+            }
+        }
+        for run in r.runs {
+            if runs
+                .iter()
+                .any(|x| x.preset == run.preset && x.seed == run.seed)
+            {
+                return Err(RlError::invalid(
+                    "merge",
+                    format!("{} seed {}", run.preset, run.seed),
+                    "appears in two reports",
+                ));
+            }
+            runs.push(run);
+        }
+    }
+    let rows = table_rows(&labels, &runs, suite.solved_threshold());
+    Ok(CompareReport {
+        suite,
+        seeds,
+        machine,
+        rows,
+        runs,
+    })
+}
+
 /// Aggregate runs into table rows (in the order of `presets`).
 pub fn table_rows(presets: &[String], runs: &[RunResult], threshold: f64) -> Vec<CompareRow> {
     let random_eval: Vec<f64> = runs
@@ -504,6 +555,44 @@ mod tests {
         }
         .to_markdown();
         assert!(md.contains("| GP-Q |") && md.contains("NA"));
+    }
+
+    #[test]
+    fn merge_pools_runs_recomputes_p_values_and_refuses_duplicates() {
+        let report = |runs: Vec<RunResult>, presets: &[&str]| {
+            let names: Vec<String> = presets.iter().map(|s| s.to_string()).collect();
+            CompareReport {
+                suite: Suite::Cartpole,
+                seeds: 1,
+                machine: "m".into(),
+                rows: table_rows(&names, &runs, 475.0),
+                runs,
+            }
+        };
+        let a = report(vec![run("g", "GP-Q", 0, vec![500.0; 6])], &["g"]);
+        let b = report(
+            vec![run(
+                "r",
+                "RANDOM",
+                0,
+                vec![20.0, 22.0, 18.0, 25.0, 21.0, 19.0],
+            )],
+            &["r"],
+        );
+        assert!(a.rows[0].p_value.is_none());
+        let m = merge(vec![a.clone(), b.clone()]).unwrap();
+        assert_eq!(m.rows.len(), 2);
+        assert_eq!(m.rows[0].agent, "GP-Q");
+        assert!(m.rows[0].p_value.unwrap() < 0.05);
+        assert_eq!(m.rows[0].stable_runs, 1);
+        assert!(matches!(
+            merge(vec![a.clone(), a]),
+            Err(RlError::InvalidConfig { .. })
+        ));
+        let mut lunar = b;
+        lunar.suite = Suite::Lunarlander;
+        assert!(merge(vec![m, lunar]).is_err());
+        assert!(merge(vec![]).is_err());
     }
 
     #[test]

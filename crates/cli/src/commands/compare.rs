@@ -53,6 +53,10 @@ pub struct CompareArgs {
     /// Environment (mpc).
     #[arg(long, default_value = "Pendulum-v1")]
     pub env: String,
+    /// Instead of running, merge the report.json files of earlier cartpole / lunarlander runs
+    /// (comma separated) into one report: tables, p-values vs random and figures recomputed.
+    #[arg(long, value_delimiter = ',')]
+    pub merge: Option<Vec<PathBuf>>,
     /// Output folder (default runs/compare-SUITE).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -89,6 +93,7 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
                     solve_check_every: a.solve_check_every,
                     stop_when_solved: a.stop_when_solved,
                     threads: a.threads,
+                    merge: a.merge,
                     dir,
                 },
                 out,

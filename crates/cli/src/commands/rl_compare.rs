@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use gprl_plot::{Chart, Legend, Series};
-use gprl_rl::compare::{compare, CompareOptions, CompareReport, Suite};
+use gprl_rl::compare::{compare, merge, CompareOptions, CompareReport, Suite};
 
 use crate::output::{write_json, Out};
 
@@ -28,6 +28,8 @@ pub struct RlCompareArgs {
     pub stop_when_solved: bool,
     /// Worker threads.
     pub threads: Option<usize>,
+    /// Merge these report.json files instead of running.
+    pub merge: Option<Vec<PathBuf>>,
     /// Output folder.
     pub dir: PathBuf,
 }
@@ -42,10 +44,17 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
     opts.stop_when_solved = a.stop_when_solved;
     opts.threads = a.threads;
     let t0 = std::time::Instant::now();
-    out.progress(format!(
-        "compare {:?}: {} seeds per agent, runs in parallel",
-        a.suite, a.seeds
-    ));
+    match &a.merge {
+        Some(p) => out.progress(format!(
+            "compare {:?}: merging {} reports",
+            a.suite,
+            p.len()
+        )),
+        None => out.progress(format!(
+            "compare {:?}: {} seeds per agent, runs in parallel",
+            a.suite, a.seeds
+        )),
+    }
     let progress = |r: &gprl_rl::compare::RunResult| {
         let mean = if r.eval_returns.is_empty() {
             f64::NAN
@@ -57,7 +66,29 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
             r.preset, r.seed, mean, r.train_wall_s, r.train_steps
         );
     };
-    let report = compare(&opts, &progress)?;
+    let report = match &a.merge {
+        Some(paths) => {
+            let mut reports = Vec::with_capacity(paths.len());
+            for p in paths {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("cannot read report {}", p.display()))?;
+                let r: CompareReport = serde_json::from_str(&text).with_context(|| {
+                    format!("{} is not a gprl compare report.json", p.display())
+                })?;
+                if r.suite != a.suite {
+                    anyhow::bail!(
+                        "{} is a {:?} report, not {:?}",
+                        p.display(),
+                        r.suite,
+                        a.suite
+                    );
+                }
+                reports.push(r);
+            }
+            merge(reports)?
+        }
+        None => compare(&opts, &progress)?,
+    };
     let wall = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(&a.dir)
         .with_context(|| format!("cannot create {}", a.dir.display()))?;
@@ -78,7 +109,7 @@ fn figures(r: &CompareReport, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     let mut curves = Chart::new(
         format!(
-            "{:?}: training return (running mean of 20 episodes, mean over seeds)",
+            "{:?}: training return (running mean of 20 episodes, mean over the seeds still training)",
             r.suite
         ),
         "episode",
@@ -96,24 +127,24 @@ fn figures(r: &CompareReport, dir: &Path) -> Result<Vec<PathBuf>> {
             .filter(|x| x.agent == *agent)
             .map(|x| &x.train_returns)
             .collect();
-        let n = runs.iter().map(|v| v.len()).min().unwrap_or(0);
+        // Runs stopped when solved end early: each episode averages the runs that reached it,
+        // up to the longest run that at least half of the seeds reached.
+        let mut lens: Vec<usize> = runs.iter().map(|v| v.len()).collect();
+        lens.sort_unstable();
+        let n = lens.get(lens.len() / 2).copied().unwrap_or(0);
         if n == 0 {
             continue;
         }
-        let smoothed: Vec<Vec<f64>> = runs.iter().map(|v| running_mean(&v[..n], 20)).collect();
+        let smoothed: Vec<Vec<f64>> = runs.iter().map(|v| running_mean(v, 20)).collect();
+        let at = |i: usize| smoothed.iter().filter_map(move |v| v.get(i).copied());
         let mean: Vec<f64> = (0..n)
-            .map(|i| smoothed.iter().map(|v| v[i]).sum::<f64>() / smoothed.len() as f64)
+            .map(|i| at(i).sum::<f64>() / at(i).count().max(1) as f64)
             .collect();
         let lo: Vec<f64> = (0..n)
-            .map(|i| smoothed.iter().map(|v| v[i]).fold(f64::INFINITY, f64::min))
+            .map(|i| at(i).fold(f64::INFINITY, f64::min))
             .collect();
         let hi: Vec<f64> = (0..n)
-            .map(|i| {
-                smoothed
-                    .iter()
-                    .map(|v| v[i])
-                    .fold(f64::NEG_INFINITY, f64::max)
-            })
+            .map(|i| at(i).fold(f64::NEG_INFINITY, f64::max))
             .collect();
         let x = (1..=n).map(|i| i as f64).collect();
         curves = curves.with(Series::line(agent.to_string(), x, mean).band(lo, hi));
