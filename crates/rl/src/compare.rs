@@ -146,6 +146,9 @@ pub struct RunResult {
     /// Package energy (kJ) over the run (training and evaluation), where RAPL is exposed.
     #[serde(default)]
     pub energy_kj: Option<f64>,
+    /// Training env steps until the solve check passed.
+    #[serde(default)]
+    pub steps_to_solve: Option<u64>,
 }
 
 /// One line of Tables 4.1-4.4.
@@ -191,6 +194,9 @@ pub struct CompareRow {
     pub energy_kj: Option<f64>,
     /// Mean wall time to solve over the seeds that solved.
     pub time_to_solve_s: Option<f64>,
+    /// Mean training env steps to solve over the seeds that solved.
+    #[serde(default)]
+    pub steps_to_solve: Option<f64>,
 }
 
 /// What `gprl compare` reports.
@@ -247,6 +253,7 @@ fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
             .collect(),
         q_at_start: summary.q_at_start.clone(),
         time_to_solve_s: summary.time_to_solve_s,
+        steps_to_solve: summary.steps_to_solve,
         energy_kj,
     })
 }
@@ -416,6 +423,10 @@ pub fn table_rows(presets: &[String], runs: &[RunResult], threshold: f64) -> Vec
         let steps: u64 = mine.iter().map(|r| r.train_steps).sum();
         let twall: f64 = mine.iter().map(|r| r.train_wall_s).sum();
         let solved_times: Vec<f64> = mine.iter().filter_map(|r| r.time_to_solve_s).collect();
+        let solved_steps: Vec<f64> = mine
+            .iter()
+            .filter_map(|r| r.steps_to_solve.map(|s| s as f64))
+            .collect();
         rows.push(CompareRow {
             agent: mine[0].agent.clone(),
             preset: p.clone(),
@@ -444,6 +455,8 @@ pub fn table_rows(presets: &[String], runs: &[RunResult], threshold: f64) -> Vec
                 (!e.is_empty() && e.len() == mine.len())
                     .then(|| e.iter().sum::<f64>() / e.len() as f64)
             },
+            steps_to_solve: (!solved_steps.is_empty())
+                .then(|| solved_steps.iter().sum::<f64>() / solved_steps.len() as f64),
             time_to_solve_s: if solved_times.is_empty() {
                 None
             } else {
@@ -480,10 +493,10 @@ impl CompareReport {
                 r.seeds
             ));
         }
-        s.push_str("\n| Algorithm | Train time (s) | s / step | Peak memory (MiB) | Energy (kJ) | Eval time (s) | Time to solve (s) |\n|---|---|---|---|---|---|---|\n");
+        s.push_str("\n| Algorithm | Train time (s) | s / step | Peak memory (MiB) | Energy (kJ) | Eval time (s) | Time to solve (s) | Steps to solve |\n|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
             s.push_str(&format!(
-                "| {} | {:.2} | {:.2e} | {} | {} | {:.2} | {} |\n",
+                "| {} | {:.2} | {:.2e} | {} | {} | {:.2} | {} | {} |\n",
                 r.agent,
                 r.train_wall_s,
                 r.wall_s_per_step,
@@ -496,6 +509,9 @@ impl CompareReport {
                 r.eval_wall_s,
                 r.time_to_solve_s
                     .map(|t| format!("{t:.1}"))
+                    .unwrap_or_else(|| "n/a".into()),
+                r.steps_to_solve
+                    .map(|t| format!("{t:.0}"))
                     .unwrap_or_else(|| "n/a".into())
             ));
         }
@@ -522,6 +538,7 @@ mod tests {
             q_at_start: None,
             time_to_solve_s: None,
             energy_kj: None,
+            steps_to_solve: None,
         }
     }
 

@@ -37,6 +37,9 @@ pub struct RunSummary {
     pub peak_mem_mib: Option<f64>,
     /// Wall seconds until the solve check first passed.
     pub time_to_solve_s: Option<f64>,
+    /// Training env steps until the solve check first passed.
+    #[serde(default)]
+    pub steps_to_solve: Option<u64>,
     /// Evaluation after training, if run.
     pub eval: Option<EvalResult>,
     /// Per-action Q posterior (mean, variance) at the evaluation start state.
@@ -60,6 +63,7 @@ impl RunSummary {
             train_max_return: mx,
             peak_mem_mib: out.peak_mem_mib,
             time_to_solve_s: out.time_to_solve_s,
+            steps_to_solve: out.steps_to_solve,
             eval,
             q_at_start: out.q_at_start.clone(),
         }
