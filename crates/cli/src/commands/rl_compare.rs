@@ -93,7 +93,18 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
     std::fs::create_dir_all(&a.dir)
         .with_context(|| format!("cannot create {}", a.dir.display()))?;
     write_json(&a.dir.join("report.json"), &report)?;
-    let md = format!("{}\nSuite wall time: {wall:.0} s.\n", report.to_markdown());
+    let md = match &a.merge {
+        Some(paths) => format!(
+            "{}\nMerged (gprl compare --merge) from: {}.\n",
+            report.to_markdown(),
+            paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        None => format!("{}\nSuite wall time: {wall:.0} s.\n", report.to_markdown()),
+    };
     std::fs::write(a.dir.join("tables.md"), &md)?;
     let figures = figures(&report, &a.dir)?;
     out.say(md.trim_end());
