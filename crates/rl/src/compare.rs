@@ -44,23 +44,25 @@ impl std::str::FromStr for Suite {
 }
 
 impl Suite {
-    /// The presets of the suite (random last is not required; order of the thesis tables).
+    /// The presets of the suite: every agent of the thesis tables, the GP agents in gprl's
+    /// configuration (refit targets: the thesis' fixed targets collapse, docs/results.md); the
+    /// thesis configurations stay available by name (`--presets cartpole-gpq-svgp,...`).
     pub fn presets(&self) -> Vec<&'static str> {
         match self {
             Suite::Cartpole => {
                 vec![
                     "cartpole-dqn-mlp",
-                    "cartpole-gpq-dgp",
-                    "cartpole-gpq-svgp",
+                    "cartpole-gpq-dgp-refit",
+                    "cartpole-gpq-svgp-refit",
                     "cartpole-random",
                     "cartpole-dqn-linear",
                 ]
             }
             Suite::Lunarlander => vec![
                 "lunarlander-dqn-mlp",
-                "lunarlander-gpq-dgp",
-                "lunarlander-gpsarsa-dgp",
-                "lunarlander-gpq-svgp",
+                "lunarlander-gpq-dgp-refit",
+                "lunarlander-gpsarsa-dgp-refit",
+                "lunarlander-gpq-svgp-refit",
                 "lunarlander-random",
                 "lunarlander-dqn-linear",
             ],
