@@ -214,3 +214,30 @@ fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
         assert!((a.0 - b.0).abs() < 0.3, "{q:?} vs {q2:?}"); // DGP predictions are Monte Carlo
     }
 }
+
+#[test]
+fn gpq_svgp_refit_reaches_a_modest_cartpole_threshold() {
+    // The cartpole-gpq-svgp-refit preset (SVGP M = 128, refit targets, Thompson sampling) with a
+    // test-sized budget: seed 6 passes a 10-episode solve check after ~1.3k steps in
+    // `gprl compare`; here the same solve check (stop when solved) within 4k steps at most, then
+    // 10 greedy evaluation episodes.
+    let mut cfg = gprl_rl::presets::preset_config("cartpole-gpq-svgp-refit").unwrap();
+    cfg.seed = 6;
+    cfg.max_steps = Some(4_000);
+    cfg.eval_episodes = 10;
+    cfg.solve_check = Some(gprl_rl::config::SolveCheck {
+        every_episodes: 5,
+        episodes: 10,
+        threshold: 475.0,
+        stop_when_solved: true,
+    });
+    // The runner's evaluation: the training env's observation normaliser, frozen.
+    let (summary, _) = gprl_rl::results::train_and_eval(&cfg, None, &mut []).unwrap();
+    assert!(
+        summary.time_to_solve_s.is_some(),
+        "the solve check never passed"
+    );
+    let ev = summary.eval.expect("evaluation ran");
+    // random: ~22.
+    assert!(ev.mean_return > 300.0, "eval mean {}", ev.mean_return);
+}
