@@ -252,7 +252,7 @@ fn optimize_and_plan_json() {
     let v = last_json(&out);
     let c = v["final_cost"].as_f64().unwrap();
     assert!(
-        c.is_finite() && c >= 0.0 && c < 5.0,
+        (0.0..5.0).contains(&c),
         "rastrigin d=2 final cost {c}"
     );
     let (code, out, err) = gprl(&[

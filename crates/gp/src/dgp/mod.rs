@@ -757,8 +757,7 @@ impl DeepGp {
     /// [`DeepGp::predict_f_with`] and [`DeepGp::sample_joint_with`] (valid until the next
     /// parameter change; the `_with` calls refuse stale factors).
     pub fn factor(&self) -> Result<DgpFactors> {
-        let mut pass = Pass::default();
-        pass.caches = self
+        let caches = self
             .layers
             .iter()
             .map(|units| {
@@ -772,6 +771,10 @@ impl DeepGp {
                     .collect::<Result<Vec<_>>>()
             })
             .collect::<Result<Vec<_>>>()?;
+        let pass = Pass {
+            caches,
+            ..Pass::default()
+        };
         Ok(DgpFactors {
             pass,
             version: self.version,
