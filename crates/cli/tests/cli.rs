@@ -251,10 +251,7 @@ fn optimize_and_plan_json() {
     assert_eq!(code, 0, "{err}");
     let v = last_json(&out);
     let c = v["final_cost"].as_f64().unwrap();
-    assert!(
-        (0.0..5.0).contains(&c),
-        "rastrigin d=2 final cost {c}"
-    );
+    assert!((0.0..5.0).contains(&c), "rastrigin d=2 final cost {c}");
     let (code, out, err) = gprl(&[
         "plan",
         "--env",
