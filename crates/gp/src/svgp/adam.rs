@@ -46,6 +46,15 @@ pub struct AdamState {
     c2: f64,
 }
 
+/// The per-step constants of one block update (see [`AdamState::next_block`]).
+struct BlockConsts {
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    step: f64,
+    inv_c2: f64,
+}
+
 impl AdamState {
     /// Fresh state for `n` parameters.
     pub fn new(n: usize, hp: AdamParams) -> Self {
@@ -83,21 +92,25 @@ impl AdamState {
         self.c2 = 1.0 - self.hp.beta2.powi(self.t as i32);
     }
 
+    /// The moments of the next `n` parameters (advancing the cursor past them) and this step's
+    /// constants: `step = lr / (1 − β₁ᵗ)`, `inv_c2 = 1 / (1 − β₂ᵗ)`.
+    fn next_block(&mut self, n: usize) -> (&mut [f64], &mut [f64], BlockConsts) {
+        let o = self.cursor;
+        self.cursor += n;
+        let b = BlockConsts {
+            beta1: self.hp.beta1,
+            beta2: self.hp.beta2,
+            eps: self.hp.eps,
+            step: self.hp.lr / self.c1,
+            inv_c2: 1.0 / self.c2,
+        };
+        (&mut self.m[o..o + n], &mut self.v[o..o + n], b)
+    }
+
     /// Updates the next block `p` with its gradient of the *minimised* objective `g`.
     pub fn update_block(&mut self, p: &mut [f64], g: &[f64]) {
-        let AdamParams {
-            lr,
-            beta1,
-            beta2,
-            eps,
-        } = self.hp;
-        let o = self.cursor;
-        let m = &mut self.m[o..o + p.len()];
-        let v = &mut self.v[o..o + p.len()];
-        let step = lr / self.c1;
-        let inv_c2 = 1.0 / self.c2;
-        adam_block(p, g, m, v, 1.0, beta1, beta2, step, inv_c2, eps);
-        self.cursor += p.len();
+        let (m, v, b) = self.next_block(p.len());
+        adam_block(p, g, m, v, 1.0, b.beta1, b.beta2, b.step, b.inv_c2, b.eps);
     }
 
     /// [`AdamState::ascend_block`] for one column `p = S[j.., j]` of a variational square root,
@@ -105,19 +118,10 @@ impl AdamState {
     /// `SvgpUnit::kl_backward(kl_scale, ·)` followed by `ascend_block` would (same operations,
     /// same bits): `g_i + kl_scale · p_i`, minus `kl_scale / p_0` on the diagonal `p_0`.
     pub fn ascend_block_kl(&mut self, p: &mut [f64], g: &[f64], kl_scale: f64) {
-        let AdamParams {
-            lr,
-            beta1,
-            beta2,
-            eps,
-        } = self.hp;
-        let o = self.cursor;
-        let m = &mut self.m[o..o + p.len()];
-        let v = &mut self.v[o..o + p.len()];
-        let step = lr / self.c1;
-        let inv_c2 = 1.0 / self.c2;
-        adam_block_kl(p, g, m, v, kl_scale, beta1, beta2, step, inv_c2, eps);
-        self.cursor += p.len();
+        let (m, v, b) = self.next_block(p.len());
+        adam_block_kl(
+            p, g, m, v, kl_scale, b.beta1, b.beta2, b.step, b.inv_c2, b.eps,
+        );
     }
 
     /// Skips a block of `n` parameters that is held fixed (its moments stay untouched).
@@ -127,19 +131,8 @@ impl AdamState {
 
     /// Updates a block whose gradient is that of a *maximised* objective (e.g. the ELBO).
     pub fn ascend_block(&mut self, p: &mut [f64], g: &[f64]) {
-        let AdamParams {
-            lr,
-            beta1,
-            beta2,
-            eps,
-        } = self.hp;
-        let o = self.cursor;
-        let m = &mut self.m[o..o + p.len()];
-        let v = &mut self.v[o..o + p.len()];
-        let step = lr / self.c1;
-        let inv_c2 = 1.0 / self.c2;
-        adam_block(p, g, m, v, -1.0, beta1, beta2, step, inv_c2, eps);
-        self.cursor += p.len();
+        let (m, v, b) = self.next_block(p.len());
+        adam_block(p, g, m, v, -1.0, b.beta1, b.beta2, b.step, b.inv_c2, b.eps);
     }
 }
 
