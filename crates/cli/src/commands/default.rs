@@ -21,7 +21,7 @@ fn fresh_dir() -> PathBuf {
 
 /// Run the default job: GP-Q (SVGP, refit targets) on CartPole-v1, seed 0, until a solve check
 /// (5 evaluation episodes every 5 training episodes, mean ≥ 475) passes, then 30 evaluation
-/// episodes (seed 0: 130 episodes, about 35 s of training on a quiet 2-core machine; seeds 0-9
+/// episodes (seed 0: 140 episodes, 43 s of training on a quiet 2-core machine; seeds 0-9
 /// solve in 1-70 s, docs/results.md).
 pub fn run(out: Out) -> Result<()> {
     let mut cfg = presets::preset_config(DEFAULT_PRESET)?;
