@@ -100,6 +100,13 @@ pub struct CompareOptions {
     /// 113 after the full 5e4 steps).
     #[serde(default)]
     pub stop_when_solved: bool,
+    /// With a solve check: check for the whole run and evaluate the best checked policy
+    /// ([`crate::config::SolveCheck::keep_best`], SB3 `EvalCallback`'s best model).
+    #[serde(default)]
+    pub keep_best: bool,
+    /// Episodes per solve check (`None` = 10).
+    #[serde(default)]
+    pub solve_check_episodes: Option<usize>,
 }
 
 impl CompareOptions {
@@ -114,6 +121,8 @@ impl CompareOptions {
             threads: None,
             solve_check_every: None,
             stop_when_solved: false,
+            keep_best: false,
+            solve_check_episodes: None,
         }
     }
 }
@@ -295,9 +304,10 @@ pub fn compare(
             if let Some(every) = opts.solve_check_every {
                 cfg.solve_check = Some(crate::config::SolveCheck {
                     every_episodes: every,
-                    episodes: 10,
+                    episodes: opts.solve_check_episodes.unwrap_or(10),
                     threshold: opts.suite.solved_threshold(),
                     stop_when_solved: opts.stop_when_solved,
+                    keep_best: opts.keep_best,
                 });
             }
             cfg.validate()?;

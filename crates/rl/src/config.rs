@@ -44,6 +44,12 @@ pub struct SolveCheck {
     /// Stop the run once solved.
     #[serde(default)]
     pub stop_when_solved: bool,
+    /// Keep checking for the whole run and, at its end, restore the policy of the check with the
+    /// best mean return (Stable-Baselines3's `EvalCallback` `best_model`): the final evaluation
+    /// then runs on that policy. A GP-Q policy on LunarLander can drift after it first lands
+    /// (notes/lunarsvgp.md: 191.7 at 150 k steps, 126.5 at 200 k).
+    #[serde(default)]
+    pub keep_best: bool,
 }
 
 /// One training run: environment, budget, seed, normalisation and agent.

@@ -1,4 +1,4 @@
-//! Results directories: `config.toml`, `episodes.csv`, `updates.csv`, `summary.json`,
+//! Results directories: `config.toml`, `episodes.csv`, `updates.csv`, (`checks.csv`), `summary.json`,
 //! `checkpoint.json`. A run is written to a temporary sibling directory and renamed into place,
 //! so a target is never partially written; an existing non-empty target is refused.
 
@@ -40,6 +40,13 @@ pub struct RunSummary {
     /// Training env steps until the solve check first passed.
     #[serde(default)]
     pub steps_to_solve: Option<u64>,
+    /// The solve check with the best mean return (every check is in `checks.csv`).
+    #[serde(default)]
+    pub best_check: Option<crate::runner::CheckRecord>,
+    /// Whether the run kept the best check's policy (`solve_check.keep_best`): then the
+    /// evaluation below and the checkpoint are of that policy.
+    #[serde(default)]
+    pub kept_best: bool,
     /// Evaluation after training, if run.
     pub eval: Option<EvalResult>,
     /// Per-action Q posterior (mean, variance) at the evaluation start state.
@@ -64,6 +71,8 @@ impl RunSummary {
             peak_mem_mib: out.peak_mem_mib,
             time_to_solve_s: out.time_to_solve_s,
             steps_to_solve: out.steps_to_solve,
+            best_check: out.best_check.clone(),
+            kept_best: out.kept_best,
             eval,
             q_at_start: out.q_at_start.clone(),
         }
@@ -132,6 +141,17 @@ pub fn write_run(
         }
         let p = tmp.join("updates.csv");
         io(&p, std::fs::write(&p, csv))?;
+        if !out.checks.is_empty() {
+            let mut csv = String::from("episode,total_steps,wall_s,mean_return\n");
+            for c in &out.checks {
+                csv.push_str(&format!(
+                    "{},{},{:.6},{}\n",
+                    c.episode, c.steps, c.wall_s, c.mean_return
+                ));
+            }
+            let p = tmp.join("checks.csv");
+            io(&p, std::fs::write(&p, csv))?;
+        }
         let p = tmp.join("summary.json");
         io(
             &p,

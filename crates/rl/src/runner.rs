@@ -110,6 +110,19 @@ pub struct EvalResult {
     pub lengths: Vec<u64>,
 }
 
+/// One solve check during training.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CheckRecord {
+    /// Training episode after which the check ran (0-based).
+    pub episode: u64,
+    /// Training env steps at the check.
+    pub steps: u64,
+    /// Training wall seconds at the check (checks excluded).
+    pub wall_s: f64,
+    /// Mean return of the check's episodes.
+    pub mean_return: f64,
+}
+
 /// Everything a training run produced.
 pub struct TrainOutcome {
     /// The trained agent.
@@ -128,6 +141,12 @@ pub struct TrainOutcome {
     pub time_to_solve_s: Option<f64>,
     /// Steps until the solve check first passed.
     pub steps_to_solve: Option<u64>,
+    /// Every solve check of the run, in order.
+    pub checks: Vec<CheckRecord>,
+    /// The check with the best mean return (the first of equals).
+    pub best_check: Option<CheckRecord>,
+    /// Whether the returned agent is the best check's policy (`solve_check.keep_best`).
+    pub kept_best: bool,
     /// Peak resident memory of this process (VmHWM, MiB) at the end of training. Shared by all
     /// runs of a process: with seeds in parallel it is the process's peak, not the run's.
     pub peak_mem_mib: Option<f64>,
@@ -280,6 +299,10 @@ pub fn train_agent(
     let mut steps = 0u64;
     let mut time_to_solve = None;
     let mut steps_to_solve = None;
+    let mut checks: Vec<CheckRecord> = Vec::new();
+    let mut best_check: Option<CheckRecord> = None;
+    // With keep_best: the best check's agent state and normalisation statistics.
+    let mut best_state: Option<(serde_json::Value, Option<RunningMeanStd>)> = None;
     let max_steps = cfg.max_steps.unwrap_or(u64::MAX);
     let mut stop = false;
     let none = Metrics::none();
@@ -349,7 +372,7 @@ pub fn train_agent(
             }
         }
         if let (Some(sc), Some(ee)) = (&cfg.solve_check, eval_env.as_mut()) {
-            if time_to_solve.is_none() && (ep + 1) % sc.every_episodes == 0 {
+            if (time_to_solve.is_none() || sc.keep_best) && (ep + 1) % sc.every_episodes == 0 {
                 let t0 = Instant::now();
                 ee.set_stats(env.stats())?;
                 let r = evaluate(
@@ -358,9 +381,26 @@ pub fn train_agent(
                     sc.episodes,
                     derive_seed(cfg.seed, "solve") ^ ep,
                 )?;
+                let now = start.elapsed().as_secs_f64() - excluded;
+                let rec = CheckRecord {
+                    episode: ep,
+                    steps,
+                    wall_s: now,
+                    mean_return: r.mean_return,
+                };
+                checks.push(rec.clone());
+                if best_check
+                    .as_ref()
+                    .is_none_or(|b| r.mean_return > b.mean_return)
+                {
+                    best_check = Some(rec);
+                    if sc.keep_best {
+                        best_state = Some((agent.save()?, env.stats()));
+                    }
+                }
                 excluded += t0.elapsed().as_secs_f64();
-                if r.mean_return >= sc.threshold {
-                    time_to_solve = Some(start.elapsed().as_secs_f64() - excluded);
+                if time_to_solve.is_none() && r.mean_return >= sc.threshold {
+                    time_to_solve = Some(now);
                     steps_to_solve = Some(steps);
                     if sc.stop_when_solved {
                         stop = true;
@@ -373,15 +413,26 @@ pub fn train_agent(
         }
     }
     let wall_s = start.elapsed().as_secs_f64() - excluded;
+    let mut obs_stats = env.stats();
+    let kept_best = best_state.is_some();
+    if let Some((state, stats)) = best_state {
+        // The run returns (and its checkpoint holds) the best check's policy.
+        agent.load(&state)?;
+        env.set_stats(stats.clone())?;
+        obs_stats = stats;
+    }
     Ok(TrainOutcome {
         agent,
-        obs_stats: env.stats(),
+        obs_stats,
         episodes,
         updates,
         wall_s,
         steps,
         time_to_solve_s: time_to_solve,
         steps_to_solve,
+        checks,
+        best_check,
+        kept_best,
         peak_mem_mib: peak_memory_mib(),
         q_at_start: None,
     })

@@ -44,6 +44,13 @@ pub struct CompareArgs {
     /// End a run's training once its solve check passes (needs --solve-check-every).
     #[arg(long, requires = "solve_check_every")]
     pub stop_when_solved: bool,
+    /// Keep checking for the whole run and evaluate the policy of the best check (as
+    /// Stable-Baselines3's EvalCallback best model; needs --solve-check-every).
+    #[arg(long, requires = "solve_check_every")]
+    pub keep_best: bool,
+    /// Episodes per solve check (default 10).
+    #[arg(long, requires = "solve_check_every")]
+    pub solve_check_episodes: Option<usize>,
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -92,6 +99,8 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
                     presets: a.presets,
                     solve_check_every: a.solve_check_every,
                     stop_when_solved: a.stop_when_solved,
+                    keep_best: a.keep_best,
+                    solve_check_episodes: a.solve_check_episodes,
                     threads: a.threads,
                     merge: a.merge,
                     dir,

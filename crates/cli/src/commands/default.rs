@@ -31,6 +31,7 @@ pub fn run(out: Out) -> Result<()> {
         episodes: 5,
         threshold: 475.0,
         stop_when_solved: true,
+        keep_best: false,
     });
     cfg.validate()?;
     let dir = fresh_dir();

@@ -26,6 +26,10 @@ pub struct RlCompareArgs {
     pub solve_check_every: Option<u64>,
     /// End a run's training once its solve check passes.
     pub stop_when_solved: bool,
+    /// Evaluate the best checked policy.
+    pub keep_best: bool,
+    /// Episodes per solve check.
+    pub solve_check_episodes: Option<usize>,
     /// Worker threads.
     pub threads: Option<usize>,
     /// Merge these report.json files instead of running.
@@ -42,6 +46,8 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
     opts.presets = a.presets;
     opts.solve_check_every = a.solve_check_every;
     opts.stop_when_solved = a.stop_when_solved;
+    opts.keep_best = a.keep_best;
+    opts.solve_check_episodes = a.solve_check_episodes;
     opts.threads = a.threads;
     let t0 = std::time::Instant::now();
     match &a.merge {
