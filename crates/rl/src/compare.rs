@@ -160,6 +160,12 @@ pub struct RunResult {
     /// Training env steps until the solve check passed.
     #[serde(default)]
     pub steps_to_solve: Option<u64>,
+    /// The solve check with the best mean return.
+    #[serde(default)]
+    pub best_check: Option<crate::runner::CheckRecord>,
+    /// The evaluation is of the best check's policy (`--keep-best`).
+    #[serde(default)]
+    pub kept_best: bool,
 }
 
 /// One line of Tables 4.1-4.4.
@@ -266,6 +272,8 @@ fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
         time_to_solve_s: summary.time_to_solve_s,
         steps_to_solve: summary.steps_to_solve,
         energy_kj,
+        best_check: summary.best_check.clone(),
+        kept_best: summary.kept_best,
     })
 }
 
@@ -527,6 +535,26 @@ impl CompareReport {
                     .unwrap_or_else(|| "n/a".into())
             ));
         }
+        s.push_str("\n| Preset | Seed | Train episodes | Train steps | Eval mean | Steps to solve | Best check: steps, mean | Evaluated policy |\n|---|---|---|---|---|---|---|---|\n");
+        for r in &self.runs {
+            let eval = crate::stats::mean_std(&r.eval_returns).0;
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {:.1} | {} | {} | {} |\n",
+                r.preset,
+                r.seed,
+                r.train_returns.len(),
+                r.train_steps,
+                eval,
+                r.steps_to_solve
+                    .map(|t| t.to_string())
+                    .unwrap_or_else(|| "n/a".into()),
+                r.best_check
+                    .as_ref()
+                    .map(|b| format!("{}, {:.1}", b.steps, b.mean_return))
+                    .unwrap_or_else(|| "n/a".into()),
+                if r.kept_best { "best check" } else { "final" }
+            ));
+        }
         s
     }
 }
@@ -551,6 +579,8 @@ mod tests {
             time_to_solve_s: None,
             energy_kj: None,
             steps_to_solve: None,
+            best_check: None,
+            kept_best: false,
         }
     }
 
