@@ -63,6 +63,7 @@ pub fn dgp_config(cfg: &GpqConfig, seed: u64) -> DeepGpConfig {
         kernel_variance: cfg.signal_variance,
         output_kernel_variance: cfg.output_signal_variance,
         inducing_init: cfg.inducing_init.into(),
+        prediction: cfg.dgp_prediction,
         ..DeepGpConfig::default()
     }
 }

@@ -79,6 +79,26 @@ pub struct DeepGpConfig {
     pub output_kernel_variance: Option<f64>,
     /// Inducing-point initialisation of the first layer (default k-means).
     pub inducing_init: InducingInit,
+    /// How [`GpModel::predict_f`] / [`DeepGp::predict_f_with`] form the predictive moments
+    /// (default: the `S`-sample Monte Carlo mixture). Joint draws are unaffected.
+    pub prediction: DgpPrediction,
+}
+
+/// How a deep GP's predictive mean and variance are formed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DgpPrediction {
+    /// Moments of the mixture of `S` Gaussians, each from one draw through the hidden layers
+    /// (Salimbeni & Deisenroth 2017, eq. 9). The draws come from a fixed seed, so the same row
+    /// of a call always gets the same hidden-layer noise.
+    #[default]
+    MonteCarlo,
+    /// Each hidden layer fed with its predecessor's predictive *mean* (mean propagation, no
+    /// sampling): deterministic, one pass. The mean is a first-order approximation of the
+    /// mixture's; the variance is the output layer's alone (the hidden layers' uncertainty is
+    /// dropped). For point estimates such as TD targets and greedy actions, where Monte Carlo
+    /// noise would bias a max over actions upward.
+    MeanPropagation,
 }
 
 impl Default for DeepGpConfig {
@@ -101,6 +121,7 @@ impl Default for DeepGpConfig {
             kernel_variance: 1.0,
             output_kernel_variance: None,
             inducing_init: InducingInit::Kmeans,
+            prediction: DgpPrediction::MonteCarlo,
         }
     }
 }
@@ -442,6 +463,7 @@ impl DeepGp {
         pass: &mut Pass,
         rng: &mut dyn RngCore,
         factored: bool,
+        noise: bool,
     ) -> Result<()> {
         check_dim(
             "DeepGp",
@@ -484,7 +506,11 @@ impl DeepGp {
                     let c = &pass.caches[l][j];
                     let ec = pass.eps[l].col_as_slice_mut(j);
                     for v in ec.iter_mut() {
-                        *v = StandardNormal.sample(rng);
+                        *v = if noise {
+                            StandardNormal.sample(rng)
+                        } else {
+                            0.0
+                        };
                     }
                     let fc = pass.f[l].col_as_slice_mut(j);
                     for r in 0..b * s {
@@ -516,7 +542,7 @@ impl DeepGp {
         let nl = self.layers.len();
         let mut pass = std::mem::take(&mut self.pass);
         let mut rng = self.rng.clone();
-        let r = self.forward(x, s, &mut pass, &mut rng, false);
+        let r = self.forward(x, s, &mut pass, &mut rng, false, true);
         self.rng = rng;
         if let Err(e) = r {
             self.pass = pass;
@@ -804,7 +830,8 @@ impl DeepGp {
         x: MatRef<'_, f64>,
     ) -> Result<SampleMoments> {
         self.check_factors(factors)?;
-        let s = self.config.num_samples;
+        let mean_prop = self.config.prediction == DgpPrediction::MeanPropagation;
+        let s = if mean_prop { 1 } else { self.config.num_samples };
         let n = x.nrows();
         let nl = self.layers.len();
         let mut rng = StdRng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
@@ -816,7 +843,7 @@ impl DeepGp {
         while start < n {
             let end = (start + chunk).min(n);
             let xc = x.subrows(start, end - start);
-            self.forward(xc, s, pass, &mut rng, true)?;
+            self.forward(xc, s, pass, &mut rng, true, !mean_prop)?;
             let fc = &pass.caches[nl - 1][0];
             let bc = end - start;
             for k in 0..s {
@@ -1170,7 +1197,7 @@ mod tests {
         let (means, vars) = gp.predict_samples_with(&mut f, x.as_ref()).unwrap();
         let mut pass = Pass::default();
         let mut rng = StdRng::seed_from_u64(gp.config.seed.wrapping_add(0x9e37));
-        gp.forward(x.as_ref(), 3, &mut pass, &mut rng, false)
+        gp.forward(x.as_ref(), 3, &mut pass, &mut rng, false, true)
             .unwrap();
         let fc = &pass.caches[2][0];
         for k in 0..3 {
@@ -1212,6 +1239,33 @@ mod tests {
             gp.predict_f_with(&mut f, x.as_ref()),
             Err(GpError::InvalidConfig { .. })
         ));
+    }
+
+    /// Mean propagation: the output layer's moments with every hidden layer fed its
+    /// predecessor's mean, i.e. the last layer of [`DeepGp::predict_layers`]; deterministic, and
+    /// it leaves joint draws alone.
+    #[test]
+    fn mean_propagation_feeds_the_hidden_means() {
+        let (mut gp, x, y) = toy(4, Some(1));
+        for _ in 0..5 {
+            gp.step(x.as_ref(), &y, 40).unwrap();
+        }
+        let (mc_mean, _) = gp.predict_f(x.as_ref()).unwrap();
+        let mut r1 = StdRng::seed_from_u64(3);
+        let draw_mc = gp.sample_joint_once(x.subrows(0, 3), &mut r1).unwrap();
+        gp.config.prediction = DgpPrediction::MeanPropagation;
+        let (mean, var) = gp.predict_f(x.as_ref()).unwrap();
+        let layers = gp.predict_layers(x.as_ref()).unwrap();
+        let (lm, lv) = &layers[2][0];
+        for i in 0..40 {
+            assert!((mean[i] - lm[i]).abs() <= 1e-12 * (1.0 + lm[i].abs()), "{i}");
+            assert!((var[i] - lv[i]).abs() <= 1e-12 * (1.0 + lv[i].abs()), "{i}");
+        }
+        // not the Monte Carlo mixture (the hidden layers are not deterministic here)
+        assert!(mean.iter().zip(&mc_mean).any(|(a, b)| (a - b).abs() > 1e-6));
+        assert_eq!(gp.predict_f(x.as_ref()).unwrap().0, mean);
+        let mut r2 = StdRng::seed_from_u64(3);
+        assert_eq!(gp.sample_joint_once(x.subrows(0, 3), &mut r2).unwrap(), draw_mc);
     }
 
     /// `train_samples` sets the ELBO's S (and only it); 0 is refused.

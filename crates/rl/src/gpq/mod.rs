@@ -161,6 +161,11 @@ pub struct GpqConfig {
     pub inducing_init: InducingInitKind,
     /// When TD targets are computed (see [`TargetMode`]).
     pub targets: TargetMode,
+    /// DGP: how posterior means (TD targets, greedy and UCB actions) are formed —
+    /// `monte_carlo` (the `mc_samples`-sample mixture, the thesis) or `mean_propagation`
+    /// (hidden layers fed their predecessors' means: deterministic, no Monte Carlo noise to bias
+    /// the max over actions of a TD target). Thompson draws always sample every layer.
+    pub dgp_prediction: gprl_gp::dgp::DgpPrediction,
 }
 
 /// When TD targets are computed.
@@ -214,6 +219,7 @@ impl Default for GpqConfig {
             action_encoding: ActionEncoding::Index,
             inducing_init: InducingInitKind::StandardNormal,
             targets: TargetMode::Fixed,
+            dgp_prediction: gprl_gp::dgp::DgpPrediction::MonteCarlo,
         }
     }
 }
