@@ -509,3 +509,44 @@ fn compare_merge_pools_reports_and_rejects_bad_ones() {
         "not a gprl compare report.json",
     );
 }
+
+#[test]
+fn keep_best_config_writes_checks_and_the_flag_needs_a_check() {
+    let mut cfg = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/chain-gpq-exact.toml"
+    ))
+    .unwrap();
+    cfg = cfg.replace(
+        "eval_episodes = 10\n",
+        "eval_episodes = 10\n\n[solve_check]\nevery_episodes = 5\nepisodes = 3\nthreshold = 2.0\nkeep_best = true\n",
+    );
+    let cfg_path = tmp("keep_best.toml");
+    std::fs::write(&cfg_path, cfg).unwrap();
+    let run = tmp("run_keep_best");
+    let r = run.display().to_string();
+    let (code, out, err) = gprl(&[
+        "train",
+        "--config",
+        cfg_path.to_str().unwrap(),
+        "--out",
+        &r,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert_eq!(v["summary"]["kept_best"], true, "{v}");
+    let best = v["summary"]["best_check"]["mean_return"].as_f64().unwrap();
+    let checks = std::fs::read_to_string(run.join("checks.csv")).unwrap();
+    let means: Vec<f64> = checks
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    // 40 episodes, a check every 5: 8 checks; the best is their max.
+    assert_eq!(means.len(), 8, "{checks}");
+    assert_eq!(best, means.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let (code, _, err) = gprl(&["compare", "--suite", "cartpole", "--keep-best"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--solve-check-every"), "{err}");
+}
