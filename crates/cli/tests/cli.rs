@@ -545,7 +545,10 @@ fn keep_best_config_writes_checks_and_the_flag_needs_a_check() {
         .collect();
     // 40 episodes, a check every 5: 8 checks; the best is their max.
     assert_eq!(means.len(), 8, "{checks}");
-    assert_eq!(best, means.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    assert_eq!(
+        best,
+        means.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    );
     let (code, _, err) = gprl(&["compare", "--suite", "cartpole", "--keep-best"]);
     assert_ne!(code, 0);
     assert!(err.contains("--solve-check-every"), "{err}");

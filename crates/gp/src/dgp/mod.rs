@@ -831,7 +831,11 @@ impl DeepGp {
     ) -> Result<SampleMoments> {
         self.check_factors(factors)?;
         let mean_prop = self.config.prediction == DgpPrediction::MeanPropagation;
-        let s = if mean_prop { 1 } else { self.config.num_samples };
+        let s = if mean_prop {
+            1
+        } else {
+            self.config.num_samples
+        };
         let n = x.nrows();
         let nl = self.layers.len();
         let mut rng = StdRng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
@@ -1258,14 +1262,20 @@ mod tests {
         let layers = gp.predict_layers(x.as_ref()).unwrap();
         let (lm, lv) = &layers[2][0];
         for i in 0..40 {
-            assert!((mean[i] - lm[i]).abs() <= 1e-12 * (1.0 + lm[i].abs()), "{i}");
+            assert!(
+                (mean[i] - lm[i]).abs() <= 1e-12 * (1.0 + lm[i].abs()),
+                "{i}"
+            );
             assert!((var[i] - lv[i]).abs() <= 1e-12 * (1.0 + lv[i].abs()), "{i}");
         }
         // not the Monte Carlo mixture (the hidden layers are not deterministic here)
         assert!(mean.iter().zip(&mc_mean).any(|(a, b)| (a - b).abs() > 1e-6));
         assert_eq!(gp.predict_f(x.as_ref()).unwrap().0, mean);
         let mut r2 = StdRng::seed_from_u64(3);
-        assert_eq!(gp.sample_joint_once(x.subrows(0, 3), &mut r2).unwrap(), draw_mc);
+        assert_eq!(
+            gp.sample_joint_once(x.subrows(0, 3), &mut r2).unwrap(),
+            draw_mc
+        );
     }
 
     /// `train_samples` sets the ELBO's S (and only it); 0 is refused.
