@@ -10,6 +10,9 @@ Protocol (the same as `gprl compare`):
   `StopTrainingOnRewardThreshold` (with `--stop-when-solved`) stops training the first time the
   mean reaches the threshold (CartPole 475, LunarLander 200). Time to solve = training wall time
   until then, evaluation time excluded (as `gprl`'s runner excludes its solve checks);
+  `--check-episodes N` sets the check's episodes (default 10);
+* `--keep-best` (gprl's `--keep-best`): checks run for the whole run, `EvalCallback` saves the
+  best-scoring model (`best_model_save_path`), and the final evaluation runs on that model;
 * then `--eval-episodes` (30) evaluation episodes of the final (or solved) model, greedy
   (`deterministic=True`, SB3's `evaluate_policy` default) unless `--eval-eps` is given.
 
@@ -19,9 +22,13 @@ the env in `VecNormalize(norm_reward=False)` (what the thesis did).
 Prints one JSON line per seed.
 Run: nice -n 5 tools/.venv/bin/python tools/bench_sb3_dqn.py --seeds 0,1,2 [--env CartPole-v1]
      [--steps 50000] [--solve-check-every 10 --stop-when-solved] [--threads 1]
+     [--solve-check-every 10 --check-episodes 20 --keep-best]
 """
 import argparse
 import json
+import os
+import shutil
+import tempfile
 import time
 
 import gymnasium as gym
@@ -70,7 +77,9 @@ class EpisodeEvalCallback(EvalCallback):
         if not self.locals["dones"][0]:
             return True
         self.episodes += 1
-        if self.episodes % self.every_episodes or self.time_to_solve is not None:
+        if self.episodes % self.every_episodes:
+            return True
+        if self.time_to_solve is not None and self.best_model_save_path is None:
             return True
         t0, c0 = time.perf_counter(), time.process_time()
         trained_s = t0 - self.t_start - self.excluded  # training time so far, checks excluded
@@ -78,7 +87,7 @@ class EpisodeEvalCallback(EvalCallback):
         self.excluded += time.perf_counter() - t0
         self.excluded_cpu += time.process_time() - c0
         self.checks.append((self.num_timesteps, float(self.last_mean_reward)))
-        if self.last_mean_reward >= self.threshold:
+        if self.last_mean_reward >= self.threshold and self.time_to_solve is None:
             self.time_to_solve = trained_s
             self.steps_to_solve = self.num_timesteps
         return cont
@@ -113,18 +122,28 @@ def run(a, seed):
     venv.seed(seed)
     model = DQN("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **spec["kw"])
     cb = None
+    best_dir = tempfile.mkdtemp(prefix="sb3-best-") if a.keep_best else None
     if a.solve_check_every:
         eval_venv = make_venv(a.env, a.normalize)
         if a.normalize:
             eval_venv.training = False
         eval_venv.seed(seed + 10_000)
         cb = EpisodeEvalCallback(eval_venv, a.solve_check_every, spec["threshold"],
-                                 a.stop_when_solved, n_eval_episodes=10, deterministic=True)
+                                 a.stop_when_solved, n_eval_episodes=a.check_episodes,
+                                 deterministic=True, best_model_save_path=best_dir)
     t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=steps, callback=cb)
     train_s, train_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     excluded = cb.excluded if cb else 0.0
     excluded_cpu = cb.excluded_cpu if cb else 0.0
+    trained_steps, kept_best, kept_steps = int(model.num_timesteps), None, None
+    if best_dir is not None:
+        best_path = os.path.join(best_dir, "best_model.zip")
+        if os.path.exists(best_path):
+            model = DQN.load(best_path, device="cpu")
+            kept_best = max(m for _, m in cb.checks)
+            kept_steps = int(model.num_timesteps)
+        shutil.rmtree(best_dir, ignore_errors=True)
 
     ev = make_venv(a.env, a.normalize)
     if a.normalize:
@@ -136,7 +155,7 @@ def run(a, seed):
     return {
         "peer": "stable-baselines3", "version": __import__("stable_baselines3").__version__,
         "torch": torch.__version__, "torch_threads": torch.get_num_threads(), "env": a.env,
-        "seed": seed, "normalize": a.normalize, "steps": int(model.num_timesteps),
+        "seed": seed, "normalize": a.normalize, "steps": trained_steps,
         "train_wall_s": train_s - excluded, "train_cpu_s": train_cpu_s - excluded_cpu,
         "solve_check_wall_s": excluded, "solve_check_cpu_s": excluded_cpu, "eval_wall_s": eval_s,
         "eval_mean_return": float(np.mean(rets)), "eval_std_return": float(np.std(rets)),
@@ -146,6 +165,8 @@ def run(a, seed):
         "time_to_solve_s": cb.time_to_solve if cb else None,
         "steps_to_solve": cb.steps_to_solve if cb else None,
         "solve_checks": cb.checks if cb else None,
+        "check_episodes": a.check_episodes if cb else None,
+        "kept_best": kept_best, "kept_best_steps": kept_steps,
     }
 
 
@@ -160,6 +181,9 @@ def main():
     p.add_argument("--normalize", action="store_true")
     p.add_argument("--solve-check-every", type=int, default=0, help="training episodes")
     p.add_argument("--stop-when-solved", action="store_true")
+    p.add_argument("--check-episodes", type=int, default=10, help="episodes per solve check")
+    p.add_argument("--keep-best", action="store_true",
+                   help="check for the whole run and evaluate the best check's model")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
     if "-" in a.seeds:
