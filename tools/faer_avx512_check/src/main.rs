@@ -1,6 +1,77 @@
+//! faer's level-3 rates at the SVGP step's shapes (M = 512, B = 128), against this core's f64
+//! FMA peak (a register-only loop of independent AVX-512 / AVX2 FMAs): the ceiling any GEMM
+//! micro-kernel could reach here. `notes/svgpspeed.md` turns these into the floor of the step.
 use faer::{Mat, Par};
 use std::time::Instant;
+
+/// f64 FLOP/s of 16 independent 512-bit FMA chains (2 flops per lane).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn fma_peak_avx512(n: usize) -> f64 {
+    use std::arch::x86_64::*;
+    let a = _mm512_set1_pd(1.000_000_1);
+    let b = _mm512_set1_pd(0.999_999_9);
+    let mut acc = [_mm512_set1_pd(0.0); 16];
+    let t = Instant::now();
+    for _ in 0..n {
+        for x in acc.iter_mut() {
+            *x = _mm512_fmadd_pd(a, b, *x);
+        }
+    }
+    let e = t.elapsed().as_secs_f64();
+    let mut s = [0.0f64; 8];
+    for x in acc {
+        let mut t = [0.0f64; 8];
+        _mm512_storeu_pd(t.as_mut_ptr(), x);
+        for k in 0..8 {
+            s[k] += t[k];
+        }
+    }
+    std::hint::black_box(s);
+    (n * 16 * 8 * 2) as f64 / e
+}
+
+/// f64 FLOP/s of 12 independent 256-bit FMA chains.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fma_peak_avx2(n: usize) -> f64 {
+    use std::arch::x86_64::*;
+    let a = _mm256_set1_pd(1.000_000_1);
+    let b = _mm256_set1_pd(0.999_999_9);
+    let mut acc = [_mm256_set1_pd(0.0); 12];
+    let t = Instant::now();
+    for _ in 0..n {
+        for x in acc.iter_mut() {
+            *x = _mm256_fmadd_pd(a, b, *x);
+        }
+    }
+    let e = t.elapsed().as_secs_f64();
+    let mut s = [0.0f64; 4];
+    for x in acc {
+        let mut t = [0.0f64; 4];
+        _mm256_storeu_pd(t.as_mut_ptr(), x);
+        for k in 0..4 {
+            s[k] += t[k];
+        }
+    }
+    std::hint::black_box(s);
+    (n * 12 * 4 * 2) as f64 / e
+}
+
 fn main() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let (mut p512, mut p256) = (0.0f64, 0.0f64);
+        for _ in 0..3 {
+            if is_x86_feature_detected!("avx512f") {
+                p512 = p512.max(unsafe { fma_peak_avx512(20_000_000) });
+            }
+            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+                p256 = p256.max(unsafe { fma_peak_avx2(20_000_000) });
+            }
+        }
+        println!("f64 FMA peak: AVX-512 {:.1} GFLOP/s, AVX2 {:.1} GFLOP/s", p512 / 1e9, p256 / 1e9);
+    }
     let n = 512;
     let a = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0);
     let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 5 + j * 2) % 13) as f64 / 13.0);
@@ -20,7 +91,7 @@ fn main() {
         std::hint::black_box(&l);
         best = best.min(t.elapsed().as_secs_f64());
     }
-    println!("chol 512: {:.3} ms", best * 1e3);
+    println!("chol 512: {:.3} ms, {:.1} GFLOP/s", best * 1e3, (n as f64).powi(3) / 3.0 / best / 1e9);
     let k = Mat::<f64>::from_fn(n, 128, |i, j| ((i * 3 + j) % 7) as f64);
     let l = spd.llt(faer::Side::Lower).unwrap();
     let lm = l.L().to_owned();
@@ -31,5 +102,5 @@ fn main() {
         faer::linalg::triangular_solve::solve_lower_triangular_in_place(lm.as_ref(), x.as_mut(), Par::Seq);
         best = best.min(t.elapsed().as_secs_f64());
     }
-    println!("trsm 512x128: {:.3} ms", best * 1e3);
+    println!("trsm 512x128: {:.3} ms, {:.1} GFLOP/s", best * 1e3, (n * n * 128) as f64 / best / 1e9);
 }
