@@ -75,32 +75,53 @@ fn main() {
     let n = 512;
     let a = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0);
     let b = Mat::<f64>::from_fn(n, n, |i, j| ((i * 5 + j * 2) % 13) as f64 / 13.0);
-    let mut c = Mat::<f64>::zeros(n, n);
-    let mut best = f64::MAX;
-    for _ in 0..30 {
-        let t = Instant::now();
-        faer::linalg::matmul::matmul(c.as_mut(), faer::Accum::Replace, a.as_ref(), b.as_ref(), 1.0, Par::Seq);
-        best = best.min(t.elapsed().as_secs_f64());
-    }
-    println!("gemm 512: {:.3} ms, {:.1} GFLOP/s", best * 1e3, 2.0 * (n as f64).powi(3) / best / 1e9);
     let spd = &a * a.transpose() + Mat::<f64>::identity(n, n) * (n as f64);
-    let mut best = f64::MAX;
-    for _ in 0..30 {
-        let t = Instant::now();
-        let l = spd.llt(faer::Side::Lower).unwrap();
-        std::hint::black_box(&l);
-        best = best.min(t.elapsed().as_secs_f64());
-    }
-    println!("chol 512: {:.3} ms, {:.1} GFLOP/s", best * 1e3, (n as f64).powi(3) / 3.0 / best / 1e9);
     let k = Mat::<f64>::from_fn(n, 128, |i, j| ((i * 3 + j) % 7) as f64);
-    let l = spd.llt(faer::Side::Lower).unwrap();
-    let lm = l.L().to_owned();
-    let mut best = f64::MAX;
-    for _ in 0..30 {
+    let lm = spd.llt(faer::Side::Lower).unwrap().L().to_owned();
+    let mut c = Mat::<f64>::zeros(n, n);
+    let best = |f: &mut dyn FnMut()| {
+        let mut b = f64::MAX;
+        for _ in 0..30 {
+            let t = Instant::now();
+            f();
+            b = b.min(t.elapsed().as_secs_f64());
+        }
+        b
+    };
+    #[allow(unused_mut)]
+    let mut pars = vec![Par::Seq];
+    #[cfg(feature = "par2")]
+    pars.push(Par::rayon(2));
+    for par in pars {
+        let t = best(&mut || {
+            faer::linalg::matmul::matmul(c.as_mut(), faer::Accum::Replace, a.as_ref(), b.as_ref(), 1.0, par)
+        });
+        println!("{par:?} gemm 512: {:.3} ms, {:.1} GFLOP/s", t * 1e3, 2.0 * (n as f64).powi(3) / t / 1e9);
+        let t = best(&mut || {
+            faer::linalg::matmul::matmul(c.as_mut(), faer::Accum::Replace, k.as_ref(), k.transpose(), 1.0, par)
+        });
+        println!("{par:?} gemm 512x128x512: {:.3} ms, {:.1} GFLOP/s", t * 1e3, 2.0 * (n * n * 128) as f64 / t / 1e9);
+        let mut m = spd.clone();
+        let mut buf = faer::dyn_stack::MemBuffer::new(
+            faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+        );
+        let t = best(&mut || {
+            m.copy_from(&spd);
+            faer::linalg::cholesky::llt::factor::cholesky_in_place(
+                m.as_mut(),
+                Default::default(),
+                par,
+                faer::dyn_stack::MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .unwrap();
+        });
+        println!("{par:?} chol 512 (+ copy): {:.3} ms, {:.1} GFLOP/s", t * 1e3, (n as f64).powi(3) / 3.0 / t / 1e9);
         let mut x = k.clone();
-        let t = Instant::now();
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(lm.as_ref(), x.as_mut(), Par::Seq);
-        best = best.min(t.elapsed().as_secs_f64());
+        let t = best(&mut || {
+            x.copy_from(&k);
+            faer::linalg::triangular_solve::solve_lower_triangular_in_place(lm.as_ref(), x.as_mut(), par);
+        });
+        println!("{par:?} trsm 512x128 (+ copy): {:.3} ms, {:.1} GFLOP/s", t * 1e3, (n * n * 128) as f64 / t / 1e9);
     }
-    println!("trsm 512x128: {:.3} ms, {:.1} GFLOP/s", best * 1e3, (n * n * 128) as f64 / best / 1e9);
 }
