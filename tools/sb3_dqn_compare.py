@@ -57,7 +57,7 @@ def main():
     st = [r["time_to_solve_s"] for r in sb3 if r["time_to_solve_s"] is not None]
     if ot or st:
         md = lambda v: f"{np.median(v):.1f}" if v else "—"
-        print(f"solved (10-episode check >= {a.threshold:g}): gprl {len(ot)}/{len(ours)} "
+        print(f"solved (a solve check >= {a.threshold:g}): gprl {len(ot)}/{len(ours)} "
               f"(median time {md(ot)} s), SB3 {len(st)}/{len(sb3)} (median time {md(st)} s)")
     ow = np.array([r["train_wall_s"] for r in ours])
     sw = np.array([r["train_wall_s"] for r in sb3])
