@@ -488,6 +488,17 @@ pub fn table_rows(presets: &[String], runs: &[RunResult], threshold: f64) -> Vec
 }
 
 impl CompareReport {
+    /// The row's algorithm label; rows that share an agent label (a merged report with one agent
+    /// at two budgets, say) are told apart by their preset: `DQN (MLP) [lunarlander-dqn-mlp-1e5]`.
+    pub fn row_label(&self, i: usize) -> String {
+        let r = &self.rows[i];
+        if self.rows.iter().filter(|o| o.agent == r.agent).count() > 1 {
+            format!("{} [{}]", r.agent, r.preset)
+        } else {
+            r.agent.clone()
+        }
+    }
+
     /// Tables 4.1 / 4.3 (returns) and 4.2 / 4.4 (time, memory, energy) as Markdown.
     pub fn to_markdown(&self) -> String {
         let mut s = format!(
@@ -495,10 +506,10 @@ impl CompareReport {
             self.machine, self.seeds
         );
         s.push_str("| Algorithm | Train avg ± sd | Train max | Eval avg ± sd | Eval max | p vs random | Sig. BTR | stable runs | solved runs |\n|---|---|---|---|---|---|---|---|---|\n");
-        for r in &self.rows {
+        for (i, r) in self.rows.iter().enumerate() {
             s.push_str(&format!(
                 "| {} | {:.2} ± {:.2} | {:.2} | {:.2} ± {:.2} | {:.2} | {} | {} | {}/{} | {}/{} |\n",
-                r.agent,
+                self.row_label(i),
                 r.train_mean,
                 r.train_std,
                 r.train_max,
@@ -514,10 +525,10 @@ impl CompareReport {
             ));
         }
         s.push_str("\n| Algorithm | Train time (s) | s / step | Peak memory (MiB) | Energy (kJ) | Eval time (s) | Time to solve (s) | Steps to solve |\n|---|---|---|---|---|---|---|---|\n");
-        for r in &self.rows {
+        for (i, r) in self.rows.iter().enumerate() {
             s.push_str(&format!(
                 "| {} | {:.2} | {:.2e} | {} | {} | {:.2} | {} | {} |\n",
-                r.agent,
+                self.row_label(i),
                 r.train_wall_s,
                 r.wall_s_per_step,
                 r.peak_mem_mib
@@ -652,6 +663,32 @@ mod tests {
         lunar.suite = Suite::Lunarlander;
         assert!(merge(vec![m, lunar]).is_err());
         assert!(merge(vec![]).is_err());
+    }
+
+    #[test]
+    fn rows_sharing_an_agent_label_are_told_apart_by_preset() {
+        let runs = vec![
+            run("dqn-1e5", "DQN (MLP)", 0, vec![100.0; 4]),
+            run("dqn-3e5", "DQN (MLP)", 0, vec![200.0; 4]),
+            run("r", "RANDOM", 0, vec![20.0; 4]),
+        ];
+        let names: Vec<String> = ["dqn-1e5", "dqn-3e5", "r"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let rep = CompareReport {
+            suite: Suite::Lunarlander,
+            seeds: 1,
+            machine: "m".into(),
+            rows: table_rows(&names, &runs, 200.0),
+            runs,
+        };
+        assert_eq!(rep.row_label(0), "DQN (MLP) [dqn-1e5]");
+        assert_eq!(rep.row_label(1), "DQN (MLP) [dqn-3e5]");
+        assert_eq!(rep.row_label(2), "RANDOM");
+        let md = rep.to_markdown();
+        assert_eq!(md.matches("| DQN (MLP) [dqn-1e5] |").count(), 2);
+        assert_eq!(md.matches("| RANDOM |").count(), 2);
     }
 
     #[test]
