@@ -4,59 +4,39 @@
 use faer::{Mat, Par};
 use std::time::Instant;
 
-/// f64 FLOP/s of 16 independent 512-bit FMA chains (2 flops per lane).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn fma_peak_avx512(n: usize) -> f64 {
-    use std::arch::x86_64::*;
-    let a = _mm512_set1_pd(1.000_000_1);
-    let b = _mm512_set1_pd(0.999_999_9);
-    let mut acc = [_mm512_set1_pd(0.0); 16];
-    let t = Instant::now();
-    for _ in 0..n {
-        for x in acc.iter_mut() {
-            *x = _mm512_fmadd_pd(a, b, *x);
+/// `$name(n)`: f64 FLOP/s of `$chains` independent FMA chains of `$lanes`-lane vectors, `n`
+/// rounds (2 flops per lane and FMA), with the target feature `$feat`.
+macro_rules! fma_peak {
+    ($name:ident, $feat:literal, $set1:ident, $fmadd:ident, $store:ident, $lanes:expr, $chains:expr) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $name(n: usize) -> f64 {
+            use std::arch::x86_64::*;
+            let a = $set1(1.000_000_1);
+            let b = $set1(0.999_999_9);
+            let mut acc = [$set1(0.0); $chains];
+            let t = Instant::now();
+            for _ in 0..n {
+                for x in acc.iter_mut() {
+                    *x = $fmadd(a, b, *x);
+                }
+            }
+            let e = t.elapsed().as_secs_f64();
+            let mut s = [0.0f64; $lanes];
+            for x in acc {
+                let mut t = [0.0f64; $lanes];
+                $store(t.as_mut_ptr(), x);
+                for k in 0..$lanes {
+                    s[k] += t[k];
+                }
+            }
+            std::hint::black_box(s);
+            (n * $chains * $lanes * 2) as f64 / e
         }
-    }
-    let e = t.elapsed().as_secs_f64();
-    let mut s = [0.0f64; 8];
-    for x in acc {
-        let mut t = [0.0f64; 8];
-        _mm512_storeu_pd(t.as_mut_ptr(), x);
-        for k in 0..8 {
-            s[k] += t[k];
-        }
-    }
-    std::hint::black_box(s);
-    (n * 16 * 8 * 2) as f64 / e
+    };
 }
-
-/// f64 FLOP/s of 12 independent 256-bit FMA chains.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn fma_peak_avx2(n: usize) -> f64 {
-    use std::arch::x86_64::*;
-    let a = _mm256_set1_pd(1.000_000_1);
-    let b = _mm256_set1_pd(0.999_999_9);
-    let mut acc = [_mm256_set1_pd(0.0); 12];
-    let t = Instant::now();
-    for _ in 0..n {
-        for x in acc.iter_mut() {
-            *x = _mm256_fmadd_pd(a, b, *x);
-        }
-    }
-    let e = t.elapsed().as_secs_f64();
-    let mut s = [0.0f64; 4];
-    for x in acc {
-        let mut t = [0.0f64; 4];
-        _mm256_storeu_pd(t.as_mut_ptr(), x);
-        for k in 0..4 {
-            s[k] += t[k];
-        }
-    }
-    std::hint::black_box(s);
-    (n * 12 * 4 * 2) as f64 / e
-}
+fma_peak!(fma_peak_avx512, "avx512f", _mm512_set1_pd, _mm512_fmadd_pd, _mm512_storeu_pd, 8, 16);
+fma_peak!(fma_peak_avx2, "avx2,fma", _mm256_set1_pd, _mm256_fmadd_pd, _mm256_storeu_pd, 4, 12);
 
 fn main() {
     #[cfg(target_arch = "x86_64")]
