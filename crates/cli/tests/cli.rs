@@ -464,8 +464,66 @@ fn compare_merge_pools_reports_and_rejects_bad_ones() {
         assert_eq!(code, 0, "{err}");
         assert!(dir.join("report.json").is_file());
     }
+    // the same agent under a second preset name (a merged report with one agent at two budgets)
+    let c = tmp("cmp_random_b");
+    let cfg_b = tmp("cartpole-random-b.toml");
+    let random_cfg = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/cartpole-random.toml"
+    ))
+    .unwrap();
+    assert!(random_cfg.contains("name = \"cartpole-random\""));
+    std::fs::write(
+        &cfg_b,
+        random_cfg.replace("name = \"cartpole-random\"", "name = \"cartpole-random-b\""),
+    )
+    .unwrap();
+    let (code, _, err) = gprl(&[
+        "compare",
+        "--suite",
+        "cartpole",
+        "--presets",
+        &cfg_b.display().to_string(),
+        "--seeds",
+        "2",
+        "--train-episodes",
+        "2",
+        "--eval-episodes",
+        "5",
+        "--threads",
+        "1",
+        "--out",
+        &c.display().to_string(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
     let ra = a.join("report.json").display().to_string();
     let rb = b.join("report.json").display().to_string();
+    let rc = c.join("report.json").display().to_string();
+    let m3 = tmp("cmp_merged3");
+    let (code, _, err) = gprl(&[
+        "compare",
+        "--suite",
+        "cartpole",
+        "--merge",
+        &format!("{ra},{rb},{rc}"),
+        "--out",
+        &m3.display().to_string(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let tables = std::fs::read_to_string(m3.join("tables.md")).unwrap();
+    let curves = std::fs::read_to_string(m3.join("reward_curves.svg")).unwrap();
+    for label in ["RANDOM [cartpole-random]", "RANDOM [cartpole-random-b]"] {
+        assert!(
+            tables.contains(&format!("| {label} |")),
+            "{label}: {tables}"
+        );
+        assert!(
+            curves.contains(label),
+            "{label} missing from the reward curves' legend"
+        );
+    }
     let m = tmp("cmp_merged").display().to_string();
     let (code, out, err) = gprl(&[
         "compare",

@@ -133,15 +133,16 @@ fn figures(r: &CompareReport, dir: &Path) -> Result<Vec<PathBuf>> {
         "return",
     )
     .legend(Legend::LowerRight);
-    let mut agents: Vec<&str> = r.runs.iter().map(|x| x.agent.as_str()).collect();
-    agents.dedup();
-    agents.sort();
-    agents.dedup();
-    for agent in &agents {
+    // One curve per table row (preset): a merged report can hold one agent at two budgets.
+    let mut rows: Vec<(String, &str)> = (0..r.rows.len())
+        .map(|i| (r.row_label(i), r.rows[i].preset.as_str()))
+        .collect();
+    rows.sort();
+    for (label, preset) in &rows {
         let runs: Vec<&Vec<f64>> = r
             .runs
             .iter()
-            .filter(|x| x.agent == *agent)
+            .filter(|x| x.preset == *preset)
             .map(|x| &x.train_returns)
             .collect();
         // Runs stopped when solved end early: each episode averages the runs that reached it,
@@ -164,7 +165,7 @@ fn figures(r: &CompareReport, dir: &Path) -> Result<Vec<PathBuf>> {
             .map(|i| at(i).fold(f64::NEG_INFINITY, f64::max))
             .collect();
         let x = (1..=n).map(|i| i as f64).collect();
-        curves = curves.with(Series::line(agent.to_string(), x, mean).band(lo, hi));
+        curves = curves.with(Series::line(label.clone(), x, mean).band(lo, hi));
     }
     let mut elbo = Chart::new(
         "GP refits: negative ELBO per datum (figure B.4)",
