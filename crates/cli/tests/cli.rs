@@ -441,7 +441,26 @@ fn exact_gp_on_noiseless_data_saves_and_reloads() {
 fn compare_merge_pools_reports_and_rejects_bad_ones() {
     let a = tmp("cmp_random");
     let b = tmp("cmp_dqn");
-    for (dir, preset) in [(&a, "cartpole-random"), (&b, "cartpole-dqn-linear")] {
+    // the same agent under a second preset name (a merged report with one agent at two budgets)
+    let c = tmp("cmp_random_b");
+    let cfg_b = tmp("cartpole-random-b.toml");
+    let random_cfg = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/cartpole-random.toml"
+    ))
+    .unwrap();
+    assert!(random_cfg.contains("name = \"cartpole-random\""));
+    std::fs::write(
+        &cfg_b,
+        random_cfg.replace("name = \"cartpole-random\"", "name = \"cartpole-random-b\""),
+    )
+    .unwrap();
+    let cfg_b = cfg_b.display().to_string();
+    for (dir, preset) in [
+        (&a, "cartpole-random"),
+        (&b, "cartpole-dqn-linear"),
+        (&c, cfg_b.as_str()),
+    ] {
         let d = dir.display().to_string();
         let (code, _, err) = gprl(&[
             "compare",
@@ -464,39 +483,6 @@ fn compare_merge_pools_reports_and_rejects_bad_ones() {
         assert_eq!(code, 0, "{err}");
         assert!(dir.join("report.json").is_file());
     }
-    // the same agent under a second preset name (a merged report with one agent at two budgets)
-    let c = tmp("cmp_random_b");
-    let cfg_b = tmp("cartpole-random-b.toml");
-    let random_cfg = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../configs/cartpole-random.toml"
-    ))
-    .unwrap();
-    assert!(random_cfg.contains("name = \"cartpole-random\""));
-    std::fs::write(
-        &cfg_b,
-        random_cfg.replace("name = \"cartpole-random\"", "name = \"cartpole-random-b\""),
-    )
-    .unwrap();
-    let (code, _, err) = gprl(&[
-        "compare",
-        "--suite",
-        "cartpole",
-        "--presets",
-        &cfg_b.display().to_string(),
-        "--seeds",
-        "2",
-        "--train-episodes",
-        "2",
-        "--eval-episodes",
-        "5",
-        "--threads",
-        "1",
-        "--out",
-        &c.display().to_string(),
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
     let ra = a.join("report.json").display().to_string();
     let rb = b.join("report.json").display().to_string();
     let rc = c.join("report.json").display().to_string();
