@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Side-by-side peer for gprl's DQN: Stable-Baselines3 DQN with the RL-Zoo hyperparameters
 (rl-baselines3-zoo hyperparams/dqn.yml; thesis Table D.1), the same as
-configs/cartpole-dqn-mlp.toml / configs/lunarlander-dqn-mlp.toml.
+crates/experiments/configs/cartpole-dqn-mlp.toml / crates/experiments/configs/lunarlander-dqn-mlp.toml.
 
 Protocol (the same as `gprl compare`):
 * train `--steps` env steps (SB3 finishes the last `train_freq` rollout, as ours does);

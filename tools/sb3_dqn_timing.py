@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Back-to-back training-time comparison of gprl's DQN and Stable-Baselines3's DQN on
-CartPole-v1 with the RL-Zoo hyperparameters (configs/experiments/cartpole-dqn-mlp-5e4.toml: the
+CartPole-v1 with the RL-Zoo hyperparameters (crates/experiments/configs/experiments/cartpole-dqn-mlp-5e4.toml: the
 preset, ending with its learning budget of 50 176 steps, which is what SB3's learn(5e4) trains).
 
 For each seed, interleaved (gprl, SB3, gprl, SB3, ...): one `gprl train --json` run and one
@@ -42,7 +42,7 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--seeds", default="0-4")
     p.add_argument("--gprl", default="target-dqn/release/gprl")
-    p.add_argument("--config", default="configs/experiments/cartpole-dqn-mlp-5e4.toml")
+    p.add_argument("--config", default="crates/experiments/configs/experiments/cartpole-dqn-mlp-5e4.toml")
     p.add_argument("--out", default="runs/dqn-timing")
     a = p.parse_args()
     lo, hi = map(int, a.seeds.split("-")) if "-" in a.seeds else (int(a.seeds), int(a.seeds))

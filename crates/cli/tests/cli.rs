@@ -446,7 +446,7 @@ fn compare_merge_pools_reports_and_rejects_bad_ones() {
     let cfg_b = tmp("cartpole-random-b.toml");
     let random_cfg = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../configs/cartpole-random.toml"
+        "/../experiments/configs/cartpole-random.toml"
     ))
     .unwrap();
     assert!(random_cfg.contains("name = \"cartpole-random\""));
@@ -558,7 +558,7 @@ fn compare_merge_pools_reports_and_rejects_bad_ones() {
 fn keep_best_config_writes_checks_and_the_flag_needs_a_check() {
     let mut cfg = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../configs/chain-gpq-exact.toml"
+        "/../experiments/configs/chain-gpq-exact.toml"
     ))
     .unwrap();
     cfg = cfg.replace(

@@ -34,7 +34,6 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod blackbox;
-pub mod compare;
 pub mod error;
 pub mod linalg;
 pub mod metrics;

@@ -49,7 +49,6 @@
 pub mod dgp;
 pub mod error;
 pub mod exact;
-pub mod experiments;
 pub mod kernels;
 pub mod likelihood;
 pub mod linalg;

@@ -32,19 +32,16 @@
 pub mod agent;
 pub mod buffer;
 pub mod chain;
-pub mod compare;
 pub mod config;
 pub mod dqn;
-pub mod energy;
 pub mod error;
 pub mod exploration;
 pub mod gpq;
 pub mod gpq_models;
 pub mod nn;
-pub mod presets;
 pub mod random;
-pub mod results;
 pub mod runner;
+pub mod seeding;
 pub mod stats;
 
 pub use crate::error::{Result, RlError};

@@ -8,29 +8,14 @@
 //! frozen in evaluation; its statistics are saved with the checkpoint.
 
 use crate::agent::{Agent, Metrics, Mode, Transition};
-use crate::config::{AgentConfig, RunConfig};
-use crate::dqn::Dqn;
+use crate::config::TrainConfig;
 use crate::error::Result;
-use crate::gpq::GpqAgent;
-use crate::random::RandomAgent;
+pub use crate::seeding::derive_seed;
 use crate::stats::mean_std;
 use gprl_envs::wrappers::RunningMeanStd;
 use gprl_envs::{Env, NormalizeObservation, Obs};
 use std::ops::ControlFlow;
 use std::time::Instant;
-
-/// Derive an independent seed for a named component from the run seed (SplitMix64 of a hash).
-pub fn derive_seed(seed: u64, component: &str) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in component.bytes() {
-        h = (h ^ b as u64).wrapping_mul(0x100000001b3);
-    }
-    let mut z = seed ^ h;
-    z = z.wrapping_add(0x9e3779b97f4a7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-    z ^ (z >> 31)
-}
 
 /// One finished episode.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -174,7 +159,7 @@ pub enum RunEnv {
 
 impl RunEnv {
     /// Build the env of `cfg`.
-    pub fn new(cfg: &RunConfig) -> Result<Self> {
+    pub fn new(cfg: &TrainConfig) -> Result<Self> {
         let env: Box<dyn Env> = if cfg.env == "Chain-v0" {
             Box::new(crate::chain::ChainEnv::new(6, 0.2, 50))
         } else {
@@ -212,18 +197,6 @@ impl RunEnv {
         }
         Ok(())
     }
-}
-
-/// Build the agent of `cfg` for an env.
-pub fn build_agent(cfg: &RunConfig, env: &mut dyn Env) -> Result<Box<dyn Agent>> {
-    let obs_dim = env.observation_space().dim();
-    let aspace = env.action_space();
-    let seed = derive_seed(cfg.seed, "agent");
-    Ok(match &cfg.agent {
-        AgentConfig::Random => Box::new(RandomAgent::new(&aspace, seed)?),
-        AgentConfig::Dqn(d) => Box::new(Dqn::new(d.clone(), obs_dim, &aspace, seed)?),
-        AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
-    })
 }
 
 /// Run `episodes` evaluation episodes (`Mode::Evaluate`, nothing learned, statistics frozen).
@@ -267,11 +240,20 @@ pub fn evaluate(
     })
 }
 
-/// Train the agent of `cfg` for `cfg.episodes` episodes (or `cfg.max_steps` steps).
-pub fn train(cfg: &RunConfig, callbacks: &mut [&mut dyn Callback]) -> Result<TrainOutcome> {
+/// Train an agent for `cfg.episodes` episodes (or `cfg.max_steps` steps) on a fresh [`RunEnv`]
+/// of `cfg`. `make_agent` builds the agent for that env (its observation and action spaces);
+/// agent registries above this crate pass their constructor here.
+pub fn train<F>(
+    cfg: &TrainConfig,
+    make_agent: F,
+    callbacks: &mut [&mut dyn Callback],
+) -> Result<TrainOutcome>
+where
+    F: FnOnce(&mut dyn Env) -> Result<Box<dyn Agent>>,
+{
     cfg.validate()?;
     let mut env = RunEnv::new(cfg)?;
-    let agent = build_agent(cfg, env.env())?;
+    let agent = make_agent(env.env())?;
     let mut out = train_agent(cfg, agent, &mut env, callbacks)?;
     // Q posterior at a fixed start state (figure B.5): the first state of the evaluation seed.
     env.set_training(false);
@@ -282,7 +264,7 @@ pub fn train(cfg: &RunConfig, callbacks: &mut [&mut dyn Callback]) -> Result<Tra
 
 /// The training loop on a given agent and env; the agent comes back in the outcome.
 pub fn train_agent(
-    cfg: &RunConfig,
+    cfg: &TrainConfig,
     mut agent: Box<dyn Agent>,
     env: &mut RunEnv,
     callbacks: &mut [&mut dyn Callback],

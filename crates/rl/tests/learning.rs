@@ -4,22 +4,55 @@
 use gprl_envs::{Env, Obs};
 use gprl_rl::agent::{Agent, Mode};
 use gprl_rl::chain::ChainEnv;
-use gprl_rl::config::{AgentConfig, RunConfig};
+use gprl_rl::config::TrainConfig;
 use gprl_rl::dqn::DqnConfig;
 use gprl_rl::exploration::Exploration;
 use gprl_rl::gpq::{Algorithm, EvalPolicy, GpqAgent, GpqConfig, ModelKind};
-use gprl_rl::runner::{evaluate, train, RunEnv};
+use gprl_rl::runner::{evaluate, RunEnv, TrainOutcome};
+use gprl_rl::seeding::derive_seed;
+
+/// The agents these tests train (the full registry lives in `gprl-experiments`).
+#[derive(Clone)]
+enum AgentConfig {
+    Dqn(DqnConfig),
+    Gpq(GpqConfig),
+}
+
+struct RunConfig {
+    train: TrainConfig,
+    agent: AgentConfig,
+}
+
+impl RunConfig {
+    fn agent_label(&self) -> String {
+        match &self.agent {
+            AgentConfig::Dqn(_) => "DQN (MLP)".into(),
+            AgentConfig::Gpq(g) => g.label(),
+        }
+    }
+}
+
+fn train(cfg: &RunConfig) -> gprl_rl::Result<TrainOutcome> {
+    let seed = derive_seed(cfg.train.seed, "agent");
+    gprl_rl::runner::train(
+        &cfg.train,
+        |env| {
+            let (obs_dim, aspace) = (env.observation_space().dim(), env.action_space());
+            Ok(match &cfg.agent {
+                AgentConfig::Dqn(d) => {
+                    Box::new(gprl_rl::dqn::Dqn::new(d.clone(), obs_dim, &aspace, seed)?)
+                        as Box<dyn Agent>
+                }
+                AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
+            })
+        },
+        &mut [],
+    )
+}
 
 fn chain_cfg(agent: AgentConfig, episodes: u64) -> RunConfig {
     RunConfig {
-        name: "chain".into(),
-        env: "Chain-v0".into(),
-        seed: 1,
-        episodes,
-        max_steps: None,
-        eval_episodes: 10,
-        normalize: None,
-        solve_check: None,
+        train: TrainConfig::new("Chain-v0", 1, episodes),
         agent,
     }
 }
@@ -49,8 +82,8 @@ fn gpq_chain(algorithm: Algorithm, model: ModelKind) -> GpqConfig {
 
 /// Optimal: always move right (return 1 in 4 steps from state 1 of 6).
 fn assert_solves_chain(cfg: &RunConfig) {
-    let mut out = train(cfg, &mut []).unwrap();
-    let mut env = RunEnv::new(cfg).unwrap();
+    let mut out = train(cfg).unwrap();
+    let mut env = RunEnv::new(&cfg.train).unwrap();
     let ev = evaluate(out.agent.as_mut(), &mut env, 10, 7).unwrap();
     let qs: Vec<_> = (0..6)
         .map(|s| {
@@ -166,18 +199,14 @@ fn dqn_reaches_a_modest_cartpole_threshold() {
         ..DqnConfig::default()
     };
     let cfg = RunConfig {
-        name: "cp".into(),
-        env: "CartPole-v1".into(),
-        seed: 0,
-        episodes: 10_000,
-        max_steps: Some(12_000),
-        eval_episodes: 10,
-        normalize: None,
-        solve_check: None,
+        train: TrainConfig {
+            max_steps: Some(12_000),
+            ..TrainConfig::new("CartPole-v1", 0, 10_000)
+        },
         agent: AgentConfig::Dqn(dqn),
     };
-    let mut out = train(&cfg, &mut []).unwrap();
-    let mut env = RunEnv::new(&cfg).unwrap();
+    let mut out = train(&cfg).unwrap();
+    let mut env = RunEnv::new(&cfg.train).unwrap();
     let ev = evaluate(out.agent.as_mut(), &mut env, 10, 3).unwrap();
     // random: ~22; a learning DQN is well above after 12k steps.
     assert!(ev.mean_return > 100.0, "eval mean {}", ev.mean_return);
@@ -199,7 +228,7 @@ fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
         ..gpq_chain(Algorithm::Sarsa, ModelKind::Dgp)
     };
     let cfg = chain_cfg(AgentConfig::Gpq(g.clone()), 8);
-    let out = train(&cfg, &mut []).unwrap();
+    let out = train(&cfg).unwrap();
     assert!(out
         .updates
         .iter()
@@ -213,75 +242,4 @@ fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
     for (a, b) in q.iter().zip(&q2) {
         assert!((a.0 - b.0).abs() < 0.3, "{q:?} vs {q2:?}"); // DGP predictions are Monte Carlo
     }
-}
-
-#[test]
-fn gpq_svgp_refit_reaches_a_modest_cartpole_threshold() {
-    // The cartpole-gpq-svgp-refit preset (SVGP M = 128, refit targets, Thompson sampling) with a
-    // test-sized budget: seed 6 passes a 10-episode solve check after ~1.3k steps in
-    // `gprl compare`; here the same solve check (stop when solved) within 4k steps at most, then
-    // 10 greedy evaluation episodes.
-    let mut cfg = gprl_rl::presets::preset_config("cartpole-gpq-svgp-refit").unwrap();
-    cfg.seed = 6;
-    cfg.max_steps = Some(4_000);
-    cfg.eval_episodes = 10;
-    cfg.solve_check = Some(gprl_rl::config::SolveCheck {
-        every_episodes: 5,
-        episodes: 10,
-        threshold: 475.0,
-        stop_when_solved: true,
-        keep_best: false,
-    });
-    // The runner's evaluation: the training env's observation normaliser, frozen.
-    let (summary, _) = gprl_rl::results::train_and_eval(&cfg, None, &mut []).unwrap();
-    assert!(
-        summary.time_to_solve_s.is_some(),
-        "the solve check never passed"
-    );
-    let ev = summary.eval.expect("evaluation ran");
-    // random: ~22.
-    assert!(ev.mean_return > 300.0, "eval mean {}", ev.mean_return);
-}
-
-#[test]
-fn keep_best_returns_the_policy_of_the_best_check() {
-    // DQN on CartPole with checks every 3 episodes for 5k steps: the check means vary, and with
-    // keep_best the returned agent must be the best check's policy, i.e. replaying that check
-    // (same evaluation seed, greedy DQN: deterministic) must give its mean again.
-    let mut cfg = gprl_rl::presets::preset_config("cartpole-dqn-mlp").unwrap();
-    cfg.seed = 2;
-    cfg.max_steps = Some(5_000);
-    cfg.solve_check = Some(gprl_rl::config::SolveCheck {
-        every_episodes: 3,
-        episodes: 3,
-        threshold: 1e9,
-        stop_when_solved: false,
-        keep_best: true,
-    });
-    let mut out = train(&cfg, &mut []).unwrap();
-    assert!(out.kept_best);
-    let best = out.best_check.clone().expect("checks ran");
-    let means: Vec<f64> = out.checks.iter().map(|c| c.mean_return).collect();
-    let max = means.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    assert_eq!(best.mean_return, max, "{means:?}");
-    // The best check is not the last one, so a run that returned its last policy would differ.
-    let last = out.checks.last().unwrap();
-    assert!(last.mean_return < best.mean_return, "{means:?}");
-    let mut env = RunEnv::new(&cfg).unwrap();
-    env.set_stats(out.obs_stats.clone()).unwrap();
-    let seed = gprl_rl::runner::derive_seed(cfg.seed, "solve") ^ best.episode;
-    let again = evaluate(out.agent.as_mut(), &mut env, 3, seed).unwrap();
-    assert_eq!(again.mean_return, best.mean_return, "{means:?}");
-    // Without keep_best the same run returns its last policy.
-    cfg.solve_check.as_mut().unwrap().keep_best = false;
-    let mut plain = train(&cfg, &mut []).unwrap();
-    assert!(!plain.kept_best);
-    // keep_best only snapshots: the training itself is the same.
-    let key = |c: &gprl_rl::runner::CheckRecord| (c.episode, c.steps, c.mean_return);
-    assert_eq!(
-        plain.checks.iter().map(key).collect::<Vec<_>>(),
-        out.checks.iter().map(key).collect::<Vec<_>>()
-    );
-    let again = evaluate(plain.agent.as_mut(), &mut env, 3, seed).unwrap();
-    assert_ne!(again.mean_return, best.mean_return, "{means:?}");
 }

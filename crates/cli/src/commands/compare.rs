@@ -84,8 +84,16 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
         }
         Suite::Cartpole | Suite::Lunarlander => {
             let (suite, name, seeds) = match a.suite {
-                Suite::Cartpole => (gprl_rl::compare::Suite::Cartpole, "cartpole", 10),
-                _ => (gprl_rl::compare::Suite::Lunarlander, "lunarlander", 7),
+                Suite::Cartpole => (
+                    gprl_experiments::rl_compare::Suite::Cartpole,
+                    "cartpole",
+                    10,
+                ),
+                _ => (
+                    gprl_experiments::rl_compare::Suite::Lunarlander,
+                    "lunarlander",
+                    7,
+                ),
             };
             let dir = a
                 .out

@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use gprl_control::blackbox::{optimize, OptimizeConfig, TestFunction};
-use gprl_control::compare::{
-    compare_blackbox, compare_mpc, CompareBlackboxConfig, CompareMpcConfig,
-};
 use gprl_control::mpc::{plan, time_shift_figure, PlanConfig, TimeShiftConfig};
 use gprl_control::priors::{PriorConfig, PriorKind};
 use gprl_control::Method;
+use gprl_experiments::control_compare::{
+    compare_blackbox, compare_mpc, CompareBlackboxConfig, CompareMpcConfig,
+};
 use gprl_plot::{Chart, Series};
 
 use crate::output::{ensure_parent, write_json, Out};

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
+use gprl_experiments::presets;
 use gprl_rl::config::SolveCheck;
-use gprl_rl::presets;
 
 use crate::output::Out;
 

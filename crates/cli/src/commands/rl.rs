@@ -6,9 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use gprl_rl::config::RunConfig;
-use gprl_rl::presets;
-use gprl_rl::results::{eval_run, train_and_eval};
+use gprl_experiments::config::RunConfig;
+use gprl_experiments::presets;
+use gprl_experiments::results::{eval_run, train_and_eval};
 use gprl_rl::runner::{Callback, Ctx, FnCallback};
 
 use crate::output::Out;
@@ -94,7 +94,7 @@ pub fn train_config(
     cfg: &RunConfig,
     dir: &std::path::Path,
     out: Out,
-) -> Result<gprl_rl::results::RunSummary> {
+) -> Result<gprl_experiments::results::RunSummary> {
     out.progress(format!(
         "training {} on {} (seed {}, {} episodes) -> {}",
         cfg.agent_label(),

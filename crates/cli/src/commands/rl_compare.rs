@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use gprl_experiments::rl_compare::{compare, merge, CompareOptions, CompareReport, Suite};
 use gprl_plot::{Chart, Legend, Series};
-use gprl_rl::compare::{compare, merge, CompareOptions, CompareReport, Suite};
 
 use crate::output::{write_json, Out};
 
@@ -61,7 +61,7 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
             a.suite, a.seeds
         )),
     }
-    let progress = |r: &gprl_rl::compare::RunResult| {
+    let progress = |r: &gprl_experiments::rl_compare::RunResult| {
         let mean = if r.eval_returns.is_empty() {
             f64::NAN
         } else {

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use gprl_gp::experiments::{step_function, StepFunctionConfig, StepFunctionResult};
+use gprl_experiments::step_function::{step_function, StepFunctionConfig, StepFunctionResult};
 use gprl_plot::{Chart, Legend, Series};
 
 use crate::output::{write_json, Out};

@@ -673,7 +673,7 @@ impl GpqAgent {
             for mi in 0..n_models {
                 let x: Vec<f64> = self.data_x[mi].iter().flatten().copied().collect();
                 let y: Vec<f64> = self.data_y[mi].iter().copied().collect();
-                let seed = crate::runner::derive_seed(self.seed, &format!("model{mi}"));
+                let seed = crate::seeding::derive_seed(self.seed, &format!("model{mi}"));
                 self.models
                     .push((self.factory)(&self.cfg, dim, &x, &y, seed)?);
             }
@@ -927,7 +927,7 @@ impl Agent for GpqAgent {
                     dim,
                     &[],
                     &[],
-                    crate::runner::derive_seed(self.seed, &format!("model{mi}")),
+                    crate::seeding::derive_seed(self.seed, &format!("model{mi}")),
                 )?,
             };
             m.load(v)?;

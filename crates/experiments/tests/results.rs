@@ -1,8 +1,8 @@
 //! Run directories: atomic write, refusal to overwrite, eval of a saved run, bad run folders.
 
-use gprl_rl::presets::preset_config;
-use gprl_rl::results::{eval_run, read_summary, train_and_eval};
-use gprl_rl::RlError;
+use gprl_experiments::presets::preset_config;
+use gprl_experiments::results::{eval_run, read_summary, train_and_eval};
+use gprl_experiments::ExpError;
 
 fn tmpdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("gprl-rl-test-{}-{name}", std::process::id()));
@@ -41,7 +41,7 @@ fn train_writes_a_run_that_eval_reloads_and_never_overwrites() {
     // a second run into the same folder is refused and leaves the first intact
     let before = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     let err = train_and_eval(&cfg, Some(&dir), &mut []).unwrap_err();
-    assert!(matches!(err, RlError::RunDir { .. }), "{err}");
+    assert!(matches!(err, ExpError::RunDir { .. }), "{err}");
     assert_eq!(
         std::fs::read_to_string(dir.join("summary.json")).unwrap(),
         before
@@ -59,7 +59,7 @@ fn train_writes_a_run_that_eval_reloads_and_never_overwrites() {
         .collect();
     assert!(leftovers.is_empty());
     // not a run
-    assert!(matches!(eval_run(&root, 3), Err(RlError::RunDir { .. })));
+    assert!(matches!(eval_run(&root, 3), Err(ExpError::RunDir { .. })));
     std::fs::remove_dir_all(&root).unwrap();
 }
 
@@ -69,7 +69,7 @@ fn dqn_and_random_checkpoints_round_trip() {
     let mut cfg = preset_config("cartpole-dqn-linear").unwrap();
     cfg.episodes = 5;
     cfg.eval_episodes = 3;
-    if let gprl_rl::config::AgentConfig::Dqn(d) = &mut cfg.agent {
+    if let gprl_experiments::config::AgentConfig::Dqn(d) = &mut cfg.agent {
         d.learning_starts = 10;
         d.train_freq = 16;
         d.gradient_steps = 4;

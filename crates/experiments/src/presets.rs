@@ -1,13 +1,13 @@
 //! Presets: the TOML files of `configs/`, embedded in the binary.
 
 use crate::config::RunConfig;
-use crate::error::{Result, RlError};
+use crate::error::{ExpError, Result};
 
 macro_rules! presets {
     ($($name:literal),* $(,)?) => {
         /// (name, TOML text) of every preset.
         pub const PRESETS: &[(&str, &str)] = &[
-            $(($name, include_str!(concat!("../../../configs/", $name, ".toml")))),*
+            $(($name, include_str!(concat!("../configs/", $name, ".toml")))),*
         ];
     };
 }
@@ -32,13 +32,13 @@ presets!(
     "chain-gpq-exact",
 );
 
-/// The TOML text of preset `name`; [`RlError::UnknownPreset`] lists the known ones.
+/// The TOML text of preset `name`; [`ExpError::UnknownPreset`] lists the known ones.
 pub fn preset(name: &str) -> Result<&'static str> {
     PRESETS
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, t)| *t)
-        .ok_or_else(|| RlError::UnknownPreset {
+        .ok_or_else(|| ExpError::UnknownPreset {
             name: name.to_string(),
             known: list_presets().join(", "),
         })
@@ -54,7 +54,7 @@ pub fn list_presets() -> Vec<&'static str> {
 pub fn preset_config(name: &str) -> Result<RunConfig> {
     if name.ends_with(".toml") {
         let text = std::fs::read_to_string(name)
-            .map_err(|e| RlError::io(std::path::Path::new(name), e))?;
+            .map_err(|e| ExpError::io(std::path::Path::new(name), e))?;
         return RunConfig::from_toml(&text);
     }
     RunConfig::from_toml(preset(name)?)
@@ -80,19 +80,19 @@ mod tests {
             assert_eq!(c.name, name);
             assert!(!describe(name).unwrap().is_empty());
         }
-        assert!(matches!(preset("nope"), Err(RlError::UnknownPreset { .. })));
+        assert!(matches!(
+            preset("nope"),
+            Err(ExpError::UnknownPreset { .. })
+        ));
     }
 
     #[test]
     fn a_toml_path_is_read_as_a_config_file() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../configs/cartpole-random.toml"
-        );
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/cartpole-random.toml");
         assert_eq!(preset_config(path).unwrap().name, "cartpole-random");
         assert!(matches!(
             preset_config("/no/such/dir/x.toml"),
-            Err(RlError::Io { .. })
+            Err(ExpError::Io { .. })
         ));
     }
 }

@@ -7,13 +7,14 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::blackbox::{optimize, OptimizeConfig, TestFunction};
-use crate::error::{ControlError, Result};
-use crate::mpc::{plan, PlanConfig};
-use crate::priors::{PriorConfig, PriorKind};
-use crate::solver::{Method, MethodConfig};
+use crate::error::Result;
+use gprl_control::blackbox::{optimize, OptimizeConfig, TestFunction};
+use gprl_control::mpc::{plan, PlanConfig};
+use gprl_control::priors::{PriorConfig, PriorKind};
+use gprl_control::solver::{Method, MethodConfig};
+use gprl_control::ControlError;
 
-fn pool(jobs: usize) -> Result<rayon::ThreadPool> {
+fn pool(jobs: usize) -> gprl_control::Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .build()
@@ -138,8 +139,8 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
             }
         }
     }
-    let results: Vec<Result<(crate::blackbox::OptimizeResult, f64)>> =
-        pool(cfg.jobs)?.install(|| {
+    let results: Vec<Result<(gprl_control::blackbox::OptimizeResult, f64)>> = pool(cfg.jobs)?
+        .install(|| {
             jobs.par_iter()
                 .map(|c| {
                     let tic = Instant::now();
@@ -319,13 +320,15 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
             }
         }
     }
-    let results: Vec<Result<crate::mpc::PlanResult>> =
+    let results: Vec<gprl_control::Result<gprl_control::mpc::PlanResult>> =
         pool(cfg.jobs)?.install(|| jobs.par_iter().map(plan).collect());
-    let results = results.into_iter().collect::<Result<Vec<_>>>()?;
+    let results = results
+        .into_iter()
+        .collect::<gprl_control::Result<Vec<_>>>()?;
     let dt = results.first().map(|r| r.dt).unwrap_or(0.0);
     let mut rows = Vec::new();
     for cell in results.chunks(cfg.episodes.max(1)) {
-        let eps: Vec<&crate::mpc::EpisodeResult> =
+        let eps: Vec<&gprl_control::mpc::EpisodeResult> =
             cell.iter().flat_map(|r| r.episodes.iter()).collect();
         let n = eps.len() as f64;
         let returns: Vec<f64> = eps.iter().map(|e| e.episode_return).collect();

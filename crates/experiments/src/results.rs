@@ -3,11 +3,10 @@
 //! so a target is never partially written; an existing non-empty target is refused.
 
 use crate::config::RunConfig;
-use crate::error::{Result, RlError};
-use crate::runner::{
-    build_agent, derive_seed, evaluate, return_stats, EvalResult, RunEnv, TrainOutcome,
-};
+use crate::error::{ExpError, Result};
+use crate::registry::build_agent;
 use gprl_envs::wrappers::RunningMeanStd;
+use gprl_rl::runner::{derive_seed, evaluate, return_stats, EvalResult, RunEnv, TrainOutcome};
 use std::path::{Path, PathBuf};
 
 /// `summary.json`.
@@ -42,7 +41,7 @@ pub struct RunSummary {
     pub steps_to_solve: Option<u64>,
     /// The solve check with the best mean return (every check is in `checks.csv`).
     #[serde(default)]
-    pub best_check: Option<crate::runner::CheckRecord>,
+    pub best_check: Option<gprl_rl::runner::CheckRecord>,
     /// Whether the run kept the best check's policy (`solve_check.keep_best`): then the
     /// evaluation below and the checkpoint are of that policy.
     #[serde(default)]
@@ -86,7 +85,7 @@ struct Checkpoint {
 }
 
 fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T> {
-    r.map_err(|e| RlError::io(path, e))
+    r.map_err(|e| ExpError::io(path, e))
 }
 
 /// Write a finished run to `dir` atomically (temp dir + rename). Errors if `dir` exists and is
@@ -100,7 +99,7 @@ pub fn write_run(
     if dir.exists() {
         let non_empty = io(dir, std::fs::read_dir(dir))?.next().is_some();
         if non_empty || !dir.is_dir() {
-            return Err(RlError::RunDir {
+            return Err(ExpError::RunDir {
                 path: dir.display().to_string(),
                 why: "exists and is not an empty directory; refusing to overwrite".into(),
             });
@@ -175,7 +174,7 @@ pub fn write_run(
     }
     if let Err(e) = std::fs::rename(&tmp, dir) {
         let _ = std::fs::remove_dir_all(&tmp);
-        return Err(RlError::io(dir, e));
+        return Err(ExpError::io(dir, e));
     }
     Ok(dir.to_path_buf())
 }
@@ -184,7 +183,7 @@ pub fn write_run(
 pub fn read_config(dir: &Path) -> Result<RunConfig> {
     let p = dir.join("config.toml");
     if !p.is_file() || !dir.join("checkpoint.json").is_file() {
-        return Err(RlError::RunDir {
+        return Err(ExpError::RunDir {
             path: dir.display().to_string(),
             why: "not a run directory (config.toml / checkpoint.json missing)".into(),
         });
@@ -205,16 +204,35 @@ pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
     let cfg = read_config(dir)?;
     let p = dir.join("checkpoint.json");
     let ck: Checkpoint = serde_json::from_str(&io(&p, std::fs::read_to_string(&p))?)?;
-    let mut env = RunEnv::new(&cfg)?;
-    let mut agent = build_agent(&cfg, env.env())?;
+    let mut env = RunEnv::new(&cfg.train_config())?;
+    let mut agent = build_agent(&cfg.agent, cfg.seed, env.env())?;
     agent.load(&ck.agent)?;
     env.set_stats(ck.obs_stats)?;
-    evaluate(
+    Ok(evaluate(
         agent.as_mut(),
         &mut env,
         episodes,
         derive_seed(cfg.seed, "eval"),
-    )
+    )?)
+}
+
+/// Train the agent of `cfg` (built by the [`crate::registry`]) for `cfg.episodes` episodes (or
+/// `cfg.max_steps` steps); no evaluation, nothing written.
+pub fn train(
+    cfg: &RunConfig,
+    callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
+) -> Result<TrainOutcome> {
+    cfg.validate()?;
+    Ok(gprl_rl::runner::train(
+        &cfg.train_config(),
+        |env| {
+            Ok(build_agent(&cfg.agent, cfg.seed, env).map_err(|e| match e {
+                crate::error::ExpError::Rl(e) => e,
+                other => gprl_rl::RlError::Checkpoint(other.to_string()),
+            })?)
+        },
+        callbacks,
+    )?)
 }
 
 /// Train `cfg`, evaluate for `cfg.eval_episodes`, and (if `out` is given) write the run.
@@ -222,20 +240,20 @@ pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
 pub fn train_and_eval(
     cfg: &RunConfig,
     out: Option<&Path>,
-    callbacks: &mut [&mut dyn crate::runner::Callback],
+    callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
 ) -> Result<(RunSummary, TrainOutcome)> {
     if let Some(dir) = out {
         // fail early, before hours of training
         if dir.exists() && io(dir, std::fs::read_dir(dir))?.next().is_some() {
-            return Err(RlError::RunDir {
+            return Err(ExpError::RunDir {
                 path: dir.display().to_string(),
                 why: "exists and is not empty; refusing to overwrite".into(),
             });
         }
     }
-    let mut outcome = crate::runner::train(cfg, callbacks)?;
+    let mut outcome = train(cfg, callbacks)?;
     let eval = if cfg.eval_episodes > 0 {
-        let mut env = RunEnv::new(cfg)?;
+        let mut env = RunEnv::new(&cfg.train_config())?;
         env.set_stats(outcome.obs_stats.clone())?;
         Some(evaluate(
             outcome.agent.as_mut(),

@@ -16,11 +16,12 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::dgp::{DeepGp, DeepGpConfig};
-use crate::error::{GpError, Result};
-use crate::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
-use crate::model::GpModel;
-use crate::svgp::{InducingInit, MeanKind, Svgp, SvgpConfig};
+use crate::error::Result;
+use gprl_gp::dgp::{DeepGp, DeepGpConfig};
+use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
+use gprl_gp::model::GpModel;
+use gprl_gp::svgp::{InducingInit, MeanKind, Svgp, SvgpConfig};
+use gprl_gp::GpError;
 
 /// Settings of the step-function experiment (defaults: the thesis').
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,7 +72,7 @@ impl Default for StepFunctionConfig {
 impl StepFunctionConfig {
     /// Checks the values.
     pub fn validate(&self) -> Result<()> {
-        let bad = |w: &str| Err(GpError::InvalidConfig { what: w.into() });
+        let bad = |w: &str| Err(GpError::InvalidConfig { what: w.into() }.into());
         if self.n_train < 2 || self.n_test < 2 || self.grid_points < 2 {
             return bad("n_train, n_test and grid_points must be at least 2");
         }
@@ -235,7 +236,7 @@ pub fn step_function(cfg: &StepFunctionConfig) -> Result<StepFunctionResult> {
     if cfg.exact_gp {
         let t = std::time::Instant::now();
         let mut spec = ExactGpSpec::scaled_se(1, 0.1);
-        spec.mean = crate::mean::MeanSpec::Zero;
+        spec.mean = gprl_gp::mean::MeanSpec::Zero;
         let mut gp = ExactGp::from_spec(x.as_ref(), &train.y, &spec)?;
         let rep = gp.fit(&ExactGpConfig {
             optimizer: OptimizerKind::Adam,

@@ -1,13 +1,18 @@
 //! Per-env-step cost of GP-Q on synthetic transitions, split into acting (Thompson draw) and
 //! updating (TD targets + refit).
 //!
+//! A program rather than a criterion bench: it prints one JSON line in the format of its Python
+//! peer, `tools/bench_gpytorch_gpq.py`, so the two are compared side by side (the criterion
+//! benches of the same work are in `benches/gpq.rs`).
+//!
 //! Positional form (the SVGP thesis configuration, the same work as
 //! tools/bench_gpytorch_gpq.py: M = 512, D = 5, refit every 32 steps, 30 Adam steps on
-//! minibatches of 128, a Thompson draw per step): `--example gpq_speed -- [STEPS] [M]`.
+//! minibatches of 128, a Thompson draw per step):
+//! `cargo bench -p gprl-rl --bench gpq_speed -- [STEPS] [M]`.
 //!
 //! Key = value form for other models, e.g. the thesis' LunarLander deep GP:
-//! `--example gpq_speed -- model=dgp obs=8 actions=4 m=128 layers=4 units=9 s=10 train_s=1
-//! batch=128 fit_batch=512 fit_batches=7 steps=1024 targets=refit lr=5e-3`.
+//! `cargo bench -p gprl-rl --bench gpq_speed -- model=dgp obs=8 actions=4 m=128 layers=4 units=9
+//! s=10 train_s=1 batch=128 fit_batch=512 fit_batches=7 steps=1024 targets=refit lr=5e-3`.
 use gprl_envs::{Obs, Space};
 use gprl_rl::agent::{Agent, Mode, Transition};
 use gprl_rl::gpq::{GpqAgent, GpqConfig, ModelKind, TargetMode};
@@ -16,7 +21,11 @@ use rand_distr::{Distribution, StandardNormal};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    // `cargo bench` passes `--bench` to every bench target; the rest are ours.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
     let mut cfg = GpqConfig {
         num_inducing: 512,
         batch_size: 32,

@@ -2,7 +2,9 @@
 //! discontinuity at x = 0.5 and beats the SVGP in test RMSE (the test inputs lie outside the
 //! training range, on both sides of it).
 
-use gprl_gp::experiments::{step, step_function, step_function_data, StepFunctionConfig};
+use gprl_experiments::step_function::{
+    step, step_function, step_function_data, StepFunctionConfig,
+};
 
 #[test]
 fn data_is_as_described_and_seeded() {

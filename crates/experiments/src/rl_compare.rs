@@ -11,10 +11,10 @@
 //! and 'n/a' where the machine does not expose it.
 
 use crate::config::{AgentConfig, RunConfig};
-use crate::error::{Result, RlError};
+use crate::error::{ExpError, Result};
 use crate::presets::preset_config;
 use crate::results::train_and_eval;
-use crate::stats::{mann_whitney_greater, mean_std, Method};
+use gprl_rl::stats::{mann_whitney_greater, mean_std, Method};
 use rayon::prelude::*;
 
 /// Which environment's table to reproduce.
@@ -29,12 +29,12 @@ pub enum Suite {
 }
 
 impl std::str::FromStr for Suite {
-    type Err = RlError;
+    type Err = ExpError;
     fn from_str(s: &str) -> Result<Self> {
         match s.to_ascii_lowercase().as_str() {
             "cartpole" => Ok(Suite::Cartpole),
             "lunarlander" | "lunar" => Ok(Suite::Lunarlander),
-            _ => Err(RlError::invalid(
+            _ => Err(ExpError::invalid(
                 "suite",
                 s,
                 "must be cartpole or lunarlander",
@@ -162,7 +162,7 @@ pub struct RunResult {
     pub steps_to_solve: Option<u64>,
     /// The solve check with the best mean return.
     #[serde(default)]
-    pub best_check: Option<crate::runner::CheckRecord>,
+    pub best_check: Option<gprl_rl::runner::CheckRecord>,
     /// The evaluation is of the best check's policy (`--keep-best`).
     #[serde(default)]
     pub kept_best: bool,
@@ -283,7 +283,7 @@ pub fn compare(
     progress: &(dyn Fn(&RunResult) + Sync),
 ) -> Result<CompareReport> {
     if opts.seeds == 0 {
-        return Err(RlError::invalid("seeds", 0, "must be >= 1"));
+        return Err(ExpError::invalid("seeds", 0, "must be >= 1"));
     }
     let names: Vec<String> = match &opts.presets {
         Some(p) => p.clone(),
@@ -341,7 +341,7 @@ pub fn compare(
         Some(t) => rayon::ThreadPoolBuilder::new()
             .num_threads(t.max(1))
             .build()
-            .map_err(|e| RlError::invalid("threads", t, e.to_string()))?
+            .map_err(|e| ExpError::invalid("threads", t, e.to_string()))?
             .install(exec),
         None => exec(),
     };
@@ -362,7 +362,11 @@ pub fn compare(
 /// order in which presets first appear; the same (preset, seed) twice is an error.
 pub fn merge(reports: Vec<CompareReport>) -> Result<CompareReport> {
     let Some(first) = reports.first() else {
-        return Err(RlError::invalid("merge", "[]", "needs at least one report"));
+        return Err(ExpError::invalid(
+            "merge",
+            "[]",
+            "needs at least one report",
+        ));
     };
     let suite = first.suite;
     let machine = first.machine.clone();
@@ -371,7 +375,7 @@ pub fn merge(reports: Vec<CompareReport>) -> Result<CompareReport> {
     let mut seeds = 0;
     for r in reports {
         if r.suite != suite {
-            return Err(RlError::invalid(
+            return Err(ExpError::invalid(
                 "merge",
                 format!("{:?}", r.suite),
                 format!("all reports must be of suite {suite:?}"),
@@ -388,7 +392,7 @@ pub fn merge(reports: Vec<CompareReport>) -> Result<CompareReport> {
                 .iter()
                 .any(|x| x.preset == run.preset && x.seed == run.seed)
             {
-                return Err(RlError::invalid(
+                return Err(ExpError::invalid(
                     "merge",
                     format!("{} seed {}", run.preset, run.seed),
                     "appears in two reports",
@@ -548,7 +552,7 @@ impl CompareReport {
         }
         s.push_str("\n| Preset | Seed | Train episodes | Train steps | Eval mean | Steps to solve | Best check: steps, mean | Evaluated policy |\n|---|---|---|---|---|---|---|---|\n");
         for r in &self.runs {
-            let eval = crate::stats::mean_std(&r.eval_returns).0;
+            let eval = gprl_rl::stats::mean_std(&r.eval_returns).0;
             s.push_str(&format!(
                 "| {} | {} | {} | {} | {:.1} | {} | {} | {} |\n",
                 r.preset,
@@ -657,7 +661,7 @@ mod tests {
         assert_eq!(m.rows[0].stable_runs, 1);
         assert!(matches!(
             merge(vec![a.clone(), a]),
-            Err(RlError::InvalidConfig { .. })
+            Err(ExpError::InvalidConfig { .. })
         ));
         let mut lunar = b;
         lunar.suite = Suite::Lunarlander;

@@ -1,0 +1,154 @@
+//! Run files: what a preset TOML file holds (see `configs/`). A [`RunConfig`] is the training
+//! loop's [`TrainConfig`] (environment, budget, seed, normalisation, solve checks) plus the run's
+//! name, its evaluation length and its `[agent]` table, which the [`crate::registry`] turns into
+//! an agent.
+//!
+//! Every struct denies unknown keys (a typo is an error naming the key) and has `validate()`
+//! returning a typed error naming the field.
+
+use crate::error::{ExpError, Result};
+pub use crate::registry::AgentConfig;
+pub use gprl_rl::config::{NormalizeConfig, SolveCheck, TrainConfig};
+
+/// One training run: environment, budget, seed, normalisation and agent.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Preset / run name.
+    pub name: String,
+    /// Environment name for `gprl_envs::make` (or `"Chain-v0"`, the test chain).
+    pub env: String,
+    /// Master seed; every component derives its own stream from it.
+    #[serde(default)]
+    pub seed: u64,
+    /// Training episodes (thesis: 1000 CartPole, 3000 Lunar Lander).
+    pub episodes: u64,
+    /// Optional cap on training env steps (the run ends at whichever comes first).
+    #[serde(default)]
+    pub max_steps: Option<u64>,
+    /// Evaluation episodes after training (thesis: 30).
+    #[serde(default = "default_eval_episodes")]
+    pub eval_episodes: usize,
+    /// Running observation normalisation (absent = raw observations).
+    #[serde(default)]
+    pub normalize: Option<NormalizeConfig>,
+    /// Optional periodic evaluation (time to solve).
+    #[serde(default)]
+    pub solve_check: Option<SolveCheck>,
+    /// The agent.
+    pub agent: AgentConfig,
+}
+
+fn default_eval_episodes() -> usize {
+    30
+}
+
+impl RunConfig {
+    /// Parse a TOML document (unknown keys are errors) and validate it.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let cfg: RunConfig =
+            toml::from_str(text).map_err(|e| ExpError::ConfigParse(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// As TOML text.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| ExpError::ConfigParse(e.to_string()))
+    }
+
+    /// Check ranges.
+    pub fn validate(&self) -> Result<()> {
+        if self.name.trim().is_empty() {
+            return Err(ExpError::invalid("name", "\"\"", "must not be empty"));
+        }
+        self.train_config().validate()?;
+        if let (Some(_), AgentConfig::Dqn(d)) = (&self.normalize, &self.agent) {
+            if d.normalize.is_some() {
+                return Err(ExpError::invalid(
+                    "normalize",
+                    "set twice",
+                    "use either the run's [normalize] or agent.normalize, not both",
+                ));
+            }
+        }
+        self.agent.validate()
+    }
+
+    /// The training loop's part of the run.
+    pub fn train_config(&self) -> TrainConfig {
+        TrainConfig {
+            env: self.env.clone(),
+            seed: self.seed,
+            episodes: self.episodes,
+            max_steps: self.max_steps,
+            normalize: self.normalize.clone(),
+            solve_check: self.solve_check.clone(),
+        }
+    }
+
+    /// Short agent label as in the thesis tables (`"GP-Q (SVGP)"`, `"DQN (MLP)"`, ...).
+    pub fn agent_label(&self) -> String {
+        self.agent.label()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+name = "t"
+env = "CartPole-v1"
+episodes = 10
+[agent]
+type = "dqn"
+learning_rate = 1e-3
+"#;
+
+    #[test]
+    fn parses_and_defaults() {
+        let c = RunConfig::from_toml(BASE).unwrap();
+        assert_eq!(c.eval_episodes, 30);
+        match c.agent {
+            AgentConfig::Dqn(d) => {
+                assert_eq!(d.learning_rate, 1e-3);
+                assert_eq!(d.batch_size, 32);
+            }
+            _ => panic!("wrong agent"),
+        }
+    }
+
+    #[test]
+    fn unknown_keys_are_errors() {
+        let e = RunConfig::from_toml(&BASE.replace("learning_rate", "learnin_rate")).unwrap_err();
+        assert!(
+            matches!(e, ExpError::ConfigParse(ref m) if m.contains("learnin_rate")),
+            "{e}"
+        );
+        let e = RunConfig::from_toml(&format!("bogus = 1\n{BASE}")).unwrap_err();
+        assert!(
+            matches!(e, ExpError::ConfigParse(ref m) if m.contains("bogus")),
+            "{e}"
+        );
+        let e = RunConfig::from_toml(&BASE.replace("\"dqn\"", "\"dqnn\"")).unwrap_err();
+        assert!(matches!(e, ExpError::ConfigParse(_)), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_are_typed_errors() {
+        let e = RunConfig::from_toml(&BASE.replace("1e-3", "-1.0")).unwrap_err();
+        assert_eq!(e.invalid_field(), Some("dqn.learning_rate"), "{e}");
+        let e = RunConfig::from_toml(&BASE.replace("episodes = 10", "episodes = 0")).unwrap_err();
+        assert_eq!(e.invalid_field(), Some("episodes"), "{e}");
+        let e = RunConfig::from_toml(&format!("{BASE}gamma = 1.5\n")).unwrap_err();
+        assert_eq!(e.invalid_field(), Some("dqn.gamma"), "{e}");
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let c = RunConfig::from_toml(BASE).unwrap();
+        let c2 = RunConfig::from_toml(&c.to_toml().unwrap()).unwrap();
+        assert_eq!(c, c2);
+    }
+}

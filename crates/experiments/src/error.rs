@@ -1,0 +1,99 @@
+//! Typed errors of the experiments crate: its own (config files, presets, run folders, suites)
+//! and those of the libraries it drives, passed through unchanged.
+
+/// Everything that can go wrong in a run file, a preset, a run folder or a suite.
+#[derive(Debug, thiserror::Error)]
+pub enum ExpError {
+    /// A config field is out of its valid range.
+    #[error("invalid config: {field} = {value}: {why}")]
+    InvalidConfig {
+        /// Dotted field name, e.g. `seeds`.
+        field: String,
+        /// The offending value, as text.
+        value: String,
+        /// What the valid range is.
+        why: String,
+    },
+    /// A TOML config could not be parsed (unknown keys land here, with the key named by `toml`).
+    #[error("config parse error: {0}")]
+    ConfigParse(String),
+    /// Unknown preset name.
+    #[error("unknown preset '{name}' (known: {known})")]
+    UnknownPreset {
+        /// What was asked for.
+        name: String,
+        /// Comma-separated list of presets.
+        known: String,
+    },
+    /// A results directory is not usable (exists and is not empty, is not a run, ...).
+    #[error("run directory {path}: {why}")]
+    RunDir {
+        /// The path.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// File system error.
+    #[error("i/o error at {path}: {source}")]
+    Io {
+        /// The path involved.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// JSON (de)serialisation.
+    #[error("json: {0}")]
+    Json(#[from] serde_json::Error),
+    /// From the RL crate (agents, the training loop).
+    #[error(transparent)]
+    Rl(#[from] gprl_rl::RlError),
+    /// From the control crate (planners, MPC, black-box optimisation).
+    #[error(transparent)]
+    Control(#[from] gprl_control::ControlError),
+    /// From the Gaussian-process crate.
+    #[error(transparent)]
+    Gp(#[from] gprl_gp::GpError),
+    /// From the environments crate.
+    #[error(transparent)]
+    Env(#[from] gprl_envs::EnvError),
+}
+
+/// Result alias.
+pub type Result<T> = std::result::Result<T, ExpError>;
+
+impl ExpError {
+    /// Shorthand for [`ExpError::InvalidConfig`].
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        why: impl Into<String>,
+    ) -> Self {
+        ExpError::InvalidConfig {
+            field: field.into(),
+            value: value.to_string(),
+            why: why.into(),
+        }
+    }
+
+    /// Shorthand for [`ExpError::Io`].
+    pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
+        ExpError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+
+    /// The dotted field name of an invalid-config error, whichever crate raised it (run files
+    /// validate here, agents' hyperparameters in `gprl-rl`, planners' in `gprl-control`).
+    pub fn invalid_field(&self) -> Option<&str> {
+        match self {
+            ExpError::InvalidConfig { field, .. }
+            | ExpError::Rl(gprl_rl::RlError::InvalidConfig { field, .. }) => Some(field),
+            ExpError::Control(gprl_control::ControlError::InvalidConfig { field, .. }) => {
+                Some(*field)
+            }
+            _ => None,
+        }
+    }
+}

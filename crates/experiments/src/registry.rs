@@ -1,0 +1,85 @@
+//! The agent registry: every agent a run file can name in its `[agent]` table (`type = "..."`),
+//! with how to build it for an environment, validate its hyperparameters and label it in the
+//! tables.
+//!
+//! The registry sits above the agent crates (`gprl-rl` today; the imitation crate's agents join
+//! it the same way), so that `gprl train` / `gprl eval` can build — and, through
+//! [`gprl_rl::agent::Agent::load`], reload from a run folder — any agent, while the agent crates
+//! stay plain libraries that know nothing of each other. Adding an agent is one variant here
+//! plus its arms in [`AgentConfig::validate`], [`AgentConfig::label`] and [`build_agent`].
+
+use crate::error::Result;
+use gprl_envs::Env;
+use gprl_rl::agent::Agent;
+use gprl_rl::dqn::{Dqn, DqnConfig};
+use gprl_rl::gpq::{GpqAgent, GpqConfig};
+use gprl_rl::random::RandomAgent;
+use gprl_rl::seeding::derive_seed;
+
+/// Which agent a run trains, with its hyperparameters (`[agent]` table, `type = "..."`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase")]
+pub enum AgentConfig {
+    /// Uniform random policy (no fields).
+    Random,
+    /// DQN (SB3 semantics).
+    Dqn(DqnConfig),
+    /// GP-Q / GP-SARSA (Algorithm 3.1).
+    Gpq(GpqConfig),
+}
+
+impl AgentConfig {
+    /// Validate the agent's hyperparameters.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            AgentConfig::Random => Ok(()),
+            AgentConfig::Dqn(c) => Ok(c.validate()?),
+            AgentConfig::Gpq(c) => Ok(c.validate()?),
+        }
+    }
+
+    /// Short agent label as in the thesis tables (`"GP-Q (SVGP)"`, `"DQN (MLP)"`, ...).
+    pub fn label(&self) -> String {
+        match self {
+            AgentConfig::Random => "RANDOM".into(),
+            AgentConfig::Dqn(d) if d.net_arch.is_empty() => "DQN (Linear)".into(),
+            AgentConfig::Dqn(_) => "DQN (MLP)".into(),
+            AgentConfig::Gpq(g) => g.label(),
+        }
+    }
+}
+
+/// Build the agent `cfg` names for `env` (its observation and action spaces), seeded from the
+/// run seed's `"agent"` stream.
+pub fn build_agent(cfg: &AgentConfig, run_seed: u64, env: &mut dyn Env) -> Result<Box<dyn Agent>> {
+    let obs_dim = env.observation_space().dim();
+    let aspace = env.action_space();
+    let seed = derive_seed(run_seed, "agent");
+    Ok(match cfg {
+        AgentConfig::Random => Box::new(RandomAgent::new(&aspace, seed)?),
+        AgentConfig::Dqn(d) => Box::new(Dqn::new(d.clone(), obs_dim, &aspace, seed)?),
+        AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_agent_builds_for_cartpole_and_round_trips_its_state() {
+        let cfgs = [
+            AgentConfig::Random,
+            AgentConfig::Dqn(DqnConfig::default()),
+            AgentConfig::Gpq(GpqConfig::default()),
+        ];
+        for cfg in cfgs {
+            let mut env = gprl_envs::make("CartPole-v1").unwrap();
+            let agent = build_agent(&cfg, 3, env.as_mut()).unwrap();
+            let state = agent.save().unwrap();
+            let mut fresh = build_agent(&cfg, 4, env.as_mut()).unwrap();
+            fresh.load(&state).unwrap();
+            assert_eq!(fresh.save().unwrap(), state, "{}", cfg.label());
+        }
+    }
+}
