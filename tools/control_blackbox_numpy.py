@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Independent NumPy/SciPy re-implementation of the CoRL 2022 black-box runs (the formulas of
 `ppi/algorithms.py` and `ppi/policies.py::m_projection` as described in
-../shared/reference/implementation-notes.md), to cross-check gprl-control's medians.
+docs/specification.md, "Monte Carlo posterior policy iteration"), to cross-check gprl-control's medians.
 
 Setting: d = 5, K = 100, 50 iterations, start N(1, 0.5 I), seeds 0..4, 10 elites, REPS eps = 0.1,
 LBPS delta = 0.5, ESSPS target ESS = 10; CEM diagonal, others full covariance. Final cost =
@@ -13,7 +13,7 @@ global numpy.random.multivariate_normal): with `--rng legacy --scipy-brent` this
 the reference code's per-seed final costs (tools/mcppi_ref/run_ref.py) to the printed digits on
 Rosenbrock for CEM, REPS, LBPS and ESSPS -- the updates are the same, only the random stream
 differs from the default PCG64 one. `--seeds N` runs seeds 0..N-1 (the seed-to-seed spread is
-large: see notes/blackbox.md).
+large: see docs/design/blackbox.md).
 
 Run: tools/.venv/bin/python tools/control_blackbox_numpy.py [--scipy-brent] [--rng legacy] [--seeds N]
 """

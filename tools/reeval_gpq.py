@@ -2,7 +2,7 @@
 """Re-evaluate a GP-Q run folder with another evaluation policy or prediction sample count,
 without retraining: copies the run, edits `eval_exploration` (and, for a deep GP, `mc_samples`,
 the prediction samples of every model) in config.toml and checkpoint.json, then runs
-`gprl eval`. Used for the greedy-vs-Thompson figures of notes/gpqdgp.md ("Session 3").
+`gprl eval`. Used for the greedy-vs-Thompson figures of docs/design/gpq.md ("LunarLander probes").
 
 Run: python3 tools/reeval_gpq.py RUN_DIR --policy greedy|thompson [--mc-samples S]
      [--episodes 30] [--gprl target/release/gprl]

@@ -1,6 +1,6 @@
 //! faer's level-3 rates at the SVGP step's shapes (M = 512, B = 128), against this core's f64
 //! FMA peak (a register-only loop of independent AVX-512 / AVX2 FMAs): the ceiling any GEMM
-//! micro-kernel could reach here. `notes/svgpspeed.md` turns these into the floor of the step.
+//! micro-kernel could reach here. `docs/design/svgp-speed.md` turns these into the floor of the step.
 use faer::{Mat, Par};
 use std::time::Instant;
 
