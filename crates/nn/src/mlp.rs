@@ -691,6 +691,11 @@ mod wire {
                         return Err(bad(format!("layer {l} fan_in {} != {prev}", wl.fan_in)));
                     }
                 }
+                if let Some(nm) = &wl.layer_norm {
+                    if !(nm.eps.is_finite() && nm.eps >= 0.0) {
+                        return Err(bad(format!("layer {l} LayerNorm eps {}", nm.eps)));
+                    }
+                }
                 let act = wl.activation.unwrap_or(default_act(l, n));
                 act.validate()?;
                 let blk = Block {
