@@ -7,7 +7,7 @@
 //! - [`agent`]: the [`agent::Agent`] trait (`act` / `observe` / `update` / `save` / `load`).
 //! - [`gpq`]: GP-Q and GP-SARSA over a [`gpq::model::QModel`] ([`gpq_models`]: `gprl_gp`'s SVGP and
 //!   deep GP; [`gpq::model::ExactRbf`]: a fixed-hyperparameter exact GP for small budgets).
-//! - [`dqn`]: DQN (SB3 semantics) on [`nn`], a hand-differentiated f32 MLP with Adam.
+//! - [`dqn`]: DQN (SB3 semantics) on `gprl_nn`'s hand-differentiated f32 MLP with Adam.
 //! - [`random`], [`buffer`] (SB3 replay buffer), [`exploration`] (SB3 linear schedule, behaviour
 //!   policies), [`stats`] (one-tailed rank-sum test matching scipy).
 //! - [`config`] (TOML run configs, unknown keys rejected, `validate()`), [`presets`] (the files of
@@ -40,7 +40,6 @@ pub mod error;
 pub mod exploration;
 pub mod gpq;
 pub mod gpq_models;
-pub mod nn;
 pub mod presets;
 pub mod random;
 pub mod results;

@@ -32,9 +32,9 @@ use crate::agent::{discrete_n, Agent, Metrics, Mode, Transition};
 use crate::buffer::{Batch, ReplayBuffer};
 use crate::error::{Result, RlError};
 use crate::exploration::LinearSchedule;
-use crate::nn::{clip_grad_norm, smooth_l1, Adam, Cache, Mlp};
 use gprl_envs::wrappers::RunningMeanStd;
 use gprl_envs::{Action, NormalizeConfig, Obs, Space};
+use gprl_nn::{clip_grad_norm, smooth_l1, Adam, Cache, Mlp, NnError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -235,7 +235,7 @@ impl Dqn {
         cfg.validate()?;
         let n_actions = discrete_n(action_space, "dqn")?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let q = Mlp::new(obs_dim, &cfg.net_arch, n_actions, &mut rng);
+        let q = Mlp::new(obs_dim, &cfg.net_arch, n_actions, &mut rng).map_err(nn_err)?;
         let target = q.clone();
         let adam = Adam::new(q.num_params(), cfg.learning_rate as f32);
         let buffer = ReplayBuffer::new(cfg.buffer_size, obs_dim);
@@ -317,14 +317,14 @@ impl Dqn {
         self.rms.as_ref()
     }
 
-    fn greedy(&self, obs: &Obs) -> usize {
+    fn greedy(&self, obs: &Obs) -> Result<usize> {
         let x = self.input(obs);
-        let q = self.q.predict_one(&x);
-        argmax_f32(&q)
+        let q = self.q.predict_one(&x).map_err(nn_err)?;
+        Ok(argmax_f32(&q))
     }
 
     /// `gradient_steps` Adam steps (SB3 `DQN.train`). Returns the mean loss.
-    fn train(&mut self, gradient_steps: usize) -> f64 {
+    fn train(&mut self, gradient_steps: usize) -> Result<f64> {
         let b = self.cfg.batch_size;
         let na = self.n_actions;
         let d = self.obs_dim;
@@ -339,7 +339,8 @@ impl Dqn {
         let gamma = self.cfg.gamma as f32;
         let tq = self
             .target
-            .forward(&batch.next_obs, gradient_steps * b, &mut self.tcache);
+            .forward(&batch.next_obs, gradient_steps * b, &mut self.tcache)
+            .map_err(nn_err)?;
         let y: Vec<f32> = (0..gradient_steps * b)
             .map(|i| {
                 let row = &tq[i * na..(i + 1) * na];
@@ -353,23 +354,44 @@ impl Dqn {
         let mut total = 0.0f64;
         for g in 0..gradient_steps {
             let obs = &batch.obs[g * b * d..(g + 1) * b * d];
-            let out = self.q.forward(obs, b, &mut self.cache);
+            let out = self.q.forward(obs, b, &mut self.cache).map_err(nn_err)?;
             for i in 0..b {
                 pred[i] = out[i * na + batch.actions[g * b + i] as usize];
             }
-            let loss = smooth_l1(&pred, &y[g * b..(g + 1) * b], &mut gpred);
+            let loss = smooth_l1(&pred, &y[g * b..(g + 1) * b], &mut gpred).map_err(nn_err)?;
             total += loss as f64;
             grad_out.iter_mut().for_each(|v| *v = 0.0);
             for i in 0..b {
                 grad_out[i * na + batch.actions[g * b + i] as usize] = gpred[i];
             }
-            self.q.backward(&mut self.cache, &grad_out, &mut self.grad);
+            self.q
+                .backward(&mut self.cache, &grad_out, &mut self.grad)
+                .map_err(nn_err)?;
             clip_grad_norm(&mut self.grad, self.cfg.max_grad_norm as f32);
-            self.adam.step(&mut self.q.params, &self.grad);
+            self.adam
+                .step(&mut self.q.params, &self.grad)
+                .map_err(nn_err)?;
             self.n_updates += 1;
         }
         self.batch = batch;
-        total / gradient_steps.max(1) as f64
+        Ok(total / gradient_steps.max(1) as f64)
+    }
+}
+
+/// A network error inside DQN (shapes are fixed at construction, so only a corrupt
+/// checkpoint or a bug reaches this).
+fn nn_err(e: NnError) -> RlError {
+    match e {
+        NnError::ShapeMismatch {
+            what,
+            expected,
+            got,
+        } => RlError::ShapeMismatch {
+            what,
+            expected,
+            got,
+        },
+        other => RlError::Checkpoint(format!("dqn network: {other}")),
     }
 }
 
@@ -434,7 +456,7 @@ impl Agent for Dqn {
         if eps > 0.0 && self.rng.random::<f64>() < eps {
             return Ok(Action::Discrete(self.rng.random_range(0..self.n_actions)));
         }
-        Ok(Action::Discrete(self.greedy(obs)))
+        Ok(Action::Discrete(self.greedy(obs)?))
     }
 
     fn observe(&mut self, t: &Transition) -> Result<()> {
@@ -486,7 +508,7 @@ impl Agent for Dqn {
         if steps == 0 || self.buffer.is_empty() {
             return Ok(Metrics::none());
         }
-        let loss = self.train(steps);
+        let loss = self.train(steps)?;
         if !loss.is_finite() {
             return Err(RlError::NonFinite {
                 what: "dqn loss".into(),
@@ -545,6 +567,7 @@ impl Agent for Dqn {
         Ok(Some(
             self.q
                 .predict_one(&x)
+                .map_err(nn_err)?
                 .into_iter()
                 .map(|q| (q as f64, 0.0))
                 .collect(),
