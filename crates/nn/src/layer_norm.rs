@@ -69,6 +69,7 @@ impl LayerNorm {
     /// Backward: from `dn` (adjoint of the output, `[batch, dim]`) write `dz` (adjoint of the
     /// input, may not alias `dn`) and **accumulate** `dgain += Σ dn ⊙ x̂`, `dbias += Σ dn`.
     /// `dz = r (X − mean X − x̂ mean(X ⊙ x̂))` with `X = γ ⊙ dn`.
+    #[allow(clippy::too_many_arguments)]
     pub fn backward<T: Float>(
         &self,
         gain: &[T],
@@ -160,12 +161,11 @@ impl LayerNorm {
     ) {
         let d = self.dim;
         let nd = T::from_usize(d);
-        for row in 0..rstd.len() {
+        for (row, &r) in rstd.iter().enumerate() {
             let s = row * d..(row + 1) * d;
             let (xh, tzr, txr) = (&xhat[s.clone()], &tz[s.clone()], &txhat[s.clone()]);
             let (npr, ntr) = (&np[s.clone()], &nt[s.clone()]);
             let (zpr, ztr) = (&mut zp[s.clone()], &mut zt[s]);
-            let r = rstd[row];
             let mt = mean(tzr);
             let (mut k, mut sq, mut sqx, mut sqt) = (T::ZERO, T::ZERO, T::ZERO, T::ZERO);
             for i in 0..d {
