@@ -1,3 +1,7 @@
+#![allow(dead_code, missing_docs)]
+//! VERBATIM copy of the former `gprl_rl::nn` (crates/rl/src/nn.rs, before the move to gprl-nn),
+//! kept only as the reference of the bit-identity test. Original docs follow.
+//!
 //! A small dense multilayer perceptron with hand-derived backpropagation, batched, in **f32**
 //! (PyTorch's default dtype, which the Stable-Baselines3 DQN of the thesis used; f32 halves the
 //! cost of the 256x256 matmuls that dominate DQN training). Matmuls go through faer's gemm
@@ -291,82 +295,4 @@ pub fn smooth_l1(pred: &[f32], target: &[f32], grad: &mut [f32]) -> f32 {
         }
     }
     loss / n
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::SeedableRng;
-
-    /// Loss = sum(out * c) for fixed c; compare backward with central differences in f64.
-    #[test]
-    fn gradients_match_finite_differences() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let net = Mlp::new(3, &[5, 4], 2, &mut rng);
-        let batch = 4;
-        let x: Vec<f32> = (0..batch * 3)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect();
-        let c: Vec<f32> = (0..batch * 2)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect();
-        let mut cache = Cache::default();
-        net.forward(&x, batch, &mut cache);
-        let mut grad = vec![0.0; net.num_params()];
-        net.backward(&mut cache, &c, &mut grad);
-        let loss = |p: &Mlp| -> f64 {
-            let mut cc = Cache::default();
-            let out = p.forward(&x, batch, &mut cc);
-            out.iter()
-                .zip(&c)
-                .map(|(o, c)| (*o as f64) * (*c as f64))
-                .sum()
-        };
-        let h = 1e-2f32;
-        let mut max_err = 0.0f64;
-        for (i, g) in grad.iter().enumerate() {
-            let mut p = net.clone();
-            p.params[i] += h;
-            let lp = loss(&p);
-            p.params[i] -= 2.0 * h;
-            let lm = loss(&p);
-            let fd = (lp - lm) / (2.0 * h as f64);
-            max_err = max_err.max((fd - *g as f64).abs());
-        }
-        // f32 with a piecewise-linear net: central differences are exact away from ReLU kinks.
-        assert!(max_err < 2e-3, "max |fd - grad| = {max_err}");
-    }
-
-    #[test]
-    fn init_bounds_and_predict_one_matches_forward() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let net = Mlp::new(4, &[256, 256], 2, &mut rng);
-        assert_eq!(
-            net.num_params(),
-            4 * 256 + 256 + 256 * 256 + 256 + 256 * 2 + 2
-        );
-        let b0 = 1.0 / 2.0; // 1/sqrt(4)
-        assert!(net.params[..1024].iter().all(|w| w.abs() <= b0));
-        let b1 = 1.0 / 16.0; // 1/sqrt(256)
-        assert!(net.params[1280..1280 + 65536].iter().all(|w| w.abs() <= b1));
-        let x = [0.1f32, -0.3, 0.7, 0.2];
-        let mut cache = Cache::default();
-        let out = net.forward(&x, 1, &mut cache).to_vec();
-        let out1 = net.predict_one(&x);
-        for (a, b) in out.iter().zip(&out1) {
-            assert!((a - b).abs() < 1e-5);
-        }
-    }
-
-    #[test]
-    fn huber_and_clip() {
-        let mut g = vec![0.0; 2];
-        let l = smooth_l1(&[0.5, 3.0], &[0.0, 0.0], &mut g);
-        assert!((l - (0.125 + 2.5) / 2.0).abs() < 1e-6);
-        assert_eq!(g, vec![0.25, 0.5]);
-        let mut gg = vec![30.0, 40.0];
-        let n = clip_grad_norm(&mut gg, 10.0);
-        assert!((n - 50.0).abs() < 1e-4);
-        assert!((gg[0] - 6.0).abs() < 1e-4 && (gg[1] - 8.0).abs() < 1e-4);
-    }
 }
