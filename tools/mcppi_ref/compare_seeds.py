@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Side by side over many seeds: the reference code (tools/mcppi_ref/run_ref.py --seeds N) and
-gprl-control (cargo run --release -p gprl-control --example blackbox_seeds -- N FILE).
+gprl-control (cargo run --release -p gprl-experiments --example blackbox_seeds -- N FILE).
 
 For each function x method: median over seeds of f(mu_final) and of the reference's logged figure
 (mean cost of the last iteration's samples), the fraction of seeds below the issue's threshold,

@@ -5,7 +5,7 @@
 //! consecutive 5-seed blocks. Compare with `tools/mcppi_ref/run_ref.py --seeds N` (the reference
 //! code itself). Writes JSON to the path given as the second argument.
 //!
-//! `cargo run --release -p gprl-control --example blackbox_seeds -- 100 runs/blackbox-seeds.json`
+//! `cargo run --release -p gprl-experiments --example blackbox_seeds -- 100 runs/blackbox-seeds.json`
 
 use gprl_control::blackbox::{optimize, OptimizeConfig, TestFunction};
 use gprl_control::Method;
