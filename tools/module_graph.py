@@ -144,6 +144,36 @@ def split_use_tree(tree):
     return out
 
 
+def blank_variant_names(code):
+    """`code` with the variant names of every `enum` blanked: `Scale { .. }` in `enum Spec` is
+    not a use of the type `Scale`."""
+    out = list(code)
+    for m in re.finditer(r"\benum\s+[A-Za-z_][A-Za-z0-9_]*[^{;]*\{", code):
+        depth, j, expect = 1, m.end(), True
+        while j < len(code) and depth:
+            c = code[j]
+            if c in "({[":
+                if c == "[" and depth == 1 and code[j - 1] == "#":
+                    pass  # attribute: still expecting a variant name after it
+                elif depth == 1:
+                    expect = False
+                depth += 1
+            elif c in ")}]":
+                depth -= 1
+            elif c == "," and depth == 1:
+                expect = True
+            elif expect and depth == 1 and (c.isalpha() or c == "_"):
+                k = j
+                while k < len(code) and (code[k].isalnum() or code[k] == "_"):
+                    out[k] = " "
+                    k += 1
+                expect = False
+                j = k
+                continue
+            j += 1
+    return "".join(out)
+
+
 class File:
     def __init__(self, src_dir, path):
         self.path = path
@@ -244,7 +274,7 @@ class Crate:
                 for k in range(a, b):
                     if body[k] != "\n":
                         body[k] = " "
-            body = "".join(body)
+            body = blank_variant_names("".join(body))
             for segs, name, is_pub, _, _, depth in f.uses:
                 target = self.absolute(mod, depth, segs)
                 if target is None:
