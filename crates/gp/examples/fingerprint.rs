@@ -60,7 +60,11 @@ fn main() -> gprl_gp::Result<()> {
     let mut rng = StdRng::seed_from_u64(21);
     println!("dgp joint {:?}", dgp.sample_joint_once(xs, &mut rng)?);
     let draws = dgp.sample_f(xs, 2, &mut rng)?;
-    println!("dgp sample_f {:?} {:?}", draws.col_as_slice(0), draws.col_as_slice(4));
+    println!(
+        "dgp sample_f {:?} {:?}",
+        draws.col_as_slice(0),
+        draws.col_as_slice(4)
+    );
     let mut f = dgp.factor()?;
     println!("dgp predict_f_with {:?}", dgp.predict_f_with(&mut f, xs)?);
     let back = DeepGp::from_json(&dgp.to_json()?)?;
@@ -98,12 +102,15 @@ fn main() -> gprl_gp::Result<()> {
     println!("svgp full_cov {m:?} {:?}", c.col_as_slice(1));
     println!("svgp lpd {:?}", svgp.log_predictive_density(xs, &y[..5])?);
     let mut rng = StdRng::seed_from_u64(8);
-    println!("svgp sample_f {:?}", svgp.sample_f(xs, 2, &mut rng)?.col_as_slice(3));
+    println!(
+        "svgp sample_f {:?}",
+        svgp.sample_f(xs, 2, &mut rng)?.col_as_slice(3)
+    );
     let back = Svgp::from_json(&svgp.to_json()?)?;
     println!("svgp json predict_f {:?}", back.predict_f(xs)?);
     svgp.set_optimal_variational(x.as_ref(), &y)?;
     println!("svgp optimal elbo {:?}", svgp.elbo(x.as_ref(), &y, n)?);
-    let any = gprl_gp::model::model_from_json(&svgp.to_json()?)?;
+    let any = gprl_gp::io::model_from_json(&svgp.to_json()?)?;
     println!("any predict_f {:?}", any.predict_f(xs)?);
     Ok(())
 }

@@ -68,3 +68,14 @@ pub(crate) fn check_dim(op: &'static str, what: &str, expected: usize, got: usiz
         })
     }
 }
+
+/// `NonFinite { what }` if any value is NaN or infinite.
+pub(crate) fn check_finite(what: &str, v: impl IntoIterator<Item = f64>) -> Result<()> {
+    if v.into_iter().all(f64::is_finite) {
+        Ok(())
+    } else {
+        Err(GpError::NonFinite {
+            what: what.to_string(),
+        })
+    }
+}

@@ -10,6 +10,7 @@
 //! - [`optim`]: softplus / exp parameter transforms, Adam and L-BFGS on flat parameter vectors.
 //! - [`model`]: the [`GpModel`] trait every model implements (prediction, joint samples).
 //! - [`exact`], [`svgp`], [`dgp`]: the models.
+//! - [`io`]: loading a saved model of any kind ([`load_model`]), above the models.
 //!
 //! Fit an exact GP by L-BFGS on the log marginal likelihood, then predict and draw joint samples:
 //!
@@ -50,6 +51,7 @@ pub mod dgp;
 pub mod error;
 pub mod exact;
 pub mod experiments;
+pub mod io;
 pub mod kernels;
 pub mod likelihood;
 pub mod linalg;
@@ -60,6 +62,7 @@ pub mod svgp;
 
 pub use error::{GpError, Result};
 pub use exact::{ExactGp, ExactGpConfig, ExactGpSpec, FitReport};
+pub use io::{load_model, model_from_json, saved_model_kind};
 pub use kernels::{Kernel, KernelSpec};
 pub use likelihood::{Gaussian, Likelihood, LikelihoodSpec};
 pub use linalg::Cholesky;

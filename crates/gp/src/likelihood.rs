@@ -209,7 +209,7 @@ impl Likelihood for Gaussian {
         let v = self.variance();
         f.iter()
             .zip(y)
-            .map(|(&fi, &yi)| crate::model::gaussian_log_density(yi, fi, v))
+            .map(|(&fi, &yi)| gaussian_log_density(yi, fi, v))
             .collect()
     }
     fn predict_mean_var(&self, mean: &[f64], var: &[f64]) -> (Vec<f64>, Vec<f64>) {
@@ -260,6 +260,13 @@ impl Likelihood for Gaussian {
     fn boxed_clone(&self) -> Box<dyn Likelihood> {
         Box::new(*self)
     }
+}
+
+/// `log N(y; m, v)`: the log density of a Gaussian with mean `m` and variance `v` at `y` (nats).
+#[inline]
+pub fn gaussian_log_density(y: f64, m: f64, v: f64) -> f64 {
+    let d = y - m;
+    -0.5 * ((2.0 * std::f64::consts::PI * v).ln() + d * d / v)
 }
 
 #[cfg(test)]

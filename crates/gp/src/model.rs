@@ -5,12 +5,16 @@
 //! per model, so it is *not* part of this trait: each model has its own `objective`/`fit`.
 //! What they share is prediction, joint sampling (for Thompson sampling) and a flat vector of
 //! unconstrained parameters so that generic optimisers ([`crate::optim`]) can drive them.
+//!
+//! This module sits below the models: it knows none of them. Loading a saved model of any kind
+//! ([`crate::io::load_model`]) lives above them, in [`crate::io`].
 
 use faer::{Mat, MatRef};
 use rand::RngCore;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::{GpError, Result};
+pub use crate::likelihood::gaussian_log_density;
 use crate::linalg::Cholesky;
 
 /// A fitted (or fittable) GP regression model. Inputs `x: [N, D]`, one point per row.
@@ -61,42 +65,6 @@ pub trait GpModel {
     fn set_params(&mut self, p: &[f64]) -> Result<()>;
     /// Names of the parameters, e.g. `"kernel.variance"`, `"likelihood.variance"`.
     fn param_names(&self) -> Vec<String>;
-}
-
-/// The `"model"` tag of a saved model's JSON text: `"exact"`, `"svgp"` or `"dgp"`.
-pub fn saved_model_kind(json: &str) -> Result<String> {
-    let v: serde_json::Value = serde_json::from_str(json)?;
-    match v.get("model").and_then(|m| m.as_str()) {
-        Some(m) => Ok(m.to_string()),
-        None => Err(GpError::Serde("saved model has no \"model\" field".into())),
-    }
-}
-
-/// Rebuilds any saved model ([`crate::exact::ExactGp`], [`crate::svgp::Svgp`],
-/// [`crate::dgp::DeepGp`]) from its JSON text, dispatching on the `"model"` tag.
-pub fn model_from_json(json: &str) -> Result<Box<dyn GpModel>> {
-    Ok(match saved_model_kind(json)?.as_str() {
-        "exact" => Box::new(crate::exact::ExactGp::from_json(json)?),
-        "svgp" => Box::new(crate::svgp::Svgp::from_json(json)?),
-        "dgp" => Box::new(crate::dgp::DeepGp::from_json(json)?),
-        other => {
-            return Err(GpError::Serde(format!(
-                "unknown model kind {other:?} (expected exact, svgp or dgp)"
-            )))
-        }
-    })
-}
-
-/// Reads any saved model from `path` (see [`model_from_json`]).
-pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<Box<dyn GpModel>> {
-    model_from_json(&std::fs::read_to_string(path)?)
-}
-
-/// `log N(y; m, v)`.
-#[inline]
-pub fn gaussian_log_density(y: f64, m: f64, v: f64) -> f64 {
-    let d = y - m;
-    -0.5 * ((2.0 * std::f64::consts::PI * v).ln() + d * d / v)
 }
 
 /// `n` draws from `N(mean, cov)` as rows of an `[n, N]` matrix: `mean + L z`, `L` the Cholesky

@@ -409,8 +409,8 @@ fn generic_loader_dispatches_on_the_model_tag() {
     let (x, y) = data(8, 2);
     let gp = ExactGp::from_spec(x.as_ref(), &y, &ExactGpSpec::scaled_se(2, 0.1)).unwrap();
     let json = gp.to_json().unwrap();
-    assert_eq!(gprl_gp::model::saved_model_kind(&json).unwrap(), "exact");
-    let any = gprl_gp::model::model_from_json(&json).unwrap();
+    assert_eq!(gprl_gp::io::saved_model_kind(&json).unwrap(), "exact");
+    let any = gprl_gp::io::model_from_json(&json).unwrap();
     assert_eq!(any.input_dim(), 2);
     let xs = Mat::from_fn(3, 2, |i, j| (i * j) as f64 * 0.3);
     let (m1, v1) = any.predict_y(xs.as_ref()).unwrap();
@@ -419,11 +419,11 @@ fn generic_loader_dispatches_on_the_model_tag() {
         assert!((m1[i] - m2[i]).abs() < 1e-12 && (v1[i] - v2[i]).abs() < 1e-12);
     }
     assert!(matches!(
-        gprl_gp::model::model_from_json(r#"{"model":"nope"}"#),
+        gprl_gp::io::model_from_json(r#"{"model":"nope"}"#),
         Err(GpError::Serde(_))
     ));
     assert!(matches!(
-        gprl_gp::model::model_from_json(r#"{"x":1}"#),
+        gprl_gp::io::model_from_json(r#"{"x":1}"#),
         Err(GpError::Serde(_))
     ));
 }

@@ -99,7 +99,7 @@ impl ExactGpSpec {
 /// The JSON file written by [`ExactGp::save`]: parts, hyperparameters and the training data.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SavedExactGp {
-    /// Always `"exact"` (the tag [`crate::model::model_from_json`] dispatches on; the SVGP and
+    /// Always `"exact"` (the tag [`crate::io::model_from_json`] dispatches on; the SVGP and
     /// deep GP files carry `"svgp"` / `"dgp"`).
     pub model: String,
     /// Model parts with fitted hyperparameters.

@@ -11,8 +11,8 @@ use crate::error::{GpError, Result};
 /// Relative jitters tried in order: the first entry 0 means "no jitter". Each non-zero entry is
 /// multiplied by the mean of the diagonal of `K` (or by 1 when that mean is not positive and
 /// finite), so the jitter is scale-free: for a kernel with variance σ², jitter `1e-8` adds
-/// `1e-8 σ²`. This follows GPyTorch's `psd_safe_cholesky` (which escalates ×10 per retry) with
-/// DESIGN.md's ladder 1e-8 → 1e-2.
+/// `1e-8 σ²`. This follows GPyTorch's `psd_safe_cholesky` (which escalates ×10 per retry), over
+/// the ladder 1e-8 → 1e-2.
 pub const JITTER_LADDER: [f64; 8] = [0.0, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2];
 
 /// A lower-triangular Cholesky factor `L` with `K + jitter I = L Lᵀ` (strict upper part zero).

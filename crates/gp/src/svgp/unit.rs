@@ -232,8 +232,8 @@ impl SvgpUnit {
             vals.extend_from_slice(&self.q_sqrt.col_as_slice(j)[j..]);
         }
         vals.extend_from_slice(&self.q_mu);
-        super::check_finite("variational parameters", vals)?;
-        super::check_finite(
+        crate::error::check_finite("variational parameters", vals)?;
+        crate::error::check_finite(
             "inducing inputs",
             (0..self.z.ncols()).flat_map(|d| self.z.col_as_slice(d).to_vec()),
         )?;

@@ -1,0 +1,103 @@
+//! Training: Adam on the negative Monte Carlo ELBO, one minibatch step at a time
+//! ([`DeepGp::step`]) or a whole run ([`DeepGp::fit`]).
+
+use faer::MatRef;
+use serde::{Deserialize, Serialize};
+
+use super::DeepGp;
+use crate::error::{check_dim, check_finite, GpError, Result};
+use crate::likelihood::Likelihood;
+use crate::model::GpModel;
+use crate::svgp::{AdamParams, AdamState};
+
+/// Summary of a [`DeepGp::fit`] run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DgpFitReport {
+    /// Adam steps taken.
+    pub iters: usize,
+    /// Monte Carlo ELBO estimate on the full data before training (nats).
+    pub initial_elbo: f64,
+    /// The same after training.
+    pub final_elbo: f64,
+    /// Minibatch ELBO estimate at every step.
+    pub trace: Vec<f64>,
+}
+
+impl DeepGp {
+    /// One Adam step on the negative Monte Carlo ELBO of a minibatch out of `n_total` points
+    /// (persistent optimiser state). Returns the ELBO estimate before the step.
+    pub fn step(
+        &mut self,
+        x_batch: MatRef<'_, f64>,
+        y_batch: &[f64],
+        n_total: usize,
+    ) -> Result<f64> {
+        let (elbo, lik) = self.elbo_grad_full(x_batch, y_batch, n_total)?;
+        if !elbo.is_finite() {
+            return Err(GpError::NonFinite {
+                what: "deep GP ELBO".into(),
+            });
+        }
+        let n = self.n_params();
+        let mut adam = match self.adam.take() {
+            Some(a) if a.len() == n => a,
+            _ => AdamState::new(n, AdamParams::with_lr(self.config.lr)),
+        };
+        adam.begin();
+        for (units, grads) in self.layers.iter_mut().zip(&self.grads) {
+            for (u, g) in units.iter_mut().zip(grads) {
+                u.visit_params(g, &mut |p, gr| adam.ascend_block(p, gr));
+            }
+        }
+        let mut lp = self.likelihood.params();
+        adam.ascend_block(&mut lp, &lik);
+        self.likelihood.set_params(&lp);
+        self.adam = Some(adam);
+        self.version += 1;
+        Ok(elbo)
+    }
+
+    /// Adam steps so far.
+    pub fn adam_steps(&self) -> u64 {
+        self.adam.as_ref().map_or(0, |a| a.steps())
+    }
+
+    /// Drops the Adam state.
+    pub fn reset_optimizer(&mut self) {
+        self.adam = None;
+    }
+
+    /// Sets the learning rate (keeps the moments).
+    pub fn set_lr(&mut self, lr: f64) {
+        self.config.lr = lr;
+        if let Some(a) = self.adam.as_mut() {
+            a.hp.lr = lr;
+        }
+    }
+
+    /// `config.iters` Adam steps (full batch, or shuffled minibatches of `config.batch_size`).
+    pub fn fit(&mut self, x: MatRef<'_, f64>, y: &[f64]) -> Result<DgpFitReport> {
+        check_dim("DeepGp::fit", "len(y) vs rows of x", x.nrows(), y.len())?;
+        check_finite("training targets", y.iter().copied())?;
+        let n = x.nrows();
+        let initial_elbo = self.elbo(x, y, n)?;
+        let mut batches = crate::optim::Minibatches::new(n, x.ncols(), self.config.batch_size);
+        let mut trace = Vec::with_capacity(self.config.iters);
+        for _ in 0..self.config.iters {
+            let e = if batches.is_full() {
+                self.step(x, y, n)?
+            } else {
+                let (xb, yb) = batches.next_batch(x, y, &mut self.rng);
+                self.step(xb, yb, n)?
+            };
+            trace.push(e);
+        }
+        let final_elbo = self.elbo(x, y, n)?;
+        Ok(DgpFitReport {
+            iters: self.config.iters,
+            initial_elbo,
+            final_elbo,
+            trace,
+        })
+    }
+}

@@ -1,0 +1,146 @@
+//! Saving and loading: the serialisable [`SvgpState`] / [`UnitState`] and the JSON text.
+
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+use super::{Svgp, SvgpConfig, SvgpUnit};
+use crate::error::{GpError, Result};
+use crate::kernels::KernelSpec;
+use crate::mean::MeanSpec;
+
+impl Svgp {
+    /// The serialisable state.
+    pub fn to_state(&self) -> SvgpState {
+        SvgpState::from_unit(&self.unit, self.noise(), &self.config)
+    }
+
+    /// Rebuilds a model from its state.
+    pub fn from_state(state: &SvgpState) -> Result<Self> {
+        let unit = state.unit.to_unit()?;
+        let mut cfg = state.config.clone();
+        cfg.jitter = unit.jitter;
+        let mut gp = Svgp::from_parts(
+            &cfg,
+            unit.kernel.clone(),
+            unit.z.clone(),
+            unit.mean.clone(),
+            state.noise,
+        )?;
+        gp.unit = unit;
+        Ok(gp)
+    }
+
+    /// JSON text of [`Svgp::to_state`].
+    pub fn to_json(&self) -> Result<String> {
+        Ok(serde_json::to_string(&self.to_state())?)
+    }
+
+    /// Model from JSON written by [`Svgp::to_json`].
+    pub fn from_json(s: &str) -> Result<Self> {
+        let st: SvgpState = serde_json::from_str(s)?;
+        Self::from_state(&st)
+    }
+
+    /// Writes the JSON state to `path`.
+    pub fn save(&self, path: impl AsRef<std::path::Path>) -> Result<()> {
+        std::fs::write(path, self.to_json()?)?;
+        Ok(())
+    }
+
+    /// Reads a model saved by [`Svgp::save`].
+    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
+        Self::from_json(&std::fs::read_to_string(path)?)
+    }
+}
+
+/// Serialisable state of one unit (natural kernel values, `Z` and `S` row by row; `S` stores
+/// only its lower triangle: row i has i + 1 entries).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnitState {
+    /// Kernel with its hyperparameters.
+    pub kernel: KernelSpec,
+    /// Inducing inputs, one row per point.
+    pub inducing: Vec<Vec<f64>>,
+    /// Whitened variational mean.
+    pub q_mu: Vec<f64>,
+    /// Lower triangle of `S`, row by row.
+    pub q_sqrt: Vec<Vec<f64>>,
+    /// Prior mean.
+    pub mean: MeanSpec,
+    /// Jitter.
+    pub jitter: f64,
+}
+
+impl UnitState {
+    /// State of `u`.
+    pub fn from_unit_ref(u: &SvgpUnit) -> Self {
+        let m = u.num_inducing();
+        UnitState {
+            kernel: u.kernel.spec(),
+            inducing: (0..m)
+                .map(|i| (0..u.input_dim()).map(|d| u.z[(i, d)]).collect())
+                .collect(),
+            q_mu: u.q_mu.clone(),
+            q_sqrt: (0..m)
+                .map(|i| (0..=i).map(|j| u.q_sqrt[(i, j)]).collect())
+                .collect(),
+            mean: u.mean.spec(),
+            jitter: u.jitter,
+        }
+    }
+
+    /// Rebuilds (and validates) the unit.
+    pub fn to_unit(&self) -> Result<SvgpUnit> {
+        let m = self.inducing.len();
+        let d = self.inducing.first().map_or(0, |r| r.len());
+        if self.inducing.iter().any(|r| r.len() != d) {
+            return Err(GpError::Serde("inducing rows of unequal length".into()));
+        }
+        if self.q_sqrt.len() != m
+            || self
+                .q_sqrt
+                .iter()
+                .enumerate()
+                .any(|(i, r)| r.len() != i + 1)
+        {
+            return Err(GpError::Serde(
+                "q_sqrt must hold the lower triangle row by row".into(),
+            ));
+        }
+        let kernel = self.kernel.build_for_dim(d)?;
+        let unit = SvgpUnit {
+            kernel,
+            z: Mat::from_fn(m, d, |i, k| self.inducing[i][k]),
+            q_mu: self.q_mu.clone(),
+            q_sqrt: Mat::from_fn(m, m, |i, j| if i >= j { self.q_sqrt[i][j] } else { 0.0 }),
+            mean: self.mean.build()?,
+            jitter: self.jitter,
+        };
+        unit.validate()?;
+        Ok(unit)
+    }
+}
+
+/// Serialisable state of an [`Svgp`] (`"model": "svgp"` tags it in JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SvgpState {
+    /// Always `"svgp"`.
+    pub model: String,
+    /// The configuration it was built with.
+    pub config: SvgpConfig,
+    /// The variational unit.
+    pub unit: UnitState,
+    /// Likelihood noise variance σ².
+    pub noise: f64,
+}
+
+impl SvgpState {
+    fn from_unit(u: &SvgpUnit, noise: f64, config: &SvgpConfig) -> Self {
+        SvgpState {
+            model: "svgp".into(),
+            config: config.clone(),
+            unit: UnitState::from_unit_ref(u),
+            noise,
+        }
+    }
+}
