@@ -47,6 +47,8 @@
 //! # Ok(())
 //! # }
 //! ```
+#![warn(missing_docs)]
+
 pub mod dgp;
 pub mod error;
 pub mod exact;

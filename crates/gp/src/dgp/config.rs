@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{GpError, Result};
 use crate::svgp::InducingInit;
 
-/// Configuration of a [`DeepGp`] (serde; every field has a default).
+/// Configuration of a [`DeepGp`](super::DeepGp) (serde; every field has a default).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DeepGpConfig {
@@ -22,7 +22,7 @@ pub struct DeepGpConfig {
     /// same). Doubly stochastic VI is unbiased for any S ≥ 1; Salimbeni & Deisenroth train with
     /// S = 1.
     pub train_samples: Option<usize>,
-    /// Adam steps taken by [`DeepGp::fit`] (default 1000).
+    /// Adam steps taken by [`DeepGp::fit`](super::DeepGp::fit) (default 1000).
     pub iters: usize,
     /// Minibatch size; 0 means full batch (default 0).
     pub batch_size: usize,
@@ -48,7 +48,7 @@ pub struct DeepGpConfig {
     pub output_kernel_variance: Option<f64>,
     /// Inducing-point initialisation of the first layer (default k-means).
     pub inducing_init: InducingInit,
-    /// How [`GpModel::predict_f`] / [`DeepGp::predict_f_with`] form the predictive moments
+    /// How [`GpModel::predict_f`](crate::GpModel::predict_f) / [`DeepGp::predict_f_with`](super::DeepGp::predict_f_with) form the predictive moments
     /// (default: the `S`-sample Monte Carlo mixture). Joint draws are unaffected.
     pub prediction: DgpPrediction,
 }

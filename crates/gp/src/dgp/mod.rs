@@ -24,7 +24,7 @@
 //! construction ([`DeepGp::new`], [`DeepGp::from_layers`]) in `init.rs`; the sampled forward pass
 //! in `forward.rs`; the ELBO and its reverse pass in `objective.rs`; Adam ([`DeepGp::step`],
 //! [`DeepGp::fit`]) in `fit.rs`; the `Kzz` factors ([`DgpFactors`]) in `factor.rs`; moments and
-//! the [`GpModel`] implementation in `predict.rs`; joint draws in `sample.rs`; JSON in `io.rs`.
+//! the [`GpModel`](crate::GpModel) implementation in `predict.rs`; joint draws in `sample.rs`; JSON in `io.rs`.
 //! This file holds what the model is: its state and accessors.
 
 mod config;

@@ -19,13 +19,13 @@ pub enum MeanKind {
     Linear,
 }
 
-/// Configuration of an [`Svgp`] (serde; every field has a default).
+/// Configuration of an [`Svgp`](super::Svgp) (serde; every field has a default).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SvgpConfig {
     /// Number of inducing points M (default 128).
     pub num_inducing: usize,
-    /// Adam steps taken by [`Svgp::fit`] (default 1000).
+    /// Adam steps taken by [`Svgp::fit`](super::Svgp::fit) (default 1000).
     pub iters: usize,
     /// Minibatch size B; 0 means full batch (default 0).
     pub batch_size: usize,

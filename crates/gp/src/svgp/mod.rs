@@ -7,11 +7,11 @@
 //!   diagonal (GPyTorch / GPflow), a prior mean ([`MeanFunction`]), any [`Kernel`], and the
 //!   [`Gaussian`] likelihood with learned noise `σ² = 1e-6 + softplus(θ)`.
 //! - Objective: the minibatch ELBO `(N/B) Σ_b E_q[log N(y_b | f_b, σ²)] − KL(q(v) ‖ p(v))`
-//!   ([`Svgp::elbo`], with analytic gradients from the fused reverse pass in [`unit`]).
+//!   ([`Svgp::elbo`], with analytic gradients from the fused reverse pass in [`unit`](mod@unit)).
 //!   GPyTorch's `VariationalELBO` returns this divided by N.
 //! - Training: Adam with persistent state ([`Svgp::step`] for one minibatch step, e.g. the
 //!   warm-started refits of GP-Q; [`Svgp::fit`] for a whole run).
-//! - Prediction and joint draws through [`GpModel`]; the optimal Gaussian `q(u)` in closed form
+//! - Prediction and joint draws through [`GpModel`](crate::GpModel); the optimal Gaussian `q(u)` in closed form
 //!   (Titsias 2009) by [`Svgp::set_optimal_variational`]; JSON save / load.
 //!
 //! ```
@@ -30,9 +30,9 @@
 //!
 //! Layout, one file per verb (as [`crate::exact`]): [`SvgpConfig`] in `config.rs`; the ELBO and
 //! its gradient in `objective.rs`; Adam ([`Svgp::step`], [`Svgp::fit`]) in `fit.rs`; the
-//! closed-form `q(u)` in `optimal.rs`; prediction and the [`GpModel`] implementation in
+//! closed-form `q(u)` in `optimal.rs`; prediction and the [`GpModel`](crate::GpModel) implementation in
 //! `predict.rs`; JSON in `io.rs`. The building blocks, shared with the deep GP: one variational
-//! unit and its fused reverse pass ([`unit`]), its fast SE kernel ([`sekernel`]), the Adam state
+//! unit and its fused reverse pass ([`unit`](mod@unit)), its fast SE kernel ([`sekernel`]), the Adam state
 //! ([`adam`]) and the inducing-point initialisation ([`init`]). This file holds what the model
 //! is: its parts, construction and accessors.
 
