@@ -3,10 +3,10 @@
 //! `tools/bench_pytorch_mppi.py`) and LBPS with the GP-SE prior (2 iterations per step).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use gprl_control::dynamics::EnvDynamics;
 use gprl_control::mpc::{PlanConfig, Planner};
 use gprl_control::priors::PriorKind;
 use gprl_control::Method;
-use gprl_envs::Env;
 
 fn planning_step(c: &mut Criterion) {
     for (m, p, name) in [
@@ -17,10 +17,11 @@ fn planning_step(c: &mut Criterion) {
         env.reset(Some(0)).unwrap();
         let mut cfg = PlanConfig::new("Pendulum-v1", m, p);
         cfg.warmstart_iters = 10;
-        let mut planner = Planner::new(&cfg, &*env, 0).unwrap();
-        planner.warm_start(&*env).unwrap();
+        let model = EnvDynamics::new(&*env).unwrap();
+        let mut planner = Planner::new(&cfg, &model, 0).unwrap();
+        planner.warm_start(&model).unwrap();
         c.bench_function(&format!("planning_step/pendulum/{name}"), |b| {
-            b.iter(|| planner.step(&*env).unwrap());
+            b.iter(|| planner.step(&model).unwrap());
         });
     }
 }

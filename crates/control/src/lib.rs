@@ -35,6 +35,7 @@
 
 pub mod blackbox;
 pub mod compare;
+pub mod dynamics;
 pub mod error;
 pub mod linalg;
 pub mod metrics;

@@ -1,6 +1,10 @@
 //! Receding-horizon model predictive control with Monte Carlo posterior policy iteration
-//! (CoRL 2022, `mpc/mpc.py`), on true-dynamics models: every candidate action sequence is rolled
-//! out on a snapshot ([`Env::boxed_clone`]) of the real environment.
+//! (Watson & Peters, CoRL 2022; reference code `mpc/mpc.py` in
+//! JoeMWatson/monte-carlo-posterior-policy-iteration). The planner rolls candidate action
+//! sequences out on a model through the [`Dynamics`] seam: [`plan`], [`plan_with`] and
+//! [`run_episode`] use the true dynamics, [`EnvDynamics`] snapshots ([`Env::boxed_clone`]) of
+//! the real environment; [`run_episode_with`] and [`Planner`] take any model (a learned one
+//! included, see [`crate::dynamics`]).
 //!
 //! Per episode: build the prior over the first `horizon` steps, run `warmstart_iters` iterations
 //! at t = 0, then at every step shift the solution in time (the GP time shift for matrix-normal
@@ -12,12 +16,13 @@
 
 use std::time::Instant;
 
-use gprl_envs::{Action, Env, Frame, Space, Vector};
+use gprl_envs::{Action, Env, Frame, Vector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::{Dynamics, EnvDynamics};
 use crate::error::{ControlError, Result};
 use crate::metrics;
 use crate::priors::{MatrixNormal, Policy, PriorConfig, PriorKind, TimeKernel};
@@ -237,7 +242,9 @@ pub struct PlanResult {
     pub mean_step_ms: f64,
 }
 
-/// Cost (−return) of one action sequence `x` (`[H, d]`) rolled out on `env` (consumed state).
+/// Cost (−return) of one action sequence `x` (`[H, d]`) rolled out on `env` (consumed state),
+/// stopping after the first terminated or truncated step; NaN if the env refuses a step. The
+/// single-rollout form of [`EnvDynamics`]'s batched rollouts (same costs, bit for bit).
 #[inline]
 pub fn rollout_cost(env: &mut dyn Env, x: &[f64], d: usize) -> f64 {
     let mut ret = 0.0;
@@ -259,8 +266,10 @@ pub fn rollout_cost(env: &mut dyn Env, x: &[f64], d: usize) -> f64 {
     -ret
 }
 
-/// Evaluates batches of action sequences on snapshots of an env, sequentially or on a private
-/// rayon pool.
+/// Evaluates batches of action sequences on a [`Dynamics`] model, sequentially or on a private
+/// rayon pool: the batch is cut into `threads` contiguous chunks of `⌈K / threads⌉` rows, one
+/// [`Dynamics::rollout_costs`] call each, so the costs do not depend on the thread count as long
+/// as a row's cost does not depend on the other rows of its chunk.
 pub struct Rollouts {
     pool: Option<rayon::ThreadPool>,
     threads: usize,
@@ -280,53 +289,23 @@ impl Rollouts {
         Self { pool, threads }
     }
 
-    /// Costs of `samples` (`[K, H·d]`) from the state of `snapshot`.
-    pub fn evaluate(
-        &self,
-        snapshot: &dyn Env,
-        samples: &[f64],
-        n: usize,
-        d: usize,
-        costs: &mut [f64],
-    ) {
+    /// Costs of `samples` (`[K, H·d]` row-major, `K = costs.len()`) from `model`'s current
+    /// state; see [`Dynamics::rollout_costs`].
+    pub fn evaluate(&self, model: &dyn Dynamics, samples: &[f64], costs: &mut [f64]) -> Result<()> {
+        let k = costs.len();
         match &self.pool {
-            None => {
-                for (x, c) in samples.chunks(n).zip(costs.iter_mut()) {
-                    let mut e = snapshot.boxed_clone();
-                    *c = rollout_cost(&mut *e, x, d);
-                }
-            }
-            Some(pool) => {
-                let k = costs.len();
+            Some(pool) if k > 1 => {
+                let n = samples.len() / k;
                 let chunk = k.div_ceil(self.threads);
-                let mut bases: Vec<Box<dyn Env>> = (0..k.div_ceil(chunk))
-                    .map(|_| snapshot.boxed_clone())
-                    .collect();
                 pool.install(|| {
-                    bases
-                        .par_iter_mut()
-                        .zip(samples.par_chunks(chunk * n))
+                    samples
+                        .par_chunks(chunk * n.max(1))
                         .zip(costs.par_chunks_mut(chunk))
-                        .for_each(|((base, xs), cs)| {
-                            for (x, c) in xs.chunks(n).zip(cs.iter_mut()) {
-                                let mut e = base.boxed_clone();
-                                *c = rollout_cost(&mut *e, x, d);
-                            }
-                        })
-                });
+                        .try_for_each(|(xs, cs)| model.rollout_costs(xs, cs))
+                })
             }
+            _ => model.rollout_costs(samples, costs),
         }
-    }
-}
-
-fn action_box(env: &dyn Env) -> Result<(Vec<f64>, Vec<f64>)> {
-    match env.action_space() {
-        Space::Box { low, high } if low.iter().chain(&high).all(|v| v.is_finite()) => {
-            Ok((low, high))
-        }
-        _ => Err(ControlError::UnsupportedActionSpace {
-            env: env.id().to_string(),
-        }),
     }
 }
 
@@ -338,8 +317,8 @@ pub fn plan(cfg: &PlanConfig) -> Result<PlanResult> {
     })
 }
 
-/// [`plan`] with a custom env constructor (the env is both the plant and, through snapshots,
-/// the model).
+/// [`plan`] with a custom env constructor (the env is both the plant and, through
+/// [`EnvDynamics`] snapshots, the model).
 pub fn plan_with(
     cfg: &PlanConfig,
     make_env: &dyn Fn() -> Result<Box<dyn Env>>,
@@ -384,7 +363,9 @@ pub fn plan_with(
 }
 
 /// A receding-horizon planner: the search distribution, its buffers and RNG, advanced one
-/// control step at a time. `env` arguments are the plant whose snapshot is the model.
+/// control step at a time. The `model` arguments are the dynamics at the plant's current state
+/// (an [`EnvDynamics`] snapshot of the plant, or a learned model moved to the plant's state); the
+/// action box and step length come from the model given to [`Planner::new`].
 pub struct Planner {
     cfg: PlanConfig,
     policy: Policy,
@@ -400,11 +381,18 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// A planner for `env`'s action box, seeded by `seed`.
-    pub fn new(cfg: &PlanConfig, env: &dyn Env, seed: u64) -> Result<Self> {
+    /// A planner for `model`'s action box and step length, seeded by `seed`. Errors on an
+    /// invalid `cfg` or an unbounded action box.
+    pub fn new(cfg: &PlanConfig, model: &dyn Dynamics, seed: u64) -> Result<Self> {
         cfg.validate()?;
-        let (lo, hi) = action_box(env)?;
-        let dt = env.dt();
+        let (lo, hi) = model.action_bounds();
+        if lo.len() != hi.len() || !lo.iter().chain(hi).all(|v| v.is_finite()) {
+            return Err(ControlError::UnsupportedActionSpace {
+                env: model.name().to_string(),
+            });
+        }
+        let (lo, hi) = (lo.to_vec(), hi.to_vec());
+        let dt = model.dt();
         let policy = cfg.prior.build(cfg.horizon, dt, 0, &lo, &hi)?;
         Ok(Self {
             cfg: cfg.clone(),
@@ -425,52 +413,63 @@ impl Planner {
         &self.policy
     }
 
-    fn run_iters(&mut self, env: &dyn Env, iters: usize) -> Result<Option<IterStats>> {
-        self.run_iters_from(env, 0, iters)
+    fn run_iters(&mut self, model: &dyn Dynamics, iters: usize) -> Result<Option<IterStats>> {
+        self.run_iters_from(model, 0, iters)
     }
 
     fn run_iters_from(
         &mut self,
-        env: &dyn Env,
+        model: &dyn Dynamics,
         first: usize,
         iters: usize,
     ) -> Result<Option<IterStats>> {
-        let d = self.lo.len();
-        let n = self.cfg.horizon * d;
         let bounds = Some((self.lo.as_slice(), self.hi.as_slice()));
         let mut last = None;
         for i in first..first + iters {
             let k = self.cfg.method.population(self.cfg.samples, i);
             let rollouts = &self.rollouts;
-            let mut eval = |xs: &[f64], cs: &mut [f64]| rollouts.evaluate(env, xs, n, d, cs);
-            let st = iterate(
-                &mut self.policy,
-                &self.cfg.method,
-                k,
-                i,
-                &mut self.rng,
-                bounds,
-                &mut self.ws,
-                &mut eval,
-            )?;
+            let mut failed = None;
+            let st = {
+                let mut eval = |xs: &[f64], cs: &mut [f64]| {
+                    if let Err(e) = rollouts.evaluate(model, xs, cs) {
+                        cs.fill(f64::NAN);
+                        failed.get_or_insert(e);
+                    }
+                };
+                iterate(
+                    &mut self.policy,
+                    &self.cfg.method,
+                    k,
+                    i,
+                    &mut self.rng,
+                    bounds,
+                    &mut self.ws,
+                    &mut eval,
+                )
+            };
+            if let Some(e) = failed {
+                return Err(e);
+            }
+            let st = st?;
             self.fallbacks += st.fallback as usize;
             last = Some(st);
         }
         Ok(last)
     }
 
-    /// The warm-start iterations at t = 0; returns their log.
-    pub fn warm_start(&mut self, env: &dyn Env) -> Result<Vec<IterStats>> {
+    /// The warm-start iterations at t = 0 on `model`; returns their log.
+    pub fn warm_start(&mut self, model: &dyn Dynamics) -> Result<Vec<IterStats>> {
         let mut log = Vec::with_capacity(self.cfg.warmstart_iters);
         for i in 0..self.cfg.warmstart_iters {
-            log.extend(self.run_iters_from(env, i, 1)?);
+            log.extend(self.run_iters_from(model, i, 1)?);
         }
         Ok(log)
     }
 
-    /// One control step: time shift (after the first step), `iters_per_step` iterations, and the
-    /// action to execute (clipped), with the last iteration's log.
-    pub fn step(&mut self, env: &dyn Env) -> Result<(Vec<f64>, Option<IterStats>)> {
+    /// One control step on `model` (the dynamics at the plant's current state): time shift
+    /// (after the first step), `iters_per_step` iterations, and the action to execute (clipped),
+    /// with the last iteration's log.
+    pub fn step(&mut self, model: &dyn Dynamics) -> Result<(Vec<f64>, Option<IterStats>)> {
         let d = self.lo.len();
         let n = self.cfg.horizon * d;
         if self.t > 0 {
@@ -485,7 +484,7 @@ impl Planner {
                 self.policy.reset_covariance();
             }
         }
-        let last = self.run_iters(env, self.cfg.iters())?;
+        let last = self.run_iters(model, self.cfg.iters())?;
         let mut a: Vec<f64> = if self.cfg.method.method == Method::Icem {
             self.ws
                 .best(n)
@@ -505,15 +504,36 @@ impl Planner {
     }
 }
 
-/// One episode of receding-horizon control from the env's current state.
+/// One episode of receding-horizon control from the env's current state, planning on the true
+/// dynamics ([`EnvDynamics`] snapshots of `env`).
 pub fn run_episode(cfg: &PlanConfig, env: &mut dyn Env, seed: u64) -> Result<EpisodeResult> {
-    let mut planner = Planner::new(cfg, env, seed)?;
+    run_episode_with(cfg, env, seed, |plant, _| EnvDynamics::new(plant))
+}
+
+/// One episode of receding-horizon control of the plant `env` from its current state, planning
+/// on the model `model_at(env, t)` returns before each control step `t = 0, 1, …` (`t` counts the
+/// steps taken in this episode; the model of step 0 also serves [`Planner::new`] and the warm
+/// start). [`run_episode`] is this with `EnvDynamics::new(env)`; a learned model moves its state
+/// to the plant's (e.g. [`crate::dynamics::VectorDynamics`] at `env.state()`).
+pub fn run_episode_with<D, F>(
+    cfg: &PlanConfig,
+    env: &mut dyn Env,
+    seed: u64,
+    mut model_at: F,
+) -> Result<EpisodeResult>
+where
+    D: Dynamics,
+    F: FnMut(&dyn Env, usize) -> Result<D>,
+{
+    let first = model_at(&*env, 0)?;
+    let mut planner = Planner::new(cfg, &first, seed)?;
     let d = planner.lo.len();
     let dt = planner.dt;
     let max_steps = cfg.max_steps.unwrap_or(usize::MAX);
     let t0 = Instant::now();
-    let warmstart_log = planner.warm_start(env)?;
+    let warmstart_log = planner.warm_start(&first)?;
     let warmstart_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let mut model = Some(first);
 
     let mut actions = Vec::new();
     let (mut alpha, mut ess) = (Vec::new(), Vec::new());
@@ -523,7 +543,11 @@ pub fn run_episode(cfg: &PlanConfig, env: &mut dyn Env, seed: u64) -> Result<Epi
     let mut t = 0;
     while t < max_steps {
         let tic = Instant::now();
-        let (a, last) = planner.step(env)?;
+        let m = match model.take() {
+            Some(m) => m,
+            None => model_at(&*env, t)?,
+        };
+        let (a, last) = planner.step(&m)?;
         plan_time += tic.elapsed().as_secs_f64();
         if let Some(st) = last {
             alpha.push(st.alpha);

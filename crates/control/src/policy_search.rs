@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use gprl_envs::{Env, Space};
 
+use crate::dynamics::EnvDynamics;
 use crate::error::{ControlError, Result};
 use crate::metrics;
 use crate::mpc::{rollout_cost, Rollouts};
@@ -194,28 +195,39 @@ pub fn policy_search(cfg: &PolicySearchConfig) -> Result<PolicySearchResult> {
     let mut trace = Vec::new();
     let mut return_trace = Vec::new();
     let snap: &dyn Env = &*env;
+    let model = EnvDynamics::new(snap)?;
     for it in 0..cfg.iters {
-        let mut eval = |ws_: &[f64], cs: &mut [f64]| {
-            let k = cs.len();
-            acts.resize(k * n, 0.0);
-            for s in 0..k {
-                to_actions(
-                    &ws_[s * f * d..(s + 1) * f * d],
-                    &mut acts[s * n..(s + 1) * n],
-                );
-            }
-            rollouts.evaluate(snap, &acts, n, d, cs);
+        let mut failed = None;
+        let st = {
+            let mut eval = |ws_: &[f64], cs: &mut [f64]| {
+                let k = cs.len();
+                acts.resize(k * n, 0.0);
+                for s in 0..k {
+                    to_actions(
+                        &ws_[s * f * d..(s + 1) * f * d],
+                        &mut acts[s * n..(s + 1) * n],
+                    );
+                }
+                if let Err(e) = rollouts.evaluate(&model, &acts, cs) {
+                    cs.fill(f64::NAN);
+                    failed.get_or_insert(e);
+                }
+            };
+            iterate(
+                &mut policy,
+                &cfg.method,
+                cfg.method.population(cfg.samples, it),
+                it,
+                &mut rng,
+                None,
+                &mut ws,
+                &mut eval,
+            )
         };
-        trace.push(iterate(
-            &mut policy,
-            &cfg.method,
-            cfg.method.population(cfg.samples, it),
-            it,
-            &mut rng,
-            None,
-            &mut ws,
-            &mut eval,
-        )?);
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        trace.push(st?);
         let mut a = vec![0.0; n];
         to_actions(&policy.mean(), &mut a);
         return_trace.push(-rollout_cost(&mut *snap.boxed_clone(), &a, d));
