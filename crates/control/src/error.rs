@@ -9,47 +9,76 @@ pub enum ControlError {
     /// A method name that is not one of cem, icem, mppi, ais, reps, lbps, essps.
     #[error("unknown method `{name}` (expected one of: {expected})")]
     UnknownMethod {
+        /// The name given.
         name: String,
+        /// The accepted names.
         expected: &'static str,
     },
     /// A prior name that is not known.
     #[error("unknown prior `{name}` (expected one of: {expected})")]
     UnknownPrior {
+        /// The name given.
         name: String,
+        /// The accepted names.
         expected: &'static str,
     },
     /// An unknown black-box test function.
     #[error("unknown function `{name}` (expected one of: {expected})")]
     UnknownFunction {
+        /// The name given.
         name: String,
+        /// The accepted names.
         expected: &'static str,
     },
     /// A configuration field out of its valid range.
     #[error("invalid config: {field} = {value} ({reason})")]
     InvalidConfig {
+        /// The field (or what it configures).
         field: &'static str,
+        /// Its value, formatted.
         value: String,
+        /// The valid range.
         reason: &'static str,
     },
     /// Fewer samples than elites.
     #[error("samples K = {samples} is smaller than the elite count {elites}")]
-    TooFewSamples { samples: usize, elites: usize },
+    TooFewSamples {
+        /// Samples per iteration K.
+        samples: usize,
+        /// Elite count.
+        elites: usize,
+    },
     /// Shapes that do not agree.
     #[error("shape mismatch in {op}: expected {expected}, got {got}")]
     ShapeMismatch {
+        /// The operation or argument.
         op: &'static str,
+        /// The length it needs.
         expected: usize,
+        /// The length it got.
         got: usize,
     },
     /// A covariance that stayed indefinite after the largest jitter.
     #[error("covariance not positive definite in {what} even with jitter {jitter:e}")]
-    NotPositiveDefinite { what: &'static str, jitter: f64 },
-    /// The action space is not a bounded box.
+    NotPositiveDefinite {
+        /// The matrix.
+        what: &'static str,
+        /// The largest jitter tried.
+        jitter: f64,
+    },
+    /// The action space is not a bounded box (an env's, or a [`crate::dynamics::Dynamics`]
+    /// model's action bounds).
     #[error("environment `{env}` needs a bounded continuous (Box) action space")]
-    UnsupportedActionSpace { env: String },
+    UnsupportedActionSpace {
+        /// The environment (or model) name.
+        env: String,
+    },
     /// Every sampled cost was non-finite.
     #[error("all {count} sampled costs were non-finite")]
-    AllCostsNonFinite { count: usize },
+    AllCostsNonFinite {
+        /// The number of samples.
+        count: usize,
+    },
     /// An error from the environments.
     #[error(transparent)]
     Env(#[from] gprl_envs::EnvError),

@@ -15,9 +15,16 @@
 //!   GP time shift; [`priors::PriorConfig`] builds the MPC prior from the action bounds.
 //! - [`solver`]: [`Method`], [`MethodConfig`] and [`solver::iterate`], one iteration of the loop.
 //! - [`blackbox`]: test functions with correct optima and [`blackbox::optimize`] (`gprl optimize`).
-//! - [`mpc`]: [`mpc::Planner`], [`mpc::plan`] (`gprl plan`) on env snapshots, and the
-//!   time-shift figure data [`mpc::time_shift_figure`].
-//! - [`policy_search`]: episodic search over RBF / Fourier time-feature policies.
+//! - [`dynamics`]: the model seam of the planners — [`dynamics::Dynamics`] (object-safe batched
+//!   rollout costs), [`dynamics::BatchStep`] (one batched transition, driven by
+//!   [`dynamics::rollout_batched`]), [`dynamics::EnvDynamics`] (the true dynamics: env snapshots)
+//!   and [`dynamics::VectorDynamics`] (a learned or closed-form [`dynamics::StateModel`] on
+//!   vector states, reward known or learned).
+//! - [`mpc`]: [`mpc::Planner`] on any [`dynamics::Dynamics`], [`mpc::plan`] (`gprl plan`) on env
+//!   snapshots, [`mpc::run_episode_with`] on a model of the caller's choice, and the time-shift
+//!   figure data [`mpc::time_shift_figure`].
+//! - [`policy_search`]: episodic search over RBF / Fourier time-feature policies (rolled out on
+//!   [`dynamics::EnvDynamics`]).
 //! - [`compare`]: [`compare::compare_blackbox`] and [`compare::compare_mpc`] (`gprl compare`).
 //! - [`metrics`]: smoothness Sm and power.
 //!
@@ -30,6 +37,7 @@
 //! assert!(res.final_cost < 10.0);
 //! # Ok::<(), gprl_control::ControlError>(())
 //! ```
+#![warn(missing_docs)]
 // Index loops mirror the formulas (rows, columns, time steps) and stay readable that way.
 #![allow(clippy::needless_range_loop)]
 

@@ -9,7 +9,8 @@
 //! replays the reference's own iterations (our updates on its samples land on its updates), and
 //! over seeds 0–99 the reference code itself has medians 0.286 (CEM), 0.098 (REPS), 0.064 (LBPS),
 //! 0.018 (ESSPS) on Rosenbrock against our 0.335, 0.120, 0.065, 0.0067 (Mann–Whitney p ≥ 0.36);
-//! only 5 % of its 5-seed blocks give CEM a median below 0.05 (notes/blackbox.md,
+//! only 5 % of its 5-seed blocks give CEM a median below 0.05 (the reference code,
+//! JoeMWatson/monte-carlo-posterior-policy-iteration, run over those seeds with
 //! `tools/mcppi_ref/`).
 
 use gprl_control::blackbox::{optimize, Objective, OptimizeConfig, TestFunction};

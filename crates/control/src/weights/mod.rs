@@ -19,18 +19,41 @@ pub const ALPHA_MAX: f64 = 500.0;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "rule", rename_all = "lowercase")]
 pub enum WeightRule {
-    /// Cross-entropy method: the `elites` lowest costs get weight 1/elites, the rest 0.
-    Cem { elites: usize },
-    /// MPPI: `log w = −α (c − min c)` with a fixed `α` (on raw costs).
-    Mppi { alpha: f64 },
+    /// Cross-entropy method (Rubinstein 1999): the `elites` lowest costs get weight 1/elites,
+    /// the rest 0.
+    Cem {
+        /// Number of elites.
+        elites: usize,
+    },
+    /// MPPI (Williams et al. 2017; pytorch-mppi): `log w = −α (c − min c)` with a fixed `α`
+    /// (on raw costs).
+    Mppi {
+        /// Inverse temperature `α = 1/λ`.
+        alpha: f64,
+    },
     /// Adaptive importance sampling: `log w = −α c̃` with a fixed `α`.
-    Ais { alpha: f64 },
-    /// REPS: `α` minimises the dual `ε/α + log mean exp(−α c̃)/α` of the KL bound `ε`.
-    Reps { epsilon: f64 },
-    /// Lower-bound policy search: `α` minimises `Σ w̄_α c̃ + λ/√ESS_α`, `λ = √((1−δ)/δ)`.
-    Lbps { delta: f64 },
-    /// Effective-sample-size policy search: `α` such that `ESS_α` equals `target`.
-    Essps { target: f64 },
+    Ais {
+        /// Inverse temperature on the normalised costs `c̃`.
+        alpha: f64,
+    },
+    /// REPS (Peters et al. 2010): `α` minimises the dual `ε/α + log mean exp(−α c̃)/α` of the
+    /// KL bound `ε`.
+    Reps {
+        /// KL bound `ε` between the pseudo-posterior and the sampling distribution.
+        epsilon: f64,
+    },
+    /// Lower-bound policy search (Watson & Peters, CoRL 2022): `α` minimises
+    /// `Σ w̄_α c̃ + λ/√ESS_α`, `λ = √((1−δ)/δ)`.
+    Lbps {
+        /// Probability `δ` of the importance-sampling lower bound.
+        delta: f64,
+    },
+    /// Effective-sample-size policy search (Watson & Peters, CoRL 2022): `α` such that
+    /// `ESS_α` equals `target`.
+    Essps {
+        /// Target effective sample size.
+        target: f64,
+    },
 }
 
 /// The outcome of weighting one batch of costs.
