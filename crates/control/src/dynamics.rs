@@ -180,7 +180,7 @@ pub fn rollout_batched<M: BatchStep + ?Sized>(
 /// as the CoRL 2022 reference code rolls out copies of the simulator. Rollouts stop at the env's
 /// own termination and time-limit truncation; a step the env refuses (an action it rejects)
 /// gives the row a NaN cost. Costs equal [`crate::mpc::rollout_cost`] on a fresh clone, bit for
-/// bit.
+/// bit (NaN for NaN).
 pub struct EnvDynamics {
     // `Env` is `Send` but not `Sync`: the snapshot sits behind a mutex, held only while one
     // clone is taken per batch (the rollouts then clone that copy).
