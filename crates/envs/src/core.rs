@@ -83,9 +83,17 @@ pub enum Action {
 #[serde(tag = "type", rename_all = "lowercase")]
 pub enum Space {
     /// `{0, ..., n-1}`.
-    Discrete { n: usize },
+    Discrete {
+        /// Number of actions.
+        n: usize,
+    },
     /// Elementwise bounds (may be infinite).
-    Box { low: Vec<f64>, high: Vec<f64> },
+    Box {
+        /// Lower bound per dimension.
+        low: Vec<f64>,
+        /// Upper bound per dimension (same length as `low`).
+        high: Vec<f64>,
+    },
 }
 
 impl Space {

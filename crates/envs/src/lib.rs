@@ -36,6 +36,8 @@
 //! assert!(ret > 5.0 && ret < 50.0); // pushing right only tips the pole over quickly
 //! # Ok::<(), gprl_envs::EnvError>(())
 //! ```
+#![warn(missing_docs)]
+
 #[macro_use]
 mod forward;
 pub mod classic;

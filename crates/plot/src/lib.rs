@@ -19,6 +19,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#![warn(missing_docs)]
+
 use std::path::Path;
 
 use plotters::coord::Shift;
@@ -32,13 +34,26 @@ const FAMILY: &str = "sans-serif";
 pub enum PlotError {
     /// The extension is neither `.png` nor `.svg`.
     #[error("unsupported plot format for {path}: use .png or .svg")]
-    Format { path: String },
+    Format {
+        /// The path given to [`Chart::save`].
+        path: String,
+    },
     /// Series with mismatched lengths, or no finite data at all.
     #[error("bad series '{name}': {why}")]
-    BadSeries { name: String, why: String },
+    BadSeries {
+        /// The series' name (the chart's title when no series has finite data).
+        name: String,
+        /// What is wrong.
+        why: String,
+    },
     /// The drawing backend failed (I/O, font).
     #[error("drawing {path} failed: {why}")]
-    Draw { path: String, why: String },
+    Draw {
+        /// The output file.
+        path: String,
+        /// The backend's error message.
+        why: String,
+    },
 }
 
 /// Result alias.
