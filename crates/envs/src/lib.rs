@@ -15,7 +15,9 @@
 //!   rollouts with random or heuristic policies for the CLI.
 //!
 //! Each env's module documents its action and observation spaces, rewards, starting state,
-//! episode end and version notes, following Gymnasium's docstrings. The integration tests in
+//! episode end, arguments and version notes, following Gymnasium's docstrings, and names the
+//! Gymnasium source file it ports (e.g. `gymnasium/envs/classic_control/cartpole.py`,
+//! `gymnasium/envs/box2d/lunar_lander.py`). The integration tests in
 //! `tests/classic_*.rs` replay whole Gymnasium episodes recorded by `tools/env_fixtures.py`.
 //!
 //! # Example

@@ -1,6 +1,7 @@
 //! Simple policies for rollouts: uniformly random over the action space (seeded), and a
-//! hand-written heuristic per env (Gymnasium's `heuristic` for LunarLander, [`crate::lunar_lander::heuristic`]; simple controllers,
-//! documented on each env, for the classic ones).
+//! hand-written heuristic per env (Gymnasium's `heuristic` for LunarLander,
+//! [`crate::lunar_lander::heuristic`]; simple controllers, documented on each env, for the
+//! classic ones).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -150,7 +150,8 @@ pub fn make_unwrapped(name: &str) -> Result<Box<dyn Env>> {
 
 /// `gymnasium.make(name)`: the env wrapped in [`TimeLimit`] with the registered limit
 /// (CartPole-v1 500, Acrobot-v1 500, MountainCar-v0 200, MountainCarContinuous-v0 999,
-/// Pendulum-v1 200, LunarLander-v3 1000, LunarLanderContinuous-v3 1000, CartPoleSwingUp-v0 500). Errors with [`EnvError::UnknownEnv`] on an unknown name.
+/// Pendulum-v1 200, LunarLander-v3 1000, LunarLanderContinuous-v3 1000, CartPoleSwingUp-v0 500).
+/// Errors with [`EnvError::UnknownEnv`] on an unknown name.
 pub fn make(name: &str) -> Result<Box<dyn Env>> {
     let entry = find(name)?;
     let env = (entry.build)()?;

@@ -1,9 +1,22 @@
 //! Small, dependency-light charts for gprl reports: line and scatter series with optional
-//! uncertainty bands, written as PNG or SVG (chosen by the file extension).
+//! uncertainty bands, written as PNG or SVG (chosen by the file extension), on plotters.
+//!
+//! # Tour
+//! - [`Series`]: one named curve, drawn as a line ([`Series::line`]), dots ([`Series::points`])
+//!   or a step line ([`Series::step`]), optionally with a shaded `[lo, hi]` band
+//!   ([`Series::band`], e.g. a GP's mean ± 2σ or the spread of returns over seeds).
+//! - [`Chart`]: title, axis labels and series, built with [`Chart::new`] / [`Chart::with`];
+//!   [`Chart::y_range`] fixes the y axis, [`Chart::legend`] places the legend ([`Legend`]).
+//!   Colours come from matplotlib's tab10 palette in series order.
+//! - [`Chart::save`]: writes `.png` (bitmap) or `.svg`; anything else is
+//!   [`PlotError::Format`]. Series of mismatched lengths, or a chart without finite data, are
+//!   [`PlotError::BadSeries`]; non-finite points are skipped.
 //!
 //! The font (DejaVu Sans, see `assets/DejaVuSans-LICENSE.txt`) is embedded in the binary, so no
 //! system fonts are needed.
 //!
+//! # Example
+//! A sine curve with a band, written to a temporary directory as PNG and SVG:
 //! ```
 //! use gprl_plot::{Chart, Series};
 //! let x: Vec<f64> = (0..50).map(|i| i as f64 / 10.0).collect();

@@ -1,5 +1,5 @@
-//! `Acrobot-v1`: a two-link pendulum actuated at the second joint, as Gymnasium's `acrobot.py`
-//! (from RLPy; Sutton & Barto 1998, "book" dynamics).
+//! `Acrobot-v1`: a two-link pendulum actuated at the second joint, as Gymnasium's
+//! `gymnasium/envs/classic_control/acrobot.py` (from RLPy; Sutton & Barto 1998, "book" dynamics).
 //!
 //! - **Action space**: `Discrete(3)`: torque -1, 0 or +1 N m on the joint between the links.
 //! - **Observation space**: `Box([-1, -1, -1, -1, -4π, -9π], [1, 1, 1, 1, 4π, 9π], float32)`:
@@ -11,7 +11,10 @@
 //!   `-cos θ1 - cos(θ1 + θ2) > 1`; truncation at 500 steps (`make("Acrobot-v1")`).
 //! - **Dynamics**: one classical RK4 step over `dt = 0.2` s (Gymnasium's `rk4` with `t = [0, dt]`),
 //!   angles wrapped to [-π, π], velocities clipped to ±4π and ±9π; torque noise 0.
-//! - **Version notes**: v1 (Gymnasium 1.x) with `book_or_nips = "book"`.
+//! - **Arguments**: none ([`Acrobot::new`]); Gymnasium's default `book_or_nips = "book"` and
+//!   `torque_noise_max = 0` are fixed.
+//! - **Version notes**: v1 (Gymnasium 1.x): the observation gives the cosine and sine of each
+//!   angle (v0 gave the angles) and the time limit is 500 (v0: 200).
 
 use std::f64::consts::PI;
 

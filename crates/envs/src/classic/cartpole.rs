@@ -1,4 +1,5 @@
-//! `CartPole-v1`: Barto, Sutton & Anderson's cart-pole, as Gymnasium's `cartpole.py`.
+//! `CartPole-v1`: Barto, Sutton & Anderson's cart-pole, as Gymnasium's
+//! `gymnasium/envs/classic_control/cartpole.py`.
 //!
 //! A pole is attached by an un-actuated joint to a cart moving along a frictionless track; the
 //! goal is to keep the pole upright by pushing the cart left or right.
@@ -12,8 +13,9 @@
 //!   truncation at 500 steps (`make("CartPole-v1")`).
 //! - **Dynamics**: explicit Euler with `tau = 0.02` s (positions updated with the old velocities);
 //!   the state is float64, observations are rounded to float32.
-//! - **Version notes**: v1 raised the time limit to 500 (v0: 200). Gymnasium's
-//!   `sutton_barto_reward` option is not offered.
+//! - **Arguments**: none ([`CartPole::new`]). Gymnasium's `sutton_barto_reward` option (reward 0
+//!   per step and -1 on termination) is not offered.
+//! - **Version notes**: v1 raised the time limit to 500 (v0: 200).
 
 use crate::classic::{check_state, discrete_action, f32r, Phase, Seeder};
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};

@@ -17,6 +17,9 @@
 //! - **Starting state**: `x, ẋ, θ̇` uniform in (-0.05, 0.05) and `θ = π + U(-0.05, 0.05)` (hanging
 //!   down; the CartPole starting distribution shifted by π), from the NumPy stream of the seed.
 //! - **Episode end**: no termination; truncation at 500 steps (10 s) in [`crate::make`].
+//! - **Arguments**: [`CartPoleSwingUpConfig`]: `force_mag`, the force at `|a| = 1`.
+//! - **Version notes**: v0, the only version. The dynamics follow Gymnasium's
+//!   `gymnasium/envs/classic_control/cartpole.py`; the reward follows dm_control.
 
 use std::f64::consts::PI;
 

@@ -1,4 +1,5 @@
-//! `MountainCarContinuous-v0`, as Gymnasium's `continuous_mountain_car.py`.
+//! `MountainCarContinuous-v0`, as Gymnasium's
+//! `gymnasium/envs/classic_control/continuous_mountain_car.py`.
 //!
 //! - **Action space**: `Box(-1, 1, (1,), float32)`: the force on the car (scaled by 0.0015).
 //! - **Observation space**: `Box([-1.2, -0.07], [0.6, 0.07], float32)`: position, velocity.
@@ -13,6 +14,9 @@
 //!   position updates, the clips and the goal test. The first step after `reset` (or
 //!   [`Env::set_state`]) starts from a float64 state. Both are reproduced here; actions are
 //!   float32 (`Box(dtype=float32)`), so a continuous action is rounded to float32.
+//! - **Arguments**: none ([`ContinuousMountainCar::new`]); Gymnasium's `goal_velocity` is fixed
+//!   at its default 0.
+//! - **Version notes**: v0, the only version.
 
 use crate::classic::mountain_car::{draw_mountain_car, MAX_POSITION, MAX_SPEED, MIN_POSITION};
 use crate::classic::{check_state, f32r, scalar_action, Phase, Seeder};
@@ -54,8 +58,8 @@ impl ContinuousMountainCar {
         Action::Continuous(Vector::from([if obs[1] >= 0.0 { 1.0 } else { -1.0 }]))
     }
 
-    #[allow(clippy::manual_clamp)] // Gymnasium's if-chains, kept as written
     /// One step in float32 arithmetic (the state was a float32 array).
+    #[allow(clippy::manual_clamp)] // Gymnasium's if-chains, kept as written
     fn step_f32(&self, a: f32) -> (f64, f64, bool) {
         let mut position = self.state[0] as f32;
         let mut velocity = self.state[1] as f32;
@@ -82,8 +86,8 @@ impl ContinuousMountainCar {
         (position as f64, velocity as f64, terminated)
     }
 
-    #[allow(clippy::manual_clamp)]
     /// One step from a float64 state (the first after reset); only `a * 0.0015 - ...` is float32.
+    #[allow(clippy::manual_clamp)] // Gymnasium's if-chains, kept as written
     fn step_f64(&self, a: f32) -> (f64, f64, bool) {
         let [mut position, mut velocity] = self.state;
         let t2 = 0.0025 * (3.0 * position).cos();

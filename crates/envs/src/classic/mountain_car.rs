@@ -1,4 +1,5 @@
-//! `MountainCar-v0`: Moore's mountain car (Sutton & Barto), as Gymnasium's `mountain_car.py`.
+//! `MountainCar-v0`: Moore's mountain car (Sutton & Barto), as Gymnasium's
+//! `gymnasium/envs/classic_control/mountain_car.py`.
 //!
 //! An under-powered car in a valley must build momentum to reach the flag on the right hill.
 //!
@@ -11,6 +12,9 @@
 //! - **Dynamics**: `v += (a - 1) * 0.001 - 0.0025 cos(3 p)`, clipped to ±0.07; `p += v`, clipped
 //!   to [-1.2, 0.6]; at the left wall a negative velocity is zeroed. State float64, observations
 //!   float32.
+//! - **Arguments**: none ([`MountainCar::new`]); Gymnasium's `goal_velocity` is fixed at its
+//!   default 0.
+//! - **Version notes**: v0, the only version.
 
 use crate::classic::{check_state, discrete_action, f32r, Phase, Seeder};
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};

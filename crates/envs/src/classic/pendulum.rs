@@ -1,4 +1,5 @@
-//! `Pendulum-v1`: the inverted-pendulum swing-up, as Gymnasium's `pendulum.py`.
+//! `Pendulum-v1`: the inverted-pendulum swing-up, as Gymnasium's
+//! `gymnasium/envs/classic_control/pendulum.py`.
 //!
 //! - **Action space**: `Box(-2, 2, (1,), float32)`: torque at the free end's pivot.
 //! - **Observation space**: `Box([-1, -1, -8], [1, 1, 8], float32)`: `cos θ, sin θ, θ̇`
@@ -11,6 +12,8 @@
 //!   θ̇ clipped to ±8, `θ += θ̇ dt`; `g = 10` by default ([`PendulumConfig`]), `m = l = 1`.
 //! - **Precision**: the state is float64; the action is float32 (`Box(dtype=float32)`), and NumPy
 //!   computes `3 / (m l²) u`, `u²` and `0.001 u²` in float32, as here. Observations are float32.
+//! - **Arguments**: [`PendulumConfig`]: `g`, the gravitational acceleration (Gymnasium's
+//!   `gym.make("Pendulum-v1", g=10.0)`).
 //! - **Version notes**: v1 (Gymnasium 1.x).
 
 use std::f64::consts::PI;

@@ -1,4 +1,4 @@
-//! Constants of Gymnasium 1.x `envs/box2d/lunar_lander.py`.
+//! Constants of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py`.
 
 /// Frames per second; one step is `1/FPS` s.
 pub const FPS: f64 = 50.0;

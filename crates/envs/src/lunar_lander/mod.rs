@@ -56,6 +56,12 @@
 //! Terminated on body contact, `|x| >= 1`, or the lander falling asleep. Never truncated here:
 //! Gymnasium's registry adds `TimeLimit(1000)`, which is the crate's `TimeLimit` wrapper.
 //!
+//! ## Arguments
+//! [`LunarLanderConfig`], Gymnasium's `gym.make("LunarLander-v3", continuous=False,
+//! gravity=-10.0, enable_wind=False, wind_power=15.0, turbulence_power=1.5)` with the same
+//! defaults; [`LunarLanderConfig::validate`] applies Gymnasium's checks.
+//! `LunarLanderContinuous-v3` is `continuous = true`.
+//!
 //! ## Randomness
 //! The env's generator is [`NpRandom`], a bit-exact copy of NumPy's `default_rng` (PCG64 through
 //! `SeedSequence`), the generator Gymnasium seeds with `reset(seed=...)`. Draws are made in
