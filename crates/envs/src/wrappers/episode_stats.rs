@@ -1,4 +1,4 @@
-//! Gymnasium's `RecordEpisodeStatistics`.
+//! Gymnasium's `RecordEpisodeStatistics` wrapper (`gymnasium/wrappers/common.py`).
 
 use std::collections::VecDeque;
 

@@ -2,6 +2,9 @@
 //! `norm_reward=False`): `clip((obs - mean) / sqrt(var + eps), -clip, clip)` with Welford /
 //! Chan et al. parallel updates of `RunningMeanStd` (initial count 1e-4, mean 0, var 1), updated
 //! on every `reset` and `step` while training, frozen for evaluation.
+//!
+//! Follows `stable_baselines3/common/vec_env/vec_normalize.py` and
+//! `stable_baselines3/common/running_mean_std.py`.
 
 use crate::core::{Action, Env, Obs, Space, Step};
 use crate::error::{EnvError, Result};

@@ -1,4 +1,4 @@
-//! Gymnasium's `TimeLimit` wrapper.
+//! Gymnasium's `TimeLimit` wrapper (`gymnasium/wrappers/common.py`).
 
 use crate::core::{Action, Env, Obs, Step};
 use crate::error::{EnvError, Result};
