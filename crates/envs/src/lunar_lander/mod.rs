@@ -108,7 +108,7 @@
 //! initial force, wind indices, each step's action and dispersion, and any `set_state` — and a
 //! clone rebuilds the world and replays them. Box2D is deterministic, so the clone is bit-for-bit
 //! the same state and evolves identically (tested). The cost is one replayed step per step since
-//! reset: 3–15 ms for a clone at step 150 on this (shared, 2-core) machine, so planners that clone
+//! reset: 3–15 ms for a clone at step 150 on a shared 2-core machine, so planners that clone
 //! thousands of times per decision should clone early in an episode or batch their rollouts.
 //!
 //! ## Thread safety
