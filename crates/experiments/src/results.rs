@@ -223,16 +223,11 @@ pub fn train(
     callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
 ) -> Result<TrainOutcome> {
     cfg.validate()?;
-    Ok(gprl_rl::runner::train(
+    gprl_rl::runner::train(
         &cfg.train_config(),
-        |env| {
-            Ok(build_agent(&cfg.agent, cfg.seed, env).map_err(|e| match e {
-                crate::error::ExpError::Rl(e) => e,
-                other => gprl_rl::RlError::Checkpoint(other.to_string()),
-            })?)
-        },
+        |env| build_agent(&cfg.agent, cfg.seed, env),
         callbacks,
-    )?)
+    )
 }
 
 /// Train `cfg`, evaluate for `cfg.eval_episodes`, and (if `out` is given) write the run.

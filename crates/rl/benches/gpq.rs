@@ -53,7 +53,7 @@ fn env_step(agent: &mut GpqAgent, o: Obs, rng: &mut ChaCha8Rng) -> Obs {
             obs: o,
             action: a,
             reward: 1.0,
-            next_obs: next.clone(),
+            next_obs: next,
             terminated: term,
             truncated: false,
         })
@@ -75,7 +75,7 @@ fn bench_gpq(c: &mut Criterion) {
     g.bench_function("32_env_steps", |b| {
         b.iter(|| {
             for _ in 0..32 {
-                o = env_step(&mut agent, o.clone(), &mut rng);
+                o = env_step(&mut agent, o, &mut rng);
             }
         })
     });

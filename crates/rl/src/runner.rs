@@ -242,14 +242,16 @@ pub fn evaluate(
 
 /// Train an agent for `cfg.episodes` episodes (or `cfg.max_steps` steps) on a fresh [`RunEnv`]
 /// of `cfg`. `make_agent` builds the agent for that env (its observation and action spaces);
-/// agent registries above this crate pass their constructor here.
-pub fn train<F>(
+/// agent registries above this crate pass their constructor here, with their own error type
+/// (anything an [`crate::RlError`] converts into).
+pub fn train<F, E>(
     cfg: &TrainConfig,
     make_agent: F,
     callbacks: &mut [&mut dyn Callback],
-) -> Result<TrainOutcome>
+) -> std::result::Result<TrainOutcome, E>
 where
-    F: FnOnce(&mut dyn Env) -> Result<Box<dyn Agent>>,
+    F: FnOnce(&mut dyn Env) -> std::result::Result<Box<dyn Agent>, E>,
+    E: From<crate::RlError>,
 {
     cfg.validate()?;
     let mut env = RunEnv::new(cfg)?;
@@ -257,7 +259,10 @@ where
     let mut out = train_agent(cfg, agent, &mut env, callbacks)?;
     // Q posterior at a fixed start state (figure B.5): the first state of the evaluation seed.
     env.set_training(false);
-    let obs = env.env().reset(Some(derive_seed(cfg.seed, "eval")))?;
+    let obs = env
+        .env()
+        .reset(Some(derive_seed(cfg.seed, "eval")))
+        .map_err(crate::RlError::from)?;
     out.q_at_start = out.agent.q_values(&obs)?;
     Ok(out)
 }
