@@ -13,7 +13,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use gprl_envs::{Obs, Space};
 use gprl_rl::agent::{Agent, Mode, Transition};
-use gprl_rl::gpq::{GpqAgent, GpqConfig, ModelKind};
+use gprl_rl::gpq::{GpqAgent, GpqConfig, GpqModelConfig, SvgpModelConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -23,17 +23,19 @@ const OBS: usize = 4;
 
 fn thesis_cfg() -> GpqConfig {
     GpqConfig {
-        model: ModelKind::Svgp,
-        num_inducing: M,
+        model: GpqModelConfig::Svgp(SvgpModelConfig {
+            num_inducing: M,
+            lengthscale: 0.693,
+            signal_variance: 0.693,
+            noise_variance: 0.693,
+            ..SvgpModelConfig::default()
+        }),
         batch_size: 32,
         budget: 20_000,
         fit_batch_size: 128,
         fit_num_batches: 30,
         learning_rate: 1e-3,
         random_starts: 0,
-        lengthscale: 0.693,
-        signal_variance: 0.693,
-        noise_variance: 0.693,
         ..GpqConfig::default()
     }
 }
@@ -53,7 +55,7 @@ fn env_step(agent: &mut GpqAgent, o: Obs, rng: &mut ChaCha8Rng) -> Obs {
             obs: o,
             action: a,
             reward: 1.0,
-            next_obs: next.clone(),
+            next_obs: next,
             terminated: term,
             truncated: false,
         })
@@ -75,7 +77,7 @@ fn bench_gpq(c: &mut Criterion) {
     g.bench_function("32_env_steps", |b| {
         b.iter(|| {
             for _ in 0..32 {
-                o = env_step(&mut agent, o.clone(), &mut rng);
+                o = env_step(&mut agent, o, &mut rng);
             }
         })
     });

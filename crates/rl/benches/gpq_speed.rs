@@ -15,7 +15,9 @@
 //! s=10 train_s=1 batch=128 fit_batch=512 fit_batches=7 steps=1024 targets=refit lr=5e-3`.
 use gprl_envs::{Obs, Space};
 use gprl_rl::agent::{Agent, Mode, Transition};
-use gprl_rl::gpq::{GpqAgent, GpqConfig, ModelKind, TargetMode};
+use gprl_rl::gpq::{
+    DgpModelConfig, GpqAgent, GpqConfig, GpqModelConfig, ModelKind, SvgpModelConfig, TargetMode,
+};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use std::time::Instant;
@@ -27,18 +29,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .filter(|a| a != "--bench")
         .collect();
     let mut cfg = GpqConfig {
-        num_inducing: 512,
         batch_size: 32,
         budget: 20_000,
         fit_batch_size: 128,
         fit_num_batches: 30,
         learning_rate: 1e-3,
         random_starts: 0,
-        lengthscale: 0.693,
-        signal_variance: 0.693,
-        noise_variance: 0.693,
         ..GpqConfig::default()
     };
+    // The model keys (in any order; the model config is built after the arguments are read).
+    let mut kind = ModelKind::Svgp;
+    let mut num_inducing = 512usize;
+    let mut dgp = DgpModelConfig::default();
     let mut steps = 640usize;
     let mut obs_dim = 4usize;
     let mut n_actions = 2usize;
@@ -48,27 +50,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             None => {
                 match positional {
                     0 => steps = a.parse()?,
-                    1 => cfg.num_inducing = a.parse()?,
+                    1 => num_inducing = a.parse()?,
                     _ => return Err(format!("unexpected argument {a}").into()),
                 }
                 positional += 1;
             }
             Some((k, v)) => match k {
                 "steps" => steps = v.parse()?,
-                "m" => cfg.num_inducing = v.parse()?,
+                "m" => num_inducing = v.parse()?,
                 "obs" => obs_dim = v.parse()?,
                 "actions" => n_actions = v.parse()?,
                 "model" => {
-                    cfg.model = match v {
+                    kind = match v {
                         "svgp" => ModelKind::Svgp,
                         "dgp" => ModelKind::Dgp,
                         _ => return Err(format!("model {v}: svgp or dgp").into()),
                     }
                 }
-                "layers" => cfg.hidden_layers = v.parse()?,
-                "units" => cfg.hidden_units = v.parse()?,
-                "s" => cfg.mc_samples = v.parse()?,
-                "train_s" => cfg.train_mc_samples = Some(v.parse()?),
+                "layers" => dgp.hidden_layers = v.parse()?,
+                "units" => dgp.hidden_units = v.parse()?,
+                "s" => dgp.mc_samples = v.parse()?,
+                "train_s" => dgp.train_mc_samples = Some(v.parse()?),
                 "batch" => cfg.batch_size = v.parse()?,
                 "fit_batch" => cfg.fit_batch_size = v.parse()?,
                 "fit_batches" => cfg.fit_num_batches = v.parse()?,
@@ -84,6 +86,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
         }
     }
+    let (lengthscale, signal_variance, noise_variance) = (0.693, 0.693, 0.693);
+    cfg.model = match kind {
+        ModelKind::Dgp => GpqModelConfig::Dgp(DgpModelConfig {
+            num_inducing,
+            lengthscale,
+            signal_variance,
+            noise_variance,
+            ..dgp
+        }),
+        _ => GpqModelConfig::Svgp(SvgpModelConfig {
+            num_inducing,
+            lengthscale,
+            signal_variance,
+            noise_variance,
+            ..SvgpModelConfig::default()
+        }),
+    };
     let mut agent = GpqAgent::new(cfg.clone(), obs_dim, &Space::Discrete { n: n_actions }, 0)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let draw = |rng: &mut rand_chacha::ChaCha8Rng| -> Obs {
@@ -125,8 +144,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{{\"impl\": \"gprl\", \"model\": \"{:?}\", \"M\": {}, \"steps\": {steps}, \"wall_s\": {wall:.3}, \
          \"s_per_step\": {:.6}, \"act_s_per_step\": {:.6}, \"refits\": {refits}, \
          \"s_per_refit\": {:.4}, \"first_refit_s\": {t_first:.4}}}",
-        cfg.model,
-        cfg.num_inducing,
+        cfg.model.kind(),
+        num_inducing,
         wall / steps as f64,
         t_act / steps as f64,
         if refits > 1 {

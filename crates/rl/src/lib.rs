@@ -1,18 +1,24 @@
 //! Value-based reinforcement learning with Gaussian processes and its baselines: GP-Q / GP-SARSA
 //! (Algorithm 3.1 of "Interpretable function approximation with Gaussian processes in value-based
 //! model-free reinforcement learning"), DQN with Stable-Baselines3 semantics (MLP and linear
-//! Q-networks), a random policy, the train / eval runner and the comparison of thesis chapter 4.
+//! Q-networks), a random policy and the train / eval runner. Run files, presets, the agent
+//! registry and the comparison of thesis chapter 4 live above this crate, in `gprl-experiments`.
 //!
 //! Tour:
 //! - [`agent`]: the [`agent::Agent`] trait (`act` / `observe` / `update` / `save` / `load`).
-//! - [`gpq`]: GP-Q and GP-SARSA over a [`gpq::model::QModel`] ([`gpq_models`]: `gprl_gp`'s SVGP and
-//!   deep GP; [`gpq::model::ExactRbf`]: a fixed-hyperparameter exact GP for small budgets).
+//! - [`gpq`]: GP-Q and GP-SARSA (Engel et al. 2005) — one agent, [`gpq::GpqAgent`] (alias
+//!   [`gpq::GpSarsa`]), the TD target chosen by [`gpq::Algorithm`] (`Q` / `Sarsa`). Its config is
+//!   [`gpq::GpqConfig`] (the algorithm) with a [`gpq::GpqModelConfig`] (the value model,
+//!   `[agent.model] kind = "svgp" | "dgp" | "exact"`); the models are behind
+//!   [`gpq::models::QModel`]: `gprl_gp`'s SVGP ([`gpq::models::svgp`]) and deep GP
+//!   ([`gpq::models::dgp`]), and [`gpq::ExactRbf`], a fixed-hyperparameter exact GP for small
+//!   budgets. The module is split by verb (config, dataset, act, targets, update, io).
 //! - [`dqn`]: DQN (SB3 semantics) on [`nn`], a hand-differentiated f32 MLP with Adam.
 //! - [`random`], [`buffer`] (SB3 replay buffer), [`exploration`] (SB3 linear schedule, behaviour
 //!   policies), [`stats`] (one-tailed rank-sum test matching scipy).
-//! - [`config`] (TOML run configs, unknown keys rejected, `validate()`), [`presets`] (the files of
-//!   `configs/`, embedded), [`runner`] (train / evaluate loops, callbacks, peak memory),
-//!   [`results`] (atomic run directories, `eval_run`), [`compare`] (Tables 4.1-4.4).
+//! - [`config`] ([`config::TrainConfig`]: what the training loop needs to know about a run),
+//!   [`runner`] (the train / evaluate loops over a `Box<dyn Agent>`, callbacks, peak memory),
+//!   [`seeding`] (one seed stream per component), [`error`] ([`RlError`]).
 //! - [`chain`]: a tiny chain MDP for tests and examples.
 //!
 //! ```
@@ -26,6 +32,7 @@
 //! assert!(step.reward >= 0.0);
 //! # Ok::<(), gprl_rl::RlError>(())
 //! ```
+#![warn(missing_docs)]
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
@@ -37,7 +44,6 @@ pub mod dqn;
 pub mod error;
 pub mod exploration;
 pub mod gpq;
-pub mod gpq_models;
 pub mod nn;
 pub mod random;
 pub mod runner;

@@ -7,7 +7,10 @@ use gprl_rl::chain::ChainEnv;
 use gprl_rl::config::TrainConfig;
 use gprl_rl::dqn::DqnConfig;
 use gprl_rl::exploration::Exploration;
-use gprl_rl::gpq::{Algorithm, EvalPolicy, GpqAgent, GpqConfig, ModelKind};
+use gprl_rl::gpq::{
+    Algorithm, DgpModelConfig, EvalPolicy, ExactModelConfig, GpqAgent, GpqConfig, GpqModelConfig,
+    ModelKind, SvgpModelConfig,
+};
 use gprl_rl::runner::{evaluate, RunEnv, TrainOutcome};
 use gprl_rl::seeding::derive_seed;
 
@@ -58,10 +61,31 @@ fn chain_cfg(agent: AgentConfig, episodes: u64) -> RunConfig {
 }
 
 fn gpq_chain(algorithm: Algorithm, model: ModelKind) -> GpqConfig {
+    let (lengthscale, signal_variance) = (0.3, 1.0);
+    let noise_variance = if model == ModelKind::Exact { 0.1 } else { 0.01 };
     GpqConfig {
         algorithm,
-        model,
-        num_inducing: 16,
+        model: match model {
+            ModelKind::Svgp => GpqModelConfig::Svgp(SvgpModelConfig {
+                num_inducing: 16,
+                lengthscale,
+                signal_variance,
+                noise_variance,
+                ..SvgpModelConfig::default()
+            }),
+            ModelKind::Dgp => GpqModelConfig::Dgp(DgpModelConfig {
+                num_inducing: 16,
+                lengthscale,
+                signal_variance,
+                noise_variance,
+                ..DgpModelConfig::default()
+            }),
+            ModelKind::Exact => GpqModelConfig::Exact(ExactModelConfig {
+                lengthscale,
+                signal_variance,
+                noise_variance,
+            }),
+        },
         batch_size: 8,
         // exact GP: a short FIFO so stale early targets (0 before the goal was found) leave.
         budget: if model == ModelKind::Exact { 100 } else { 400 },
@@ -69,9 +93,6 @@ fn gpq_chain(algorithm: Algorithm, model: ModelKind) -> GpqConfig {
         fit_batch_size: 32,
         fit_num_batches: if model == ModelKind::Exact { 1 } else { 20 },
         learning_rate: 0.03,
-        lengthscale: 0.3,
-        signal_variance: 1.0,
-        noise_variance: if model == ModelKind::Exact { 0.1 } else { 0.01 },
         gamma: 0.9,
         exploration: Exploration::Thompson,
         // evaluate the posterior-mean policy: the learned ranking, not Thompson's luck
@@ -219,13 +240,20 @@ fn dqn_reaches_a_modest_cartpole_threshold() {
 
 #[test]
 fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
+    let base = gpq_chain(Algorithm::Sarsa, ModelKind::Dgp);
+    let GpqModelConfig::Dgp(dgp) = base.model.clone() else {
+        unreachable!("a DGP config")
+    };
     let g = GpqConfig {
-        hidden_layers: 1,
-        hidden_units: 2,
-        mc_samples: 3,
+        model: GpqModelConfig::Dgp(DgpModelConfig {
+            hidden_layers: 1,
+            hidden_units: 2,
+            mc_samples: 3,
+            ..dgp
+        }),
         fit_num_batches: 5,
         targets: gprl_rl::gpq::TargetMode::Refit,
-        ..gpq_chain(Algorithm::Sarsa, ModelKind::Dgp)
+        ..base
     };
     let cfg = chain_cfg(AgentConfig::Gpq(g.clone()), 8);
     let out = train(&cfg).unwrap();

@@ -1,59 +1,11 @@
-//! The action-value model interface GP-Q needs, and a small exact GP with fixed hyperparameters.
-//!
-//! GP-Q talks to its model through [`QModel`]: one Adam step on a minibatch (warm-started, the
-//! state persists across refits), marginal predictions, and joint posterior draws at a handful of
-//! inputs (the actions of one state, for Thompson sampling). The SVGP and deep-GP adapters wrap
-//! `gprl_gp`'s models; [`ExactRbf`] is a dependency-free exact GP used for small budgets and tests.
+//! A small exact GP with fixed hyperparameters ([`ExactRbf`], `[agent.model] kind = "exact"`): a
+//! dependency-free q model for small budgets and tests.
 
+use super::{joint_draw, QModel};
 use crate::error::{Result, RlError};
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par, Side};
 use rand::RngCore;
-use rand_distr::{Distribution, StandardNormal};
-
-/// An action-value model q(z), z = encoded (state, action), rows of `x` are inputs `[n, dim]`.
-pub trait QModel: Send {
-    /// Input dimension.
-    fn input_dim(&self) -> usize;
-    /// The dataset changed (called once per refit before the steps, with the whole dataset).
-    fn data_changed(&mut self, _x: &[f64], _y: &[f64]) -> Result<()> {
-        Ok(())
-    }
-    /// One optimiser step on a minibatch (`n_total` = dataset size, for the ELBO's scaling);
-    /// returns the objective that was minimised (negative ELBO / negative MLL), or NaN if none.
-    fn step(&mut self, x: &[f64], y: &[f64], n_total: usize) -> Result<f64>;
-    /// Marginal posterior of the latent q at each row: (means, variances).
-    fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)>;
-    /// One draw from the joint posterior of the latent q at the rows of `x`.
-    fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>>;
-    /// Set the optimiser's learning rate (lr decay).
-    fn set_lr(&mut self, lr: f64);
-    /// Serialise.
-    fn save(&self) -> Result<serde_json::Value>;
-    /// Restore from [`QModel::save`].
-    fn load(&mut self, v: &serde_json::Value) -> Result<()>;
-}
-
-/// Draw `mean + L z` with `L L^T = cov + jitter` (jitter escalates 1e-10 .. 1e-4 relative).
-pub fn joint_draw(mean: &[f64], cov: &Mat<f64>, rng: &mut dyn RngCore) -> Result<Vec<f64>> {
-    let n = mean.len();
-    let scale = (0..n).map(|i| cov[(i, i)].abs()).fold(1e-12, f64::max);
-    for jit in [1e-10, 1e-8, 1e-6, 1e-4] {
-        let c = Mat::from_fn(n, n, |i, j| {
-            cov[(i, j)] + if i == j { jit * scale } else { 0.0 }
-        });
-        if let Ok(llt) = c.llt(Side::Lower) {
-            let l = llt.L();
-            let z: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut *rng)).collect();
-            return Ok((0..n)
-                .map(|i| mean[i] + (0..=i).map(|k| l[(i, k)] * z[k]).sum::<f64>())
-                .collect());
-        }
-    }
-    Err(RlError::NonFinite {
-        what: "posterior covariance (not positive definite)".into(),
-    })
-}
 
 /// Exact GP regression with a fixed ARD-free squared-exponential kernel, constant zero mean and
 /// fixed noise (Rasmussen & Williams, Algorithm 2.1). `step` does nothing (no hyperparameter
@@ -88,10 +40,12 @@ impl ExactRbf {
             chol: None,
         }
     }
+    /// The kernel k(a, b).
     fn k(&self, a: &[f64], b: &[f64]) -> f64 {
         let d2: f64 = a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum();
         self.variance * (-0.5 * d2 / (self.lengthscale * self.lengthscale)).exp()
     }
+    /// Training points.
     fn n(&self) -> usize {
         self.x.len() / self.dim.max(1)
     }
