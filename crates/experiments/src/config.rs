@@ -151,4 +151,45 @@ learning_rate = 1e-3
         let c2 = RunConfig::from_toml(&c.to_toml().unwrap()).unwrap();
         assert_eq!(c, c2);
     }
+
+    const GPQ: &str = r#"
+name = "t"
+env = "CartPole-v1"
+episodes = 10
+[agent]
+type = "gpq"
+algorithm = "sarsa"
+batch_size = 64
+[agent.model]
+kind = "dgp"
+hidden_layers = 1
+"#;
+
+    #[test]
+    fn gpq_model_keys_live_in_the_model_table() {
+        let c = RunConfig::from_toml(GPQ).unwrap();
+        assert_eq!(c.agent_label(), "GP-SARSA (DGP)");
+        // the layout before [agent.model]: a model key at the [agent] level names the key
+        let old = GPQ.replace("batch_size = 64", "batch_size = 64\nhidden_layers = 3");
+        let e = RunConfig::from_toml(&old).unwrap_err();
+        assert!(
+            matches!(e, ExpError::ConfigParse(ref m) if m.contains("hidden_layers")),
+            "{e}"
+        );
+        let old = GPQ.replace("batch_size = 64", "batch_size = 64\nmodel = \"svgp\"");
+        let e = RunConfig::from_toml(&old).unwrap_err();
+        assert!(
+            matches!(e, ExpError::ConfigParse(ref m) if m.contains("[agent.model]")),
+            "{e}"
+        );
+        // a key of another model, and a DGP without hidden layers
+        let e =
+            RunConfig::from_toml(&GPQ.replace("kind = \"dgp\"", "kind = \"exact\"")).unwrap_err();
+        assert!(
+            matches!(e, ExpError::ConfigParse(ref m) if m.contains("hidden_layers")),
+            "{e}"
+        );
+        let e = RunConfig::from_toml(&GPQ.replace("hidden_layers = 1", "")).unwrap_err();
+        assert_eq!(e.invalid_field(), Some("gpq.model.hidden_layers"), "{e}");
+    }
 }

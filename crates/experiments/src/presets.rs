@@ -95,4 +95,35 @@ mod tests {
             Err(ExpError::Io { .. })
         ));
     }
+
+    /// Every TOML file under `dir`, recursively.
+    fn toml_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                toml_files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                out.push(p);
+            }
+        }
+    }
+
+    #[test]
+    fn every_config_file_round_trips_through_toml() {
+        // presets, experiments and probes: parse, validate, re-serialise, re-parse to the same
+        let mut files = Vec::new();
+        toml_files(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs"),
+            &mut files,
+        );
+        assert!(files.len() >= list_presets().len(), "{files:?}");
+        for f in &files {
+            let text = std::fs::read_to_string(f).unwrap();
+            let c = RunConfig::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            let again = c.to_toml().unwrap();
+            let c2 = RunConfig::from_toml(&again)
+                .unwrap_or_else(|e| panic!("{}: re-parse: {e}\n{again}", f.display()));
+            assert_eq!(c, c2, "{}", f.display());
+        }
+    }
 }
