@@ -1,7 +1,7 @@
 //! One-tailed Wilcoxon rank-sum (Mann-Whitney U) test, matching
 //! `scipy.stats.mannwhitneyu(x, y, alternative='greater', use_continuity=True)`.
 //!
-//! The thesis (section 3.5.2) tests H_A: E[G_agent] > E[G_random] with this test on the returns.
+//! The thesis (section 3.5.2) tests H_A: E\[G_agent\] > E\[G_random\] with this test on the returns.
 //! `Exact` uses the null distribution of U (no ties; computed with the Mann-Whitney recurrence in
 //! probabilities, so it is exact up to rounding for any sizes, including equal ones where statrs
 //! is wrong); `Asymptotic` uses the normal approximation with tie correction and continuity
