@@ -13,17 +13,6 @@ pub enum RlError {
         /// What the valid range is.
         why: String,
     },
-    /// A TOML config could not be parsed (unknown keys land here, with the key named by `toml`).
-    #[error("config parse error: {0}")]
-    ConfigParse(String),
-    /// Unknown preset name.
-    #[error("unknown preset '{name}' (known: {known})")]
-    UnknownPreset {
-        /// What was asked for.
-        name: String,
-        /// Comma-separated list of presets.
-        known: String,
-    },
     /// An agent cannot act in this environment (e.g. continuous actions for a discrete agent).
     #[error("unsupported space for {agent}: {what}")]
     UnsupportedSpace {
@@ -54,26 +43,9 @@ pub enum RlError {
         /// What is wrong.
         what: String,
     },
-    /// A results directory is not usable (exists and is not empty, is not a run, ...).
-    #[error("run directory {path}: {why}")]
-    RunDir {
-        /// The path.
-        path: String,
-        /// What is wrong.
-        why: String,
-    },
     /// A checkpoint does not match the agent it is loaded into.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
-    /// File system error.
-    #[error("i/o error at {path}: {source}")]
-    Io {
-        /// The path involved.
-        path: String,
-        /// The underlying error.
-        #[source]
-        source: std::io::Error,
-    },
     /// JSON (de)serialisation.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),
@@ -99,13 +71,6 @@ impl RlError {
             field: field.into(),
             value: value.to_string(),
             why: why.into(),
-        }
-    }
-    /// Shorthand for [`RlError::Io`].
-    pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
-        RlError::Io {
-            path: path.display().to_string(),
-            source,
         }
     }
 }
