@@ -57,26 +57,6 @@ pub fn chol_solve(l: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     x
 }
 
-/// `out[i] = Σ_j L[i, j] z[j]` for lower-triangular `L` (`n × n`), `z` and `out` of length `n`,
-/// each with stride `stride` (so a column of a row-major `[n, stride]` block can be used).
-#[inline]
-pub fn lower_matvec_strided(
-    l: MatRef<'_, f64>,
-    z: &[f64],
-    out: &mut [f64],
-    stride: usize,
-    col: usize,
-) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = 0.0;
-        for j in 0..=i {
-            s += l[(i, j)] * z[j * stride + col];
-        }
-        out[i * stride + col] = s;
-    }
-}
-
 /// Dense product `A B` of faer matrices.
 pub fn mm(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     a * b
