@@ -65,7 +65,6 @@ impl Periodic {
 
 /// `(sin(π x / p), cos(π x / p))` element-wise, `[N, D]` each.
 fn sincos(x: MatRef<'_, f64>, p: f64) -> (Mat<f64>, Mat<f64>) {
-    crate::linalg::clear_simd_upper();
     let mut s = Mat::<f64>::zeros(x.nrows(), x.ncols());
     let mut c = Mat::<f64>::zeros(x.nrows(), x.ncols());
     for d in 0..x.ncols() {
@@ -159,7 +158,6 @@ impl Kernel for Periodic {
         let (v, p) = (self.variance(), self.period());
         let mut gls = vec![0.0; dim];
         let (mut gvar, mut gp) = (0.0, 0.0);
-        crate::linalg::clear_simd_upper();
         let (s1, c1) = sincos(x1, p);
         let (s2, c2) = sincos(x2, p);
         let (n, m) = (x1.nrows(), x2.nrows());

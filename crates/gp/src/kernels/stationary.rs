@@ -233,7 +233,6 @@ impl<P: Profile> Kernel for Stationary<P> {
         let a = self.scaled(x1, &ls);
         let b = self.scaled(x2, &ls);
         let mut s = Self::sqdist(a.as_ref(), b.as_ref());
-        crate::linalg::clear_simd_upper();
         for j in 0..s.ncols() {
             for v in s.col_as_slice_mut(j) {
                 *v = var * P::eval(*v).0;
@@ -368,7 +367,6 @@ impl<P: Profile> Stationary<P> {
             }
             _ => {
                 let s = Self::sqdist(a.as_ref(), b.as_ref());
-                crate::linalg::clear_simd_upper();
                 for j in 0..m {
                     let sc = s.col_as_slice(j);
                     let wc = w.col_as_slice_mut(j);

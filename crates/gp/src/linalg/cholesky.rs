@@ -36,8 +36,9 @@ pub fn cholesky_with_ladder(k: MatRef<'_, f64>, ladder: &[f64]) -> Result<(Mat<f
     Ok((c.l, c.jitter))
 }
 
-/// Tries a plain in-place LLᵀ of `a` (lower triangle). `Ok(())` when all pivots are positive.
-fn llt_in_place(mut a: MatMut<'_, f64>, buf: &mut MemBuffer) -> bool {
+/// Tries a plain in-place LLᵀ of `a` (lower triangle); `true` when all pivots are positive.
+/// `buf` holds faer's `cholesky_in_place_scratch` for `a`'s size.
+pub(crate) fn llt_in_place(mut a: MatMut<'_, f64>, buf: &mut MemBuffer) -> bool {
     let stack = MemStack::new(buf);
     let ok = cholesky_in_place(
         a.as_mut(),
@@ -47,7 +48,7 @@ fn llt_in_place(mut a: MatMut<'_, f64>, buf: &mut MemBuffer) -> bool {
         Default::default(),
     )
     .is_ok();
-    super::clear_simd_upper();
+    super::dispatch::clear_simd_upper();
     ok
 }
 
@@ -176,7 +177,7 @@ impl Cholesky {
             Par::Seq,
             stack,
         );
-        super::clear_simd_upper();
+        super::dispatch::clear_simd_upper();
         super::symmetrize_from_lower(out.as_mut());
         out
     }

@@ -15,7 +15,7 @@
 //! [`crate::kernels::Kernel::backward`] wants) is `½(Ā + Āᵀ)` off the diagonal and `Ā_ii` on
 //! it: see [`lower_grad_to_symmetric`].
 
-use super::clear_simd_upper as clear_upper_simd;
+use super::dispatch::clear_simd_upper as clear_upper_simd;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
 use faer::linalg::triangular_solve::solve_upper_triangular_in_place;

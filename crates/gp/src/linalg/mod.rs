@@ -14,14 +14,17 @@
 mod backward;
 mod cholesky;
 pub mod cholrev;
+pub mod dispatch;
 pub(crate) mod simd;
 mod triangular;
 
 pub use backward::{cholesky_backward, solve_lower_backward, solve_lower_transpose_backward};
+pub(crate) use cholesky::llt_in_place;
 pub use cholesky::{cholesky, cholesky_with_ladder, Cholesky, JITTER_LADDER};
 pub use triangular::{
-    clear_simd_upper, log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
+    log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
     solve_lower_transpose_in_place, symmetrize_from_lower,
 };
+pub(crate) use triangular::{solve_upper_in_place, tri_matmul};
 
 pub use faer::{Accum, Mat, MatMut, MatRef, Par};

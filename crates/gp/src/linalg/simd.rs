@@ -4,9 +4,10 @@
 //! itself stays a baseline x86-64 build.
 //!
 //! The code is plain scalar Rust that LLVM vectorises (the reductions use AVX intrinsics with
-//! the baseline's lane order). Only `exp` differs between variants (fused multiply-adds in the
-//! AVX2 + FMA one; both stay within 2 ulp of the platform's `f64::exp`); everything else
-//! returns the same bits on every CPU.
+//! the baseline's lane order). The variant is chosen by [`super::dispatch`] (one detection, a
+//! switch to force a lower level). Only `exp` differs between variants (fused multiply-adds at
+//! [`Isa::Avx2Fma`]; every variant stays within 2 ulp of the platform's `f64::exp`); everything
+//! else returns the same bits at every level.
 //!
 //! `exp` follows the classic argument reduction of fdlibm's `e_exp.c` (Sun Microsystems, 1993):
 //! `x = n ln 2 + r`, `|r| ≤ ½ ln 2`, with `ln 2` split in a high part whose product with `n` is
@@ -14,62 +15,7 @@
 //! `4·10⁻¹⁸` on the interval), scaled by `2ⁿ` in two steps so subnormal results come out right.
 //! Measured against the platform's `f64::exp`: at most 2 ulp apart (see the tests).
 
-/// Defines `$vis fn $name(args)` that runs `$body` compiled for AVX2 when the CPU has it (checked
-/// at run time; `is_x86_feature_detected!` caches its answer), else for the baseline target. The
-/// body is written so that both variants compute the same bits. (AVX-512 target features need
-/// Rust 1.89, above the workspace's MSRV 1.85.)
-macro_rules! multiversion {
-    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
-        $(#[$meta])*
-        #[allow(clippy::too_many_arguments)]
-        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
-            #[inline(always)]
-            #[allow(clippy::too_many_arguments)]
-            fn body($($arg: $ty),*) $(-> $ret)? $body
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx2")]
-                #[allow(clippy::too_many_arguments)]
-                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
-                    body($($arg),*)
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU supports AVX2 (checked at run time).
-                    return unsafe { avx2($($arg),*) };
-                }
-            }
-            body($($arg),*)
-        }
-    };
-}
-pub(crate) use multiversion;
-
-/// Runs `$body` (which may use `FMA` as a const bool) with `FMA = true` compiled for AVX2 + FMA
-/// when the CPU has them, else with `FMA = false` for the baseline target. Unlike
-/// [`multiversion`] the two variants may differ in the last bit (fused multiply-adds).
-macro_rules! multiversion_fma {
-    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $body:block) => {
-        $(#[$meta])*
-        $vis fn $name($($arg: $ty),*) {
-            #[inline(always)]
-            fn body<const FMA: bool>($($arg: $ty),*) $body
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx2,fma")]
-                unsafe fn avx2_fma($($arg: $ty),*) {
-                    body::<true>($($arg),*)
-                }
-                if std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-                {
-                    // SAFETY: the CPU supports AVX2 and FMA (checked at run time).
-                    return unsafe { avx2_fma($($arg),*) };
-                }
-            }
-            body::<false>($($arg),*)
-        }
-    };
-}
+use super::dispatch::{isa, multiversion, multiversion_fma, note_ran, Isa};
 
 multiversion_fma! {
     /// `v[i] ← scale · exp(v[i])` (the tests' handle on the dispatched `exp`).
@@ -213,16 +159,18 @@ multiversion! {
 }
 
 /// `Σ aᵢ bᵢ` in eight interleaved partial sums (lane `l` sums the indices `≡ l mod 8`, then
-/// the lanes are added pairwise), with AVX when the CPU has it; the baseline version does the
+/// the lanes are added pairwise), with AVX intrinsics at [`Isa::Avx`] and up; the baseline version does the
 /// same additions in the same order, so both give the same bits.
 #[inline]
 pub fn dot8(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
+    let level = isa();
+    note_ran(level.min(Isa::Avx));
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (checked at run time).
+        if level >= Isa::Avx {
+            // SAFETY: `isa()` never exceeds what the CPU supports.
             return unsafe { dot8_avx(a, b) };
         }
     }
@@ -296,8 +244,9 @@ pub fn dot8_many(v: &[f64], cols: &[&[f64]], offset: usize, out: &mut [f64]) {
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if cols.len() == 4 && std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (checked at run time); lengths checked above.
+        if cols.len() == 4 && isa() >= Isa::Avx {
+            note_ran(Isa::Avx);
+            // SAFETY: `isa()` never exceeds what the CPU supports; lengths checked above.
             unsafe { dot8x4_avx(v, cols, offset, out) };
             return;
         }
@@ -356,10 +305,12 @@ pub fn sumsq8(a: &[f64]) -> f64 {
 /// `Σ aᵢ` in eight interleaved partial sums, like [`dot8`].
 #[inline]
 pub fn sum8(a: &[f64]) -> f64 {
+    let level = isa();
+    note_ran(level.min(Isa::Avx));
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (checked at run time).
+        if level >= Isa::Avx {
+            // SAFETY: `isa()` never exceeds what the CPU supports.
             return unsafe { sum8_avx(a) };
         }
     }
@@ -422,6 +373,219 @@ multiversion_fma! {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::dispatch::{detected_isa, last_ran, with_isa};
+
+    /// The levels this CPU can run, from the baseline up.
+    fn levels() -> Vec<Isa> {
+        Isa::ALL
+            .into_iter()
+            .filter(|&l| l <= detected_isa())
+            .collect()
+    }
+
+    /// Deterministic pseudo-random values in `[lo, hi)`.
+    fn noise(n: usize, seed: u64, lo: f64, hi: f64) -> Vec<f64> {
+        let mut s = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                lo + (hi - lo) * ((s >> 11) as f64 / (1u64 << 53) as f64)
+            })
+            .collect()
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    const LENS: [usize; 9] = [0, 1, 3, 4, 7, 8, 9, 17, 259];
+
+    #[test]
+    fn exp_kernels_at_every_level() {
+        let xs = noise(4001, 1, -745.0, 709.0);
+        let small = noise(4001, 2, -3.0, 0.0);
+        let scalar = |f: &dyn Fn() -> Vec<f64>| with_isa(Isa::Scalar, f);
+        for l in levels() {
+            for src in [&xs, &small] {
+                let run = || {
+                    let mut v = src.clone();
+                    exp_scaled_in_place(&mut v, 0.75);
+                    v
+                };
+                let base = scalar(&run);
+                let got = with_isa(l, || {
+                    let v = run();
+                    assert_eq!(last_ran(), Some(l), "exp_scaled_in_place at {l:?}");
+                    v
+                });
+                if l < Isa::Avx2Fma {
+                    assert_eq!(bits(&got), bits(&base), "exp at {l:?}");
+                }
+                for ((x, y), b) in src.iter().zip(&got).zip(&base) {
+                    let e = 0.75 * x.exp();
+                    if e >= f64::MIN_POSITIVE {
+                        assert!(ulps(*y, e) <= 2, "exp({x}) at {l:?}: {y} vs {e}");
+                        assert!(ulps(*b, e) <= 2, "scalar exp({x})");
+                    }
+                }
+            }
+            // se_column_from_dots
+            for n in LENS {
+                let dots = noise(n, 3 + n as u64, -2.0, 2.0);
+                let sq = noise(n, 4 + n as u64, 0.0, 6.0);
+                let run = || {
+                    let mut out = dots.clone();
+                    se_column_from_dots(&mut out, &sq, 1.25, 0.5);
+                    out
+                };
+                let base = scalar(&run);
+                let got = with_isa(l, run);
+                if l < Isa::Avx2Fma {
+                    assert_eq!(bits(&got), bits(&base), "se_column n = {n} at {l:?}");
+                }
+                for (i, (y, b)) in got.iter().zip(&base).enumerate() {
+                    let e = 0.5 * (dots[i] - 0.5 * (sq[i] + 1.25)).min(0.0).exp();
+                    assert!(
+                        ulps(*y, e) <= 2 && ulps(*b, e) <= 2,
+                        "se_column {i} at {l:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn adam_kernels_same_bits_at_every_level() {
+        for l in levels() {
+            for n in LENS {
+                let p0 = noise(n, 10 + n as u64, 0.2, 2.0);
+                let g = noise(n, 11 + n as u64, -3.0, 3.0);
+                let m0 = noise(n, 12 + n as u64, -0.5, 0.5);
+                let v0 = noise(n, 13 + n as u64, 0.0, 0.7);
+                let run = |kl: bool| {
+                    let (mut p, mut m, mut v) = (p0.clone(), m0.clone(), v0.clone());
+                    for t in 1..=3 {
+                        let (step, inv_c2) = (
+                            0.01 / (1.0 - 0.9f64.powi(t)),
+                            1.0 / (1.0 - 0.999f64.powi(t)),
+                        );
+                        if kl {
+                            adam_block_kl(
+                                &mut p, &g, &mut m, &mut v, 0.3, 0.9, 0.999, step, inv_c2, 1e-8,
+                            );
+                        } else {
+                            adam_block(
+                                &mut p, &g, &mut m, &mut v, -1.0, 0.9, 0.999, step, inv_c2, 1e-8,
+                            );
+                        }
+                    }
+                    [bits(&p), bits(&m), bits(&v)]
+                };
+                for kl in [false, true] {
+                    let base = with_isa(Isa::Scalar, || run(kl));
+                    let got = with_isa(l, || {
+                        let r = run(kl);
+                        assert_eq!(last_ran(), Some(l));
+                        r
+                    });
+                    assert_eq!(got, base, "adam (kl = {kl}) n = {n} at {l:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reductions_same_bits_at_every_level() {
+        for l in levels() {
+            for n in LENS {
+                let a = noise(n + 5, 20 + n as u64, -2.0, 2.0);
+                let b = noise(n + 5, 21 + n as u64, -1.0, 3.0);
+                let c = noise(n + 5, 22 + n as u64, -4.0, 1.0);
+                let run = || {
+                    let (x, y) = (&a[..n], &b[..n]);
+                    let mut r = vec![dot8(x, y), sumsq8(x), sum8(x), dot8(&b, &c)];
+                    let cols: [&[f64]; 4] = [&b, &c, &a, &b];
+                    for k in 1..=4 {
+                        for offset in [0, 3, 5] {
+                            let mut out = vec![0.0; k];
+                            dot8_many(x, &cols[..k], offset, &mut out);
+                            r.extend(out);
+                        }
+                    }
+                    bits(&r)
+                };
+                let base = with_isa(Isa::Scalar, || {
+                    let r = run();
+                    assert_eq!(last_ran(), Some(Isa::Scalar));
+                    r
+                });
+                let got = with_isa(l, || {
+                    let r = run();
+                    assert_eq!(last_ran(), Some(l.min(Isa::Avx)));
+                    r
+                });
+                assert_eq!(got, base, "reductions n = {n} at {l:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn clear_simd_upper_at_every_level_keeps_values() {
+        for l in levels() {
+            let v = with_isa(l, || {
+                let a = noise(33, 30, -1.0, 1.0);
+                let d = dot8(&a, &a);
+                crate::linalg::dispatch::clear_simd_upper();
+                (d, dot8(&a, &a))
+            });
+            assert_eq!(v.0.to_bits(), v.1.to_bits());
+        }
+    }
+
+    #[test]
+    fn fused_svgp_kernels_at_every_level() {
+        use crate::svgp::{InducingInit, Svgp, SvgpConfig};
+        use crate::GpModel;
+        let (n, d) = (97, 3);
+        let xv = noise(n * d, 40, -2.0, 2.0);
+        let x = faer::Mat::from_fn(n, d, |i, j| xv[i * d + j]);
+        let y: Vec<f64> = (0..n)
+            .map(|i| (1.3 * x[(i, 0)]).sin() - 0.2 * x[(i, 2)])
+            .collect();
+        let cfg = SvgpConfig {
+            num_inducing: 21,
+            inducing_init: InducingInit::RandomSubset,
+            seed: 3,
+            ..SvgpConfig::default()
+        };
+        let run = || {
+            let mut s = Svgp::new(&cfg, x.as_ref(), &y).unwrap();
+            let (e, g) = s.elbo_and_grad(x.as_ref(), &y, n).unwrap();
+            let g = g.clone();
+            let mut out = vec![e];
+            out.extend(s.flat_grad(&g));
+            let (m, v) = s.predict_f(x.subrows(0, 9)).unwrap();
+            out.extend(m);
+            out.extend(v);
+            out
+        };
+        let base = with_isa(Isa::Scalar, run);
+        for l in levels() {
+            let got = with_isa(l, run);
+            if l < Isa::Avx2Fma {
+                assert_eq!(bits(&got), bits(&base), "svgp at {l:?}");
+            } else {
+                for (a, b) in got.iter().zip(&base) {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                        "svgp at {l:?}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
 
     fn ulps(a: f64, b: f64) -> u64 {
         if a == b {

@@ -1,34 +1,13 @@
-//! Triangular solves, log-determinant, and thin matmul wrappers (all `Par::Seq`).
+//! Triangular solves, log-determinant, and thin matmul wrappers (all `Par::Seq`). Each wrapper
+//! clears the upper SIMD register state after faer returns ([`clear_simd_upper`]), so callers
+//! need no care.
 
+use super::dispatch::clear_simd_upper;
+use faer::linalg::matmul::triangular::BlockStructure;
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
 use faer::{Accum, Mat, MatMut, MatRef, Par};
-
-/// Clears the upper halves of the SIMD registers (`vzeroupper`) when the CPU has AVX.
-///
-/// faer's AVX / AVX-512 kernels return with dirty upper register state; on this workplace's
-/// Xeon (AVX-512) every later non-VEX SSE instruction — all scalar `f64` code built for the
-/// baseline x86-64 target, e.g. `f64::exp` loops — then pays a transition penalty: measured 25×
-/// slower (an `exp` over a 2000×2000 matrix: 1.3 s instead of 52 ms). Every wrapper in this
-/// module calls it after faer returns; code that calls faer directly should do the same before a
-/// scalar-heavy loop. A no-op elsewhere.
-#[inline]
-pub fn clear_simd_upper() {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (checked at run time), which is all vzeroupper needs.
-            unsafe { vzeroupper() }
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn vzeroupper() {
-    std::arch::x86_64::_mm256_zeroupper();
-}
 
 /// `B ← L⁻¹ B` for lower-triangular `L` (only its lower triangle is read).
 pub fn solve_lower_in_place(l: MatRef<'_, f64>, b: MatMut<'_, f64>) {
@@ -39,6 +18,40 @@ pub fn solve_lower_in_place(l: MatRef<'_, f64>, b: MatMut<'_, f64>) {
 /// `B ← L⁻ᵀ B` for lower-triangular `L` (solves `Lᵀ X = B`).
 pub fn solve_lower_transpose_in_place(l: MatRef<'_, f64>, b: MatMut<'_, f64>) {
     solve_upper_triangular_in_place(l.transpose(), b, Par::Seq);
+    clear_simd_upper();
+}
+
+/// `B ← U⁻¹ B` for upper-triangular `U` (only its upper triangle is read).
+pub(crate) fn solve_upper_in_place(u: MatRef<'_, f64>, b: MatMut<'_, f64>) {
+    solve_upper_triangular_in_place(u, b, Par::Seq);
+    clear_simd_upper();
+}
+
+/// faer's structured (triangular) matmul, `Par::Seq`:
+/// `dst ← [dst +] alpha · lhs · rhs` where each operand's [`BlockStructure`] says which part is
+/// read (or written, for `dst`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn tri_matmul(
+    dst: MatMut<'_, f64>,
+    dst_structure: BlockStructure,
+    accum: Accum,
+    lhs: MatRef<'_, f64>,
+    lhs_structure: BlockStructure,
+    rhs: MatRef<'_, f64>,
+    rhs_structure: BlockStructure,
+    alpha: f64,
+) {
+    faer::linalg::matmul::triangular::matmul(
+        dst,
+        dst_structure,
+        accum,
+        lhs,
+        lhs_structure,
+        rhs,
+        rhs_structure,
+        alpha,
+        Par::Seq,
+    );
     clear_simd_upper();
 }
 

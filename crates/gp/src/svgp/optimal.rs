@@ -17,11 +17,7 @@ impl Svgp {
         self.unit.factor_kzz(&mut cache)?;
         let a = {
             let mut a = self.unit.kernel.k(self.unit.z.as_ref(), x);
-            faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-                cache.l.as_ref(),
-                a.as_mut(),
-                faer::Par::Seq,
-            );
+            crate::linalg::solve_lower_in_place(cache.l.as_ref(), a.as_mut());
             a
         };
         let m = self.unit.num_inducing();

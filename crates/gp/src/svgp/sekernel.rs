@@ -13,12 +13,12 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
 
-use crate::linalg::clear_simd_upper as clear_upper_simd;
-use crate::linalg::simd::{dot8_many, multiversion, se_column_from_dots, sum8};
-use faer::linalg::matmul::matmul;
-use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
+use crate::linalg::dispatch::multiversion;
+use crate::linalg::simd::{dot8_many, se_column_from_dots, sum8};
+use crate::linalg::{matmul, tri_matmul};
+use faer::linalg::matmul::triangular::BlockStructure;
 use faer::prelude::ReborrowMut;
-use faer::{Accum, Mat, MatMut, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef};
 
 use crate::kernels::{Kernel, KernelSpec};
 use crate::optim::sigmoid;
@@ -115,9 +115,7 @@ impl FastSe {
             sa.as_ref(),
             sb.as_ref().transpose(),
             1.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         let var = self.var;
         for j in 0..nb {
             let bj = nb2[j];
@@ -150,9 +148,7 @@ impl FastSe {
             sz.as_ref().transpose(),
             BlockStructure::Rectangular,
             1.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         let var = self.var;
         for j in 0..m {
             let nj = n2[j];
@@ -214,18 +210,9 @@ impl FastSe {
             sum += cj;
         }
         let mut wb = Mat::<f64>::zeros(na, dim);
-        matmul(wb.as_mut(), Accum::Replace, w.as_ref(), b, 1.0, Par::Seq);
-        clear_upper_simd();
+        matmul(wb.as_mut(), Accum::Replace, w.as_ref(), b, 1.0);
         let mut wta = Mat::<f64>::zeros(nb, dim);
-        matmul(
-            wta.as_mut(),
-            Accum::Replace,
-            w.as_ref().transpose(),
-            a,
-            1.0,
-            Par::Seq,
-        );
-        clear_upper_simd();
+        matmul(wta.as_mut(), Accum::Replace, w.as_ref().transpose(), a, 1.0);
         let mut ls_sums = vec![0.0; dim];
         for d in 0..dim {
             let (ac, bc) = (a.col(d), b.col(d));

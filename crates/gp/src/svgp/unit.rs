@@ -28,12 +28,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
 
-use crate::linalg::clear_simd_upper as clear_upper_simd;
-use faer::linalg::matmul::matmul;
-use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-};
+use faer::linalg::matmul::triangular::BlockStructure;
 use faer::prelude::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
@@ -43,8 +38,11 @@ use crate::kernels::Kernel;
 use crate::linalg::cholrev::{
     cholesky_rev_in_place, cholesky_rev_upper_zero, lower_grad_to_symmetric,
 };
-use crate::linalg::simd::{dot8, multiversion, sumsq8};
-use crate::linalg::JITTER_LADDER;
+use crate::linalg::dispatch::multiversion;
+use crate::linalg::simd::{dot8, sumsq8};
+use crate::linalg::{
+    llt_in_place, matmul, solve_lower_in_place, solve_upper_in_place, tri_matmul, JITTER_LADDER,
+};
 use crate::mean::MeanFunction;
 
 /// A single-output whitened SVGP unit: kernel, inducing inputs, q(v), prior mean.
@@ -284,16 +282,7 @@ impl SvgpUnit {
                 dst[j] += jit;
             }
             let buf = cache.chol_buf.as_mut().expect("allocated above");
-            let stack = faer::dyn_stack::MemStack::new(buf);
-            let ok = faer::linalg::cholesky::llt::factor::cholesky_in_place(
-                cache.l.as_mut(),
-                Default::default(),
-                Par::Seq,
-                stack,
-                Default::default(),
-            )
-            .is_ok();
-            clear_upper_simd();
+            let ok = llt_in_place(cache.l.as_mut(), buf);
             if ok {
                 cache.extra_jitter = extra;
                 cache.kzz = kzz;
@@ -329,8 +318,7 @@ impl SvgpUnit {
             }
             None => cache.a = self.kernel.k(self.z.as_ref(), x),
         }
-        solve_lower_triangular_in_place(cache.l.as_ref(), cache.a.as_mut(), Par::Seq);
-        clear_upper_simd();
+        solve_lower_in_place(cache.l.as_ref(), cache.a.as_mut());
         ensure(&mut cache.c, m, b);
         tri_matmul(
             cache.c.as_mut(),
@@ -341,9 +329,7 @@ impl SvgpUnit {
             cache.a.as_ref(),
             BlockStructure::Rectangular,
             1.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         cache.mean = self.mean.eval(x);
         let kdiag = self.kernel.k_diag(x);
         cache.var.resize(b, 0.0);
@@ -412,9 +398,7 @@ impl SvgpUnit {
             cache.cv.as_ref().transpose(),
             BlockStructure::Rectangular,
             2.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         // Ā += 2 S Cv
         tri_matmul(
             cache.abar.as_mut(),
@@ -425,16 +409,9 @@ impl SvgpUnit {
             cache.cv.as_ref(),
             BlockStructure::Rectangular,
             2.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         // W = L⁻ᵀ Ā  (= K̄zx)
-        solve_upper_triangular_in_place(
-            cache.l.as_ref().transpose(),
-            cache.abar.as_mut(),
-            Par::Seq,
-        );
-        clear_upper_simd();
+        solve_upper_in_place(cache.l.as_ref().transpose(), cache.abar.as_mut());
         // L̄ = −tril(W Aᵀ)
         if cache.lbar.nrows() != m || cache.lbar.ncols() != m {
             cache.lbar = Mat::zeros(m, m);
@@ -449,9 +426,7 @@ impl SvgpUnit {
             cache.a.as_ref().transpose(),
             BlockStructure::Rectangular,
             -1.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         // (the product above writes only the lower triangle)
         if cache.lbar_upper_zero {
             cholesky_rev_upper_zero(cache.l.as_ref(), cache.lbar.as_mut(), &mut cache.tmp);
@@ -562,18 +537,14 @@ impl SvgpUnit {
             cache.a.as_ref().transpose(),
             cache.a.as_ref(),
             -1.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         matmul(
             k.as_mut(),
             Accum::Add,
             cache.c.as_ref().transpose(),
             cache.c.as_ref(),
             1.0,
-            Par::Seq,
         );
-        clear_upper_simd();
         // exact symmetry
         for j in 0..n {
             for i in (j + 1)..n {
