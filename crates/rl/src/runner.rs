@@ -64,7 +64,12 @@ pub struct Ctx<'a> {
 
 /// Training hook (progress bars, checkpoints, custom early stops).
 pub trait Callback {
-    /// Called after every training step; `Break` ends training after this step.
+    /// Called after every training step; `Break` ends training right after this step (every
+    /// callback of the step still runs). The step's transition has been observed and its update
+    /// run, as for any step; the current episode's solve check does not run. An episode the step
+    /// ended is recorded as usual (`ctx.finished`); a partial one is not recorded in
+    /// [`TrainOutcome::episodes`] (its steps count in [`TrainOutcome::steps`]) and the agent's
+    /// `end_episode` is not called for it.
     fn on_step(&mut self, ctx: &Ctx<'_>) -> ControlFlow<()>;
 }
 
@@ -114,7 +119,8 @@ pub struct TrainOutcome {
     pub agent: Box<dyn Agent>,
     /// Observation normalisation statistics (if normalisation was on).
     pub obs_stats: Option<RunningMeanStd>,
-    /// Per-episode records.
+    /// Per-episode records of the finished episodes (a callback's `Break` within an episode
+    /// leaves that episode out; see [`Callback::on_step`]).
     pub episodes: Vec<EpisodeRecord>,
     /// Updates that changed parameters.
     pub updates: Vec<UpdateRecord>,
@@ -341,9 +347,10 @@ pub fn train_agent(
                 wall_s,
                 finished: rec.as_ref(),
             };
+            let mut broke = false;
             for cb in callbacks.iter_mut() {
                 if cb.on_step(&ctx).is_break() {
-                    stop = true;
+                    broke = true;
                 }
             }
             if m.updated {
@@ -352,6 +359,11 @@ pub fn train_agent(
                     episode: ep,
                     metrics: m,
                 });
+            }
+            if broke {
+                // A callback's Break ends training right after this step: a partial episode is
+                // not recorded, and the current episode's solve check does not run.
+                break 'episodes;
             }
             obs = st.obs;
             if done {

@@ -271,3 +271,33 @@ fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
         assert!((a.0 - b.0).abs() < 0.3, "{q:?} vs {q2:?}"); // DGP predictions are Monte Carlo
     }
 }
+
+#[test]
+fn callback_break_ends_training_after_that_step() {
+    use gprl_rl::runner::{Callback, Ctx, FnCallback};
+    use std::ops::ControlFlow;
+    let cfg = TrainConfig::new("CartPole-v1", 3, 5);
+    let make = |env: &mut dyn Env| -> gprl_rl::Result<Box<dyn Agent>> {
+        Ok(Box::new(gprl_rl::random::RandomAgent::new(
+            &env.action_space(),
+            11,
+        )?))
+    };
+    // Without the callback the first episode is longer than 7 steps.
+    let full = gprl_rl::runner::train(&cfg, make, &mut []).unwrap();
+    assert!(full.episodes[0].length > 7, "{:?}", full.episodes[0]);
+    let mut seen = Vec::new();
+    let mut cb = FnCallback(|ctx: &Ctx<'_>| {
+        seen.push(ctx.step);
+        if ctx.step == 7 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    let out = gprl_rl::runner::train(&cfg, make, &mut [&mut cb as &mut dyn Callback]).unwrap();
+    assert_eq!(out.steps, 7);
+    assert_eq!(seen, (1..=7).collect::<Vec<u64>>());
+    // The partial episode is not recorded (episodes holds finished episodes only).
+    assert!(out.episodes.is_empty(), "{:?}", out.episodes);
+}
