@@ -6,7 +6,7 @@
 //! episodes in a row with return ≥ `threshold` the model is frozen (episodes still run and count).
 
 use super::agent::GpqAgent;
-use super::config::{ModelKind, TargetMode};
+use super::config::TargetMode;
 use super::dataset::Boot;
 use crate::agent::Metrics;
 use crate::error::Result;
@@ -95,11 +95,13 @@ impl GpqAgent {
         }
         if self.cfg.targets == TargetMode::Refit && self.refits > 0 {
             // fresh targets for every sample this refit uses, from the model before any step
+            // (every sample, for a model fitted to the whole dataset)
             for (mi, plan) in plans.iter().enumerate() {
-                let mut used: Vec<usize> = plan.iter().flatten().copied().collect();
-                if self.cfg.model.kind() == ModelKind::Exact {
-                    used = (0..self.data.model_len(mi)).collect();
-                }
+                let mut used: Vec<usize> = if self.models[mi].fits_whole_dataset() {
+                    (0..self.data.model_len(mi)).collect()
+                } else {
+                    plan.iter().flatten().copied().collect()
+                };
                 used.sort_unstable();
                 used.dedup();
                 let boots: Vec<Boot> = used

@@ -79,6 +79,10 @@ impl QModel for ExactRbf {
     fn input_dim(&self) -> usize {
         self.dim
     }
+    /// Fitted (conditioned) on the whole dataset in [`QModel::data_changed`].
+    fn fits_whole_dataset(&self) -> bool {
+        true
+    }
     fn data_changed(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
         let d = self.dim;
         let n = y.len();

@@ -25,6 +25,13 @@ pub trait QModel: Send {
     fn data_changed(&mut self, _x: &[f64], _y: &[f64]) -> Result<()> {
         Ok(())
     }
+    /// Whether the model is fitted to the whole dataset at every refit (from
+    /// [`QModel::data_changed`], as an exact GP is) rather than only to the minibatches of its
+    /// steps: with `targets = "refit"` every datum's target is then recomputed before a refit,
+    /// not only the minibatches'. Default `false`.
+    fn fits_whole_dataset(&self) -> bool {
+        false
+    }
     /// One optimiser step on a minibatch (`n_total` = dataset size, for the ELBO's scaling);
     /// returns the objective that was minimised (negative ELBO / negative MLL), or NaN if none.
     fn step(&mut self, x: &[f64], y: &[f64], n_total: usize) -> Result<f64>;
