@@ -301,3 +301,132 @@ fn callback_break_ends_training_after_that_step() {
     // The partial episode is not recorded (episodes holds finished episodes only).
     assert!(out.episodes.is_empty(), "{:?}", out.episodes);
 }
+
+/// A q model that counts its predictions (so a test can tell it from the default model).
+struct Counting {
+    inner: Box<dyn gprl_rl::gpq::QModel>,
+    predictions: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl gprl_rl::gpq::QModel for Counting {
+    fn input_dim(&self) -> usize {
+        self.inner.input_dim()
+    }
+    fn data_changed(&mut self, x: &[f64], y: &[f64]) -> gprl_rl::Result<()> {
+        self.inner.data_changed(x, y)
+    }
+    fn fits_whole_dataset(&self) -> bool {
+        self.inner.fits_whole_dataset()
+    }
+    fn step(&mut self, x: &[f64], y: &[f64], n_total: usize) -> gprl_rl::Result<f64> {
+        self.inner.step(x, y, n_total)
+    }
+    fn predict(&self, x: &[f64]) -> gprl_rl::Result<(Vec<f64>, Vec<f64>)> {
+        self.predictions
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        self.inner.predict(x)
+    }
+    fn sample_joint(&self, x: &[f64], rng: &mut dyn rand::RngCore) -> gprl_rl::Result<Vec<f64>> {
+        self.inner.sample_joint(x, rng)
+    }
+    fn set_lr(&mut self, lr: f64) {
+        self.inner.set_lr(lr)
+    }
+    fn save(&self) -> gprl_rl::Result<serde_json::Value> {
+        self.inner.save()
+    }
+    fn load(&mut self, v: &serde_json::Value) -> gprl_rl::Result<()> {
+        self.inner.load(v)
+    }
+}
+
+/// A chain-trained GP-Q (exact GP) agent whose models come from a counting factory.
+fn counting_agent(
+    cfg: GpqConfig,
+) -> (
+    Box<dyn Agent>,
+    std::sync::Arc<std::sync::atomic::AtomicUsize>,
+) {
+    let predictions = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let p = predictions.clone();
+    let factory: Box<gprl_rl::gpq::ModelFactory> = Box::new(move |c, dim, x, y, seed| {
+        Ok(Box::new(Counting {
+            inner: gprl_rl::gpq::models::build::from_config(c, dim, x, y, seed)?,
+            predictions: p.clone(),
+        }) as Box<dyn gprl_rl::gpq::QModel>)
+    });
+    let train = TrainConfig::new("Chain-v0", 1, 4);
+    let out = gprl_rl::runner::train(
+        &train,
+        |env| {
+            Ok::<_, gprl_rl::RlError>(Box::new(GpqAgent::with_factory(
+                cfg,
+                env.observation_space().dim(),
+                &env.action_space(),
+                3,
+                factory,
+            )?) as Box<dyn Agent>)
+        },
+        &mut [],
+    )
+    .unwrap();
+    (out.agent, predictions)
+}
+
+#[test]
+fn gpq_load_builds_models_through_the_agents_factory() {
+    let (mut agent, predictions) = counting_agent(gpq_chain(Algorithm::Q, ModelKind::Exact));
+    let saved = agent.save().unwrap();
+    let q = agent.q_values(&Obs::from([0.4])).unwrap().unwrap();
+    agent.load(&saved).unwrap();
+    let before = predictions.load(std::sync::atomic::Ordering::SeqCst);
+    let q2 = agent.q_values(&Obs::from([0.4])).unwrap().unwrap();
+    assert!(
+        predictions.load(std::sync::atomic::Ordering::SeqCst) > before,
+        "the loaded agent's model is not the factory's"
+    );
+    assert_eq!(q, q2);
+}
+
+#[test]
+fn gpq_checkpoint_with_the_wrong_number_of_models_is_refused() {
+    for encoding in [
+        gprl_rl::gpq::ActionEncoding::Index,
+        gprl_rl::gpq::ActionEncoding::PerAction,
+    ] {
+        let cfg = GpqConfig {
+            action_encoding: encoding,
+            ..gpq_chain(Algorithm::Q, ModelKind::Exact)
+        };
+        let expected = if encoding == gprl_rl::gpq::ActionEncoding::PerAction {
+            2
+        } else {
+            1
+        };
+        let (mut agent, _) = counting_agent(cfg);
+        let saved = agent.save().unwrap();
+        let list = saved["models"].as_array().unwrap().clone();
+        assert_eq!(list.len(), expected);
+        let truncated = list[..expected - 1].to_vec();
+        let extended: Vec<_> = list.iter().chain(&list).cloned().collect();
+        for (bad, found) in [
+            (truncated, expected - 1),
+            (extended, 2 * expected),
+            (Vec::new(), 0),
+        ] {
+            let mut s = saved.clone();
+            s["models"] = serde_json::Value::Array(bad);
+            match agent.load(&s) {
+                Err(gprl_rl::RlError::Checkpoint(msg)) => assert!(
+                    msg.contains(&format!("expected {expected}"))
+                        && msg.contains(&format!("found {found}")),
+                    "{msg}"
+                ),
+                other => panic!("{encoding:?}, {found} models: {other:?}"),
+            }
+        }
+        // The agent still holds its models and predicts.
+        agent.load(&saved).unwrap();
+        assert!(agent.q_values(&Obs::from([0.4])).unwrap().is_some());
+    }
+}

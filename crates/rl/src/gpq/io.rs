@@ -1,11 +1,11 @@
 //! Saving and loading a GP-Q / GP-SARSA agent: the config, every model's state (`QModel::save`),
 //! the step and refit counters, the decayed learning rate and the early-stop flag. The dataset and
 //! the pending transitions are not saved: a loaded agent acts and evaluates, and a further refit
-//! starts from an empty dataset.
+//! starts from an empty dataset. Models are rebuilt through the agent's model factory
+//! ([`GpqAgent::with_factory`]), so a custom model survives save → load (and keep-best).
 
 use super::agent::GpqAgent;
 use super::config::GpqConfig;
-use super::models::build::from_config;
 use crate::error::{Result, RlError};
 
 /// What [`GpqAgent`] writes to a checkpoint.
@@ -40,7 +40,9 @@ impl GpqAgent {
     }
 
     /// [`crate::agent::Agent::load`]: the checkpoint must come from an agent with the same action
-    /// encoding and model kind; its models are rebuilt empty from this agent's config and loaded.
+    /// encoding and model kind, and hold one model per ring of the dataset (none before the first
+    /// refit); its models are rebuilt empty through this agent's factory and loaded. Nothing
+    /// changes when the checkpoint is refused.
     pub(super) fn load_state(&mut self, state: &serde_json::Value) -> Result<()> {
         let s: GpqState = serde_json::from_value(state.clone())?;
         if s.agent != "gpq"
@@ -51,13 +53,31 @@ impl GpqAgent {
                 "GP-Q checkpoint does not match this config".into(),
             ));
         }
-        let dim = self.input_dim();
-        self.models.clear();
-        for (mi, v) in s.models.iter().enumerate() {
-            let mut m = from_config(&self.cfg, dim, &[], &[], self.model_seed(mi))?;
-            m.load(v)?;
-            self.models.push(m);
+        // Models exist from the first refit on: one per dataset ring.
+        let expected = if s.refits == 0 {
+            0
+        } else {
+            self.data.n_models()
+        };
+        if s.models.len() != expected {
+            return Err(RlError::Checkpoint(format!(
+                "GP-Q checkpoint after {} refits: expected {expected} models, found {}",
+                s.refits,
+                s.models.len()
+            )));
         }
+        let dim = self.input_dim();
+        let models = s
+            .models
+            .iter()
+            .enumerate()
+            .map(|(mi, v)| {
+                let mut m = (self.factory)(&self.cfg, dim, &[], &[], self.model_seed(mi))?;
+                m.load(v)?;
+                Ok(m)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        self.models = models;
         self.steps = s.steps;
         self.refits = s.refits;
         self.lr = s.lr;
