@@ -267,9 +267,10 @@ fn gpsarsa_dgp_runs_saves_and_reloads_on_the_chain() {
     let mut fresh = GpqAgent::new(g, 1, &gprl_envs::Space::Discrete { n: 2 }, 5).unwrap();
     fresh.load(&saved).unwrap();
     let q2 = fresh.q_values(&Obs::from([0.4])).unwrap().unwrap();
-    for (a, b) in q.iter().zip(&q2) {
-        assert!((a.0 - b.0).abs() < 0.3, "{q:?} vs {q2:?}"); // DGP predictions are Monte Carlo
-    }
+    // Reload is exact: the Monte Carlo prediction's RNG is seeded from the saved config's seed,
+    // the kernels' unconstrained parameters are saved, floats parse back to the same bits, and
+    // the Kzz factors are rebuilt from the same numbers.
+    assert_eq!(q, q2, "reload must give bitwise-equal Q values");
 }
 
 #[test]

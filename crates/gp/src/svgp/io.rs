@@ -54,11 +54,18 @@ impl Svgp {
 }
 
 /// Serialisable state of one unit (natural kernel values, `Z` and `S` row by row; `S` stores
-/// only its lower triangle: row i has i + 1 entries).
+/// only its lower triangle: row i has i + 1 entries). The kernel's unconstrained parameters are
+/// saved too (`kernel_params`), so a reloaded unit is bitwise the saved one: rebuilding them from
+/// the natural values (inverse softplus of a softplus) can be off in the last bits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UnitState {
     /// Kernel with its hyperparameters.
     pub kernel: KernelSpec,
+    /// The kernel's unconstrained parameters ([`crate::kernels::Kernel::params`]), which override
+    /// the natural values of `kernel` when present (absent in files written before they were
+    /// saved: the kernel is then rebuilt from its natural values).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel_params: Option<Vec<f64>>,
     /// Inducing inputs, one row per point.
     pub inducing: Vec<Vec<f64>>,
     /// Whitened variational mean.
@@ -77,6 +84,7 @@ impl UnitState {
         let m = u.num_inducing();
         UnitState {
             kernel: u.kernel.spec(),
+            kernel_params: Some(u.kernel.params()),
             inducing: (0..m)
                 .map(|i| (0..u.input_dim()).map(|d| u.z[(i, d)]).collect())
                 .collect(),
@@ -107,7 +115,17 @@ impl UnitState {
                 "q_sqrt must hold the lower triangle row by row".into(),
             ));
         }
-        let kernel = self.kernel.build_for_dim(d)?;
+        let mut kernel = self.kernel.build_for_dim(d)?;
+        if let Some(p) = &self.kernel_params {
+            if p.len() != kernel.n_params() {
+                return Err(GpError::Serde(format!(
+                    "kernel_params: expected {} values, found {}",
+                    kernel.n_params(),
+                    p.len()
+                )));
+            }
+            kernel.set_params(p);
+        }
         let unit = SvgpUnit {
             kernel,
             z: Mat::from_fn(m, d, |i, k| self.inducing[i][k]),
