@@ -1,8 +1,46 @@
 //! CSV tables for `gprl gp fit / predict`: a header row, numeric cells, one target column.
 
+use std::io::Read;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
+
+/// The largest CSV file `gp fit / predict` read (64 MiB); longer inputs (or endless ones such
+/// as `/dev/zero`) are refused once that much has been read.
+pub const MAX_DATA_BYTES: u64 = 64 * 1024 * 1024;
+
+/// A reader that stops with an error after [`MAX_DATA_BYTES`] bytes or at a NUL byte (binary
+/// data is not CSV).
+struct Bounded<R> {
+    inner: R,
+    read: u64,
+}
+
+impl<R: Read> Read for Bounded<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        if let Some(i) = buf[..n].iter().position(|&b| b == 0) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "binary data (a NUL byte at offset {}): not a CSV file",
+                    self.read + i as u64
+                ),
+            ));
+        }
+        self.read += n as u64;
+        if self.read > MAX_DATA_BYTES {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "larger than the {} MiB limit on data files",
+                    MAX_DATA_BYTES >> 20
+                ),
+            ));
+        }
+        Ok(n)
+    }
+}
 
 /// A numeric table read from CSV: column names and row-major values.
 #[derive(Debug, Clone)]
@@ -16,10 +54,20 @@ pub struct Table {
 impl Table {
     /// Read a CSV file with a header; every cell must parse as a finite number.
     pub fn read(path: &Path) -> Result<Self> {
+        let file =
+            std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+        if file.metadata().is_ok_and(|m| m.is_dir()) {
+            bail!(
+                "cannot read {}: a directory, not a CSV file",
+                path.display()
+            );
+        }
         let mut rdr = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
-            .from_path(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
+            .from_reader(Bounded {
+                inner: file,
+                read: 0,
+            });
         let columns: Vec<String> = rdr
             .headers()
             .with_context(|| format!("{}: cannot read the header row", path.display()))?
@@ -126,6 +174,7 @@ mod tests {
             ("nan", "a,y\n1,NaN\n", "non-finite"),
             ("text", "a,y\n1,abc\n", "not a number"),
             ("ragged", "a,y\n1,2,3\n", "malformed"),
+            ("binary", "a,y\n1,\u{0}\n", "binary data"),
         ];
         for (name, body, want) in cases {
             let err = Table::read(&write(name, body)).unwrap_err();

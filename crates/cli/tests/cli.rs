@@ -597,3 +597,63 @@ fn keep_best_config_writes_checks_and_the_flag_needs_a_check() {
     assert_ne!(code, 0);
     assert!(err.contains("--solve-check-every"), "{err}");
 }
+
+#[test]
+fn sizes_from_user_input_are_checked_before_allocating() {
+    assert_one_line_error(
+        &["optimize", "--function", "rastrigin", "--dim", "100000000"],
+        "would need about",
+    );
+    assert_one_line_error(
+        &[
+            "optimize",
+            "--function",
+            "rastrigin",
+            "--iters",
+            "1000000000000000000",
+        ],
+        "would need about",
+    );
+    assert_one_line_error(&["plan", "--samples", "1000000000"], "would need about");
+    assert_one_line_error(&["plan", "--horizon", "100000"], "would need about");
+    assert_one_line_error(&["plan", "--threads", "100000"], "threads");
+    let train = write_csv("train_big.csv", 20, true);
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--model", "dgp", "--hidden", "100000",
+        ],
+        "would need about",
+    );
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &train,
+            "--target",
+            "y",
+            "--model",
+            "svgp",
+            "--iters",
+            "1000000000000000000",
+        ],
+        "would need about",
+    );
+    assert_one_line_error(
+        &["gp", "fit", "--data", "/dev/zero", "--target", "y"],
+        "binary data",
+    );
+    let dir = tmp("a_dir");
+    std::fs::create_dir_all(&dir).unwrap();
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &dir.display().to_string(),
+            "--target",
+            "y",
+        ],
+        "a directory",
+    );
+}

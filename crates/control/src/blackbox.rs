@@ -309,7 +309,33 @@ impl OptimizeConfig {
                 reason: "must be finite",
             });
         }
-        self.method.validate(self.samples)
+        self.method.validate(self.samples)?;
+        // Sizes before allocating: K·d samples (with scratch and clipped copies), the d × d
+        // covariance with its factor and M-step scratch (full methods), the noisy sphere's
+        // d × d matrix, and the per-iteration logs.
+        let (d, k) = (
+            self.dim as f64,
+            self.method.population(self.samples, 0) as f64,
+        );
+        let diagonal = self
+            .diagonal
+            .unwrap_or(matches!(self.method.method, Method::Cem | Method::Icem));
+        let cov = if diagonal { 4.0 * d } else { 4.0 * d * d };
+        let sphere = if self.function == TestFunction::NoisySphere {
+            2.0 * d * d
+        } else {
+            0.0
+        };
+        let logs = self.iters as f64 * (std::mem::size_of::<IterStats>() as f64 / 8.0 + 1.0);
+        crate::check_bytes(
+            || {
+                format!(
+                    "optimize with d = {}, K = {}, {} iterations",
+                    self.dim, self.samples, self.iters
+                )
+            },
+            8.0 * (4.0 * k * d + cov + sphere + logs),
+        )
     }
 }
 

@@ -163,6 +163,13 @@ impl PlanConfig {
         if !(0.0..=1.0).contains(&a) {
             return bad("anneal", a.to_string(), "must lie in [0, 1]");
         }
+        if self.threads > MAX_THREADS {
+            return bad(
+                "threads",
+                self.threads.to_string(),
+                "at most 1024 rollout threads",
+            );
+        }
         if let Some(s) = &self.initial_states {
             if s.len() < self.episodes {
                 return bad(
@@ -172,9 +179,42 @@ impl PlanConfig {
                 );
             }
         }
-        Ok(())
+        self.check_size(1)
+    }
+
+    /// Estimated bytes of one run's buffers for an action dimension `action_dim`: K sampled
+    /// sequences of H·d_a actions (with scratch, clipped copies and per-sample rollout state),
+    /// the prior's and the M-step's (H·d_a)² covariances, and the per-step / per-episode logs.
+    pub fn memory_bytes(&self, action_dim: usize) -> f64 {
+        let (k, h) = (
+            self.method.population(self.samples, 0) as f64,
+            self.horizon as f64,
+        );
+        let n = h * action_dim.max(1) as f64;
+        let per_sample = 4.0 * n + 16.0 + 128.0; // + a model snapshot per sample
+        let cov = 6.0 * n * n + 4.0 * h * h;
+        let logs = (self.warmstart_iters as f64 + self.episodes as f64)
+            * (std::mem::size_of::<EpisodeResult>() as f64 / 8.0);
+        8.0 * (k * per_sample + cov + logs)
+    }
+
+    /// [`ControlError::TooLarge`] when [`PlanConfig::memory_bytes`] exceeds
+    /// [`crate::MEMORY_LIMIT_BYTES`].
+    pub fn check_size(&self, action_dim: usize) -> Result<()> {
+        crate::check_bytes(
+            || {
+                format!(
+                    "plan with K = {} samples and horizon H = {} (x {action_dim} action dims)",
+                    self.samples, self.horizon
+                )
+            },
+            self.memory_bytes(action_dim),
+        )
     }
 }
+
+/// The most rollout threads a plan may ask for.
+pub const MAX_THREADS: usize = 1024;
 
 /// One MPC episode.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -324,11 +364,16 @@ pub fn plan_with(
     make_env: &dyn Fn() -> Result<Box<dyn Env>>,
 ) -> Result<PlanResult> {
     cfg.validate()?;
-    let mut episodes = Vec::with_capacity(cfg.episodes);
+    let mut episodes = Vec::new();
     let mut dt = 0.0;
     for e in 0..cfg.episodes {
         let seed = cfg.seed + e as u64;
         let mut env = make_env()?;
+        if e == 0 {
+            if let gprl_envs::Space::Box { low, .. } = env.action_space() {
+                cfg.check_size(low.len())?;
+            }
+        }
         dt = env.dt();
         env.reset(Some(seed))?;
         if let Some(states) = &cfg.initial_states {

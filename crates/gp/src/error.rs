@@ -79,3 +79,40 @@ pub(crate) fn check_finite(what: &str, v: impl IntoIterator<Item = f64>) -> Resu
         })
     }
 }
+
+/// The most memory a model may ask for (8 GiB): configurations and training sets whose buffers
+/// would exceed it are refused with [`GpError::InvalidConfig`] before anything is allocated.
+pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// Bytes in binary units, e.g. `12.3 GiB`.
+pub(crate) fn human_bytes(b: f64) -> String {
+    const UNITS: [&str; 7] = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    let mut v = b;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{v:.0} B")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
+/// `InvalidConfig` when `doubles` f64 values (estimated) exceed [`MEMORY_LIMIT_BYTES`].
+pub(crate) fn check_size(what: impl FnOnce() -> String, doubles: f64) -> Result<()> {
+    let bytes = 8.0 * doubles;
+    if bytes.is_finite() && bytes <= MEMORY_LIMIT_BYTES {
+        Ok(())
+    } else {
+        Err(GpError::InvalidConfig {
+            what: format!(
+                "{} would need about {} (limit {})",
+                what(),
+                human_bytes(bytes),
+                human_bytes(MEMORY_LIMIT_BYTES)
+            ),
+        })
+    }
+}

@@ -143,6 +143,43 @@ impl DeepGpConfig {
                 self.jitter
             ));
         }
-        Ok(())
+        self.check_size(0, 0)
+    }
+
+    /// Refuses (with [`GpError::InvalidConfig`], before allocating) a model whose buffers on
+    /// `n` training rows of `d` inputs would exceed [`crate::MEMORY_LIMIT_BYTES`]: per unit the
+    /// M × M factors with gradients and Adam moments and the M × D_in inducing inputs, and per
+    /// layer the S Monte Carlo propagations of a (mini)batch (one layer at a time), and the
+    /// objective trace of `iters` steps.
+    pub fn check_size(&self, n: usize, d: usize) -> Result<()> {
+        let (l, h, m) = (
+            self.num_layers as f64,
+            self.hidden_units as f64,
+            self.num_inducing as f64,
+        );
+        let units = (l - 1.0) * h + 1.0;
+        let width = h.max(d as f64);
+        let b = if self.batch_size == 0 {
+            n
+        } else {
+            self.batch_size.min(n)
+        } as f64;
+        let s = self.num_samples.max(self.elbo_samples()) as f64;
+        let params = units * (8.0 * m * m + 4.0 * m * width);
+        let batch = s * b * (2.0 * m + 4.0 * width);
+        crate::error::check_size(
+            || {
+                let data = if n == 0 {
+                    String::new()
+                } else {
+                    format!(" on {n} rows of {d} inputs")
+                };
+                format!(
+                    "a deep GP with {} layers of {} hidden units and {} inducing points{data}",
+                    self.num_layers, self.hidden_units, self.num_inducing
+                )
+            },
+            params + batch + self.iters as f64,
+        )
     }
 }

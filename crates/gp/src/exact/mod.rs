@@ -180,6 +180,12 @@ impl ExactGp {
             });
         }
         check_dim("ExactGp::new", "len(y) vs rows of X", x.nrows(), y.len())?;
+        // N × N Gram matrix, its factor and the gradient scratch, before allocating any.
+        let (n, d) = (x.nrows() as f64, x.ncols() as f64);
+        crate::error::check_size(
+            || format!("an exact GP on {} rows of {} inputs", x.nrows(), x.ncols()),
+            4.0 * n * n + 2.0 * n * d,
+        )?;
         check_inputs("ExactGp::new", x, None)?;
         if let Some(i) = y.iter().position(|v| !v.is_finite()) {
             return Err(GpError::NonFinite {

@@ -94,6 +94,30 @@ impl SvgpConfig {
         if let Some(k) = &self.kernel {
             k.build()?;
         }
-        Ok(())
+        self.check_size(0, 0)
+    }
+
+    /// Refuses (with [`GpError::InvalidConfig`], before allocating) a model whose buffers on
+    /// `n` training rows of `d` inputs would exceed [`crate::MEMORY_LIMIT_BYTES`]: the M × M
+    /// factors with their gradients and Adam moments, the M × D inducing inputs, and the
+    /// B × M cross-covariances of a (mini)batch, and the objective trace of `iters` steps.
+    pub fn check_size(&self, n: usize, d: usize) -> Result<()> {
+        let m = self.num_inducing as f64;
+        let b = if self.batch_size == 0 {
+            n
+        } else {
+            self.batch_size.min(n)
+        } as f64;
+        crate::error::check_size(
+            || {
+                let data = if n == 0 {
+                    String::new()
+                } else {
+                    format!(" on {n} rows of {d} inputs")
+                };
+                format!("an SVGP with {} inducing points{data}", self.num_inducing)
+            },
+            8.0 * m * m + 4.0 * m * d as f64 + 4.0 * b * (m + d as f64) + self.iters as f64,
+        )
     }
 }

@@ -93,6 +93,7 @@ impl Svgp {
     pub fn new(config: &SvgpConfig, x: MatRef<'_, f64>, y: &[f64]) -> Result<Self> {
         config.validate()?;
         check_dim("Svgp::new", "len(y) vs rows of x", x.nrows(), y.len())?;
+        config.check_size(x.nrows(), x.ncols())?;
         if x.nrows() == 0 || x.ncols() == 0 {
             return Err(GpError::InvalidConfig {
                 what: "training data is empty".into(),
