@@ -56,6 +56,42 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
     std::fs::write(path, s).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Refuse an output folder that exists and is not empty (as `gprl train` does): results are
+/// never written over earlier ones.
+pub fn refuse_non_empty_dir(dir: &Path, flag: &str) -> Result<()> {
+    if dir.exists() {
+        let non_empty = !dir.is_dir()
+            || std::fs::read_dir(dir)
+                .with_context(|| format!("cannot read {}", dir.display()))?
+                .next()
+                .is_some();
+        if non_empty {
+            anyhow::bail!(
+                "{flag} {}: exists and is not an empty directory; refusing to overwrite (choose another {flag} or remove it)",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Refuse an output file whose extension is not one of `exts` (the format follows the
+/// extension, so `x.png` must not receive GIF bytes).
+pub fn check_extension(path: &Path, flag: &str, exts: &[&str]) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext {
+        Some(e) if exts.contains(&e.as_str()) => Ok(()),
+        _ => anyhow::bail!(
+            "{flag} {}: the file name must end in .{} (the format follows the extension)",
+            path.display(),
+            exts.join(" or .")
+        ),
+    }
+}
+
 /// Create the parent folder of an output path.
 pub fn ensure_parent(path: &Path) -> Result<PathBuf> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

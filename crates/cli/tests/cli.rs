@@ -657,3 +657,125 @@ fn sizes_from_user_input_are_checked_before_allocating() {
         "a directory",
     );
 }
+
+#[test]
+fn silently_accepted_input_is_refused() {
+    assert_one_line_error(
+        &["optimize", "--function", "rastrigin", "--seeds", "0"],
+        "--seeds must be at least 1",
+    );
+    assert_one_line_error(&["plan", "--max-steps", "0"], "max_steps");
+    // eval: 0 episodes (checked before the run folder is read)
+    let run = tmp("no_run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("config.toml"), "").unwrap();
+    assert_one_line_error(
+        &[
+            "eval",
+            "--run",
+            &run.display().to_string(),
+            "--episodes",
+            "0",
+        ],
+        "--episodes must be at least 1",
+    );
+    // compare over an existing non-empty folder, and options of other suites
+    let full = tmp("cmp_full");
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::write(full.join("keep.txt"), "x").unwrap();
+    let f = full.display().to_string();
+    assert_one_line_error(
+        &["compare", "--suite", "blackbox", "--out", &f],
+        "refusing to overwrite",
+    );
+    assert_one_line_error(
+        &["compare", "--suite", "blackbox", "--merge", "x.json"],
+        "--merge does not apply to --suite blackbox",
+    );
+    assert_one_line_error(
+        &["compare", "--suite", "cartpole", "--env", "Pendulum-v1"],
+        "--env does not apply",
+    );
+    assert_eq!(std::fs::read_to_string(full.join("keep.txt")).unwrap(), "x");
+    // env render writes GIF: other extensions are refused
+    assert_one_line_error(
+        &[
+            "env",
+            "render",
+            "--env",
+            "CartPole-v1",
+            "--out",
+            &tmp("x.png").display().to_string(),
+        ],
+        ".gif",
+    );
+    // a state far outside the physical range: no null reward
+    assert_one_line_error(
+        &[
+            "env",
+            "rollout",
+            "--env",
+            "Pendulum-v1",
+            "--state",
+            "0,1e300",
+            "--actions",
+            "0,0",
+        ],
+        "non-finite value in reward",
+    );
+    // options that do not apply to the model
+    let train = write_csv("train_na.csv", 12, true);
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &train,
+            "--target",
+            "y",
+            "--inducing",
+            "5",
+        ],
+        "--inducing does not apply to --model exact",
+    );
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--lr", "0.1",
+        ],
+        "--lr does not apply to L-BFGS",
+    );
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &train,
+            "--target",
+            "y",
+            "--model",
+            "svgp",
+            "--restarts",
+            "2",
+        ],
+        "--restarts does not apply to --model svgp",
+    );
+}
+
+#[test]
+fn gp_fit_reports_the_iterations_it_ran() {
+    let train = write_csv("train_it.csv", 30, true);
+    for model in ["svgp", "dgp"] {
+        let m = tmp(&format!("it_{model}.json")).display().to_string();
+        let (code, out, err) = gprl(
+            &[
+                "gp", "fit", "--data", &train, "--target", "y", "--model", model, "--iters", "7",
+                "--layers", "2", "--out", &m, "--json",
+            ]
+            .into_iter()
+            .filter(|a| model == "dgp" || (*a != "--layers" && *a != "2"))
+            .collect::<Vec<_>>(),
+        );
+        assert_eq!(code, 0, "{model}: {err}");
+        assert_eq!(last_json(&out)["iters"], 7, "{model}");
+    }
+}

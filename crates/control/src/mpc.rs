@@ -163,6 +163,9 @@ impl PlanConfig {
         if !(0.0..=1.0).contains(&a) {
             return bad("anneal", a.to_string(), "must lie in [0, 1]");
         }
+        if self.max_steps == Some(0) {
+            return bad("max_steps", "0".into(), "must be at least 1");
+        }
         if self.threads > MAX_THREADS {
             return bad(
                 "threads",

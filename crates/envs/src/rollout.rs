@@ -163,6 +163,18 @@ pub fn rollout_with(
                 None => policy.act(&obs)?,
             };
             let step = env.step(&action)?;
+            // A state far outside the physical range (e.g. `--state 1e300,0`) overflows the
+            // dynamics: stop with an error rather than report a NaN / null return.
+            if !step.reward.is_finite() {
+                return Err(EnvError::NonFinite {
+                    what: "reward (is the initial state within the physical range?)",
+                });
+            }
+            if !step.obs.iter().all(|v| v.is_finite()) {
+                return Err(EnvError::NonFinite {
+                    what: "observation (is the initial state within the physical range?)",
+                });
+            }
             ret += step.reward;
             on_step(&StepRecord {
                 episode: ep,

@@ -39,6 +39,24 @@ pub struct RunConfig {
     pub agent: AgentConfig,
 }
 
+/// serde ignores the extra keys of an internally tagged *unit* variant (`exploration = { type =
+/// "thompson", beta = 2 }` parses as plain Thompson sampling); refuse them here, naming the key.
+fn refuse_fields_of_unit_variants(raw: &toml::Value) -> Result<()> {
+    let Some(agent) = raw.get("agent") else {
+        return Ok(());
+    };
+    if let Some(t) = agent.get("exploration").and_then(toml::Value::as_table) {
+        if t.get("type").and_then(toml::Value::as_str) == Some("thompson") {
+            if let Some(k) = t.keys().find(|k| *k != "type") {
+                return Err(ExpError::ConfigParse(format!(
+                    "unknown field `{k}` in agent.exploration: type = \"thompson\" takes no other keys"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn default_eval_episodes() -> usize {
     30
 }
@@ -46,8 +64,12 @@ fn default_eval_episodes() -> usize {
 impl RunConfig {
     /// Parse a TOML document (unknown keys are errors) and validate it.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let cfg: RunConfig =
+        let raw: toml::Value =
             toml::from_str(text).map_err(|e| ExpError::ConfigParse(e.to_string()))?;
+        refuse_fields_of_unit_variants(&raw)?;
+        let cfg: RunConfig = raw
+            .try_into()
+            .map_err(|e: toml::de::Error| ExpError::ConfigParse(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -117,6 +139,19 @@ learning_rate = 1e-3
             }
             _ => panic!("wrong agent"),
         }
+    }
+
+    #[test]
+    fn unit_variants_take_no_fields() {
+        let head = "name = \"t\"\nenv = \"CartPole-v1\"\nepisodes = 10\n[agent]\n";
+        let text =
+            format!("{head}type = \"gpq\"\nexploration = {{ type = \"thompson\", beta = 2.0 }}\n");
+        let err = RunConfig::from_toml(&text).unwrap_err();
+        assert!(err.to_string().contains("`beta`"), "{err}");
+        let err =
+            RunConfig::from_toml(&format!("{head}type = \"random\"\nlr = 0.1\n")).unwrap_err();
+        assert!(err.to_string().contains("lr"), "{err}");
+        RunConfig::from_toml(&format!("{head}type = \"random\"\n")).unwrap();
     }
 
     #[test]

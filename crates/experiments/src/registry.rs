@@ -18,10 +18,11 @@ use gprl_rl::seeding::derive_seed;
 
 /// Which agent a run trains, with its hyperparameters (`[agent]` table, `type = "..."`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "type", rename_all = "lowercase")]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum AgentConfig {
-    /// Uniform random policy (no fields).
-    Random,
+    /// Uniform random policy (no fields; a struct variant so that serde refuses any field
+    /// given with it, which an internally tagged unit variant would silently ignore).
+    Random {},
     /// DQN (SB3 semantics).
     Dqn(DqnConfig),
     /// GP-Q / GP-SARSA (Algorithm 3.1).
@@ -32,7 +33,7 @@ impl AgentConfig {
     /// Validate the agent's hyperparameters.
     pub fn validate(&self) -> Result<()> {
         match self {
-            AgentConfig::Random => Ok(()),
+            AgentConfig::Random {} => Ok(()),
             AgentConfig::Dqn(c) => Ok(c.validate()?),
             AgentConfig::Gpq(c) => Ok(c.validate()?),
         }
@@ -41,7 +42,7 @@ impl AgentConfig {
     /// Short agent label as in the thesis tables (`"GP-Q (SVGP)"`, `"DQN (MLP)"`, ...).
     pub fn label(&self) -> String {
         match self {
-            AgentConfig::Random => "RANDOM".into(),
+            AgentConfig::Random {} => "RANDOM".into(),
             AgentConfig::Dqn(d) if d.net_arch.is_empty() => "DQN (Linear)".into(),
             AgentConfig::Dqn(_) => "DQN (MLP)".into(),
             AgentConfig::Gpq(g) => g.label(),
@@ -56,7 +57,7 @@ pub fn build_agent(cfg: &AgentConfig, run_seed: u64, env: &mut dyn Env) -> Resul
     let aspace = env.action_space();
     let seed = derive_seed(run_seed, "agent");
     Ok(match cfg {
-        AgentConfig::Random => Box::new(RandomAgent::new(&aspace, seed)?),
+        AgentConfig::Random {} => Box::new(RandomAgent::new(&aspace, seed)?),
         AgentConfig::Dqn(d) => Box::new(Dqn::new(d.clone(), obs_dim, &aspace, seed)?),
         AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
     })
@@ -67,9 +68,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn random_takes_no_fields() {
+        let ok: AgentConfig = toml::from_str("type = \"random\"").unwrap();
+        assert_eq!(ok, AgentConfig::Random {});
+        let err = toml::from_str::<AgentConfig>("type = \"random\"\nlr = 0.1").unwrap_err();
+        assert!(err.to_string().contains("lr"), "{err}");
+    }
+
+    #[test]
     fn every_agent_builds_for_cartpole_and_round_trips_its_state() {
         let cfgs = [
-            AgentConfig::Random,
+            AgentConfig::Random {},
             AgentConfig::Dqn(DqnConfig::default()),
             AgentConfig::Gpq(GpqConfig::default()),
         ];

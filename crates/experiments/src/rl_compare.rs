@@ -326,7 +326,7 @@ pub fn compare(
     jobs.sort_by_key(|(_, c)| match c.agent {
         AgentConfig::Gpq(_) => 0,
         AgentConfig::Dqn(_) => 1,
-        AgentConfig::Random => 2,
+        AgentConfig::Random {} => 2,
     });
     let exec = || -> Vec<Result<RunResult>> {
         jobs.par_iter()

@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 
-use crate::output::Out;
+use crate::output::{refuse_non_empty_dir, Out};
 
 /// Which suite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -54,12 +54,12 @@ pub struct CompareArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Episodes per cell (mpc).
-    #[arg(long, default_value_t = 10)]
-    pub episodes: usize,
-    /// Environment (mpc).
-    #[arg(long, default_value = "Pendulum-v1")]
-    pub env: String,
+    /// Episodes per cell (mpc; default 10).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Environment (mpc; default Pendulum-v1).
+    #[arg(long)]
+    pub env: Option<String>,
     /// Instead of running, merge the report.json files of earlier cartpole / lunarlander runs
     /// (comma separated) into one report: tables, p-values vs random and figures recomputed.
     #[arg(long, value_delimiter = ',')]
@@ -71,16 +71,20 @@ pub struct CompareArgs {
 
 /// Run a suite.
 pub fn run(a: CompareArgs, out: Out) -> Result<()> {
+    refuse_inapplicable(&a)?;
     match a.suite {
         Suite::Blackbox => {
             let dir = a
                 .out
                 .unwrap_or_else(|| PathBuf::from("runs/compare-blackbox"));
+            refuse_non_empty_dir(&dir, "--out")?;
             super::control::compare_blackbox_suite(a.seeds.unwrap_or(5), &dir, out)
         }
         Suite::Mpc => {
             let dir = a.out.unwrap_or_else(|| PathBuf::from("runs/compare-mpc"));
-            super::control::compare_mpc_suite(&a.env, a.episodes, &dir, out)
+            refuse_non_empty_dir(&dir, "--out")?;
+            let env = a.env.as_deref().unwrap_or("Pendulum-v1");
+            super::control::compare_mpc_suite(env, a.episodes.unwrap_or(10), &dir, out)
         }
         Suite::Cartpole | Suite::Lunarlander => {
             let (suite, name, seeds) = match a.suite {
@@ -98,6 +102,7 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             let dir = a
                 .out
                 .unwrap_or_else(|| PathBuf::from(format!("runs/compare-{name}")));
+            refuse_non_empty_dir(&dir, "--out")?;
             super::rl_compare::run(
                 super::rl_compare::RlCompareArgs {
                     suite,
@@ -117,4 +122,44 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             )
         }
     }
+}
+
+/// Options that the chosen suite does not read are refused, naming the suites they apply to.
+fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
+    let rl = matches!(a.suite, Suite::Cartpole | Suite::Lunarlander);
+    let suite = match a.suite {
+        Suite::Blackbox => "blackbox",
+        Suite::Mpc => "mpc",
+        Suite::Cartpole => "cartpole",
+        Suite::Lunarlander => "lunarlander",
+    };
+    let rl_only = [
+        ("--merge", a.merge.is_some()),
+        ("--train-episodes", a.train_episodes.is_some()),
+        ("--eval-episodes", a.eval_episodes.is_some()),
+        ("--presets", a.presets.is_some()),
+        ("--solve-check-every", a.solve_check_every.is_some()),
+        ("--stop-when-solved", a.stop_when_solved),
+        ("--keep-best", a.keep_best),
+        ("--solve-check-episodes", a.solve_check_episodes.is_some()),
+        ("--threads", a.threads.is_some()),
+    ];
+    let mpc_only = [
+        ("--episodes", a.episodes.is_some()),
+        ("--env", a.env.is_some()),
+    ];
+    if !rl {
+        if let Some((flag, _)) = rl_only.iter().find(|(_, set)| *set) {
+            bail!("{flag} does not apply to --suite {suite} (it is for cartpole / lunarlander)");
+        }
+    }
+    if a.suite != Suite::Mpc {
+        if let Some((flag, _)) = mpc_only.iter().find(|(_, set)| *set) {
+            bail!("{flag} does not apply to --suite {suite} (it is for mpc)");
+        }
+    }
+    if a.suite == Suite::Mpc && a.seeds.is_some() {
+        bail!("--seeds does not apply to --suite mpc (use --episodes: one seed per episode)");
+    }
+    Ok(())
 }

@@ -91,8 +91,11 @@ pub struct PlanArgs {
 
 /// Run `gprl optimize`.
 pub fn run_optimize(a: OptimizeArgs, out: Out) -> Result<()> {
+    if a.seeds == 0 {
+        anyhow::bail!("--seeds must be at least 1");
+    }
     let mut results = Vec::new();
-    for s in 0..a.seeds.max(1) {
+    for s in 0..a.seeds {
         let mut cfg = OptimizeConfig::new(a.function, a.method, a.seed + s as u64);
         cfg.dim = a.dim;
         cfg.samples = a.samples;

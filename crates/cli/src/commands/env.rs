@@ -1,12 +1,13 @@
 //! `gprl env list | rollout | render`.
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use gprl_envs::{PolicyKind, RenderConfig, RolloutConfig};
 
-use crate::output::{ensure_parent, Out};
+use crate::output::{check_extension, ensure_parent, Out};
 
 /// Environment commands.
 #[derive(Subcommand, Debug)]
@@ -97,27 +98,34 @@ pub fn run(cmd: EnvCommand, out: Out) -> Result<()> {
                 policy,
                 episodes,
             };
-            let mut err = None;
+            // Lines go through a fallible write: a closed pipe (`| head`) ends the output
+            // quietly instead of panicking in println!.
+            let err = std::cell::RefCell::new(None::<anyhow::Error>);
+            let emit = |v: &dyn erased_json::Json| {
+                if err.borrow().is_some() {
+                    return;
+                }
+                let r = v
+                    .line()
+                    .map_err(anyhow::Error::from)
+                    .and_then(|line| Ok(writeln!(std::io::stdout().lock(), "{line}")?));
+                if let Err(e) = r {
+                    *err.borrow_mut() = Some(e);
+                }
+            };
             let summary = gprl_envs::rollout_with(
                 &cfg,
-                |s| {
-                    if err.is_none() {
-                        match serde_json::to_string(s) {
-                            Ok(line) => println!("{line}"),
-                            Err(e) => err = Some(e),
-                        }
-                    }
-                },
-                |e| {
-                    if let Ok(line) =
-                        serde_json::to_string(&serde_json::json!({ "episode_summary": e }))
-                    {
-                        println!("{line}");
-                    }
-                },
+                |s| emit(s),
+                |e| emit(&serde_json::json!({ "episode_summary": e })),
             )?;
-            if let Some(e) = err {
-                return Err(e.into());
+            if let Some(e) = err.into_inner() {
+                let broken = e
+                    .downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe);
+                if broken {
+                    return Ok(());
+                }
+                return Err(e);
             }
             if !out.json {
                 eprintln!(
@@ -134,6 +142,7 @@ pub fn run(cmd: EnvCommand, out: Out) -> Result<()> {
             out: path,
             frame_skip,
         } => {
+            check_extension(&path, "--out", &["gif"])?;
             ensure_parent(&path)?;
             let cfg = RenderConfig {
                 env,
@@ -153,6 +162,20 @@ pub fn run(cmd: EnvCommand, out: Out) -> Result<()> {
                 report.length
             ));
             out.summary(&report)
+        }
+    }
+}
+
+/// Serialising through a trait object (the step records and the episode summaries).
+mod erased_json {
+    /// A value that can be written as one JSON line.
+    pub trait Json {
+        /// The value as compact JSON.
+        fn line(&self) -> serde_json::Result<String>;
+    }
+    impl<T: serde::Serialize> Json for T {
+        fn line(&self) -> serde_json::Result<String> {
+            serde_json::to_string(self)
         }
     }
 }

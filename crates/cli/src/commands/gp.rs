@@ -49,12 +49,12 @@ pub enum GpCommand {
         /// KernelSpec. Default: scaled squared exponential with ARD lengthscales.
         #[arg(long)]
         kernel: Option<String>,
-        /// Inducing points per unit (svgp, dgp).
-        #[arg(long, default_value_t = 128)]
-        inducing: usize,
-        /// Layers, the output layer included (dgp).
-        #[arg(long, default_value_t = 3)]
-        layers: usize,
+        /// Inducing points per unit (svgp, dgp; default 128, at most the number of rows).
+        #[arg(long)]
+        inducing: Option<usize>,
+        /// Layers, the output layer included (dgp; default 3).
+        #[arg(long)]
+        layers: Option<usize>,
         /// Units per hidden layer (dgp; default: the input dimension).
         #[arg(long)]
         hidden: Option<usize>,
@@ -64,15 +64,15 @@ pub enum GpCommand {
         /// Adam learning rate (svgp, dgp, exact with --optimizer adam).
         #[arg(long)]
         lr: Option<f64>,
-        /// Minibatch size for svgp/dgp (0: full batch).
-        #[arg(long, default_value_t = 0)]
-        batch: usize,
-        /// Exact GP optimiser.
-        #[arg(long, default_value = "lbfgs")]
-        optimizer: String,
-        /// Random restarts of the exact GP's optimiser.
-        #[arg(long, default_value_t = 0)]
-        restarts: usize,
+        /// Minibatch size for svgp/dgp (default 0: full batch).
+        #[arg(long)]
+        batch: Option<usize>,
+        /// Exact GP optimiser: lbfgs (default) or adam.
+        #[arg(long)]
+        optimizer: Option<String>,
+        /// Random restarts of the exact GP's optimiser (default 0).
+        #[arg(long)]
+        restarts: Option<usize>,
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -136,6 +136,53 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             seed,
             out: path,
         } => {
+            // Options that do not apply to the chosen model are refused, not ignored.
+            let given = |name: &'static str, set: bool| set.then_some(name);
+            let not_for: Vec<&str> = match model {
+                ModelKind::Exact => [
+                    given("--inducing", inducing.is_some()),
+                    given("--layers", layers.is_some()),
+                    given("--hidden", hidden.is_some()),
+                    given("--batch", batch.is_some()),
+                ]
+                .into_iter()
+                .flatten()
+                .collect(),
+                ModelKind::Svgp | ModelKind::Dgp => [
+                    given("--layers", model == ModelKind::Svgp && layers.is_some()),
+                    given("--hidden", model == ModelKind::Svgp && hidden.is_some()),
+                    given("--optimizer", optimizer.is_some()),
+                    given("--restarts", restarts.is_some()),
+                ]
+                .into_iter()
+                .flatten()
+                .collect(),
+            };
+            if let Some(flag) = not_for.first() {
+                bail!(
+                    "{flag} does not apply to --model {} ({})",
+                    model_flag(model),
+                    match model {
+                        ModelKind::Exact => "inducing points, layers and minibatches are for svgp / dgp",
+                        ModelKind::Svgp => "layers and hidden units are for dgp; --optimizer and --restarts for exact",
+                        ModelKind::Dgp => "--optimizer and --restarts are for the exact GP",
+                    }
+                );
+            }
+            let optimizer = match optimizer.as_deref().unwrap_or("lbfgs") {
+                "lbfgs" => OptimizerKind::Lbfgs,
+                "adam" => OptimizerKind::Adam,
+                o => bail!("--optimizer: unknown optimiser '{o}' (lbfgs or adam)"),
+            };
+            if model == ModelKind::Exact && optimizer == OptimizerKind::Lbfgs && lr.is_some() {
+                bail!("--lr does not apply to L-BFGS (it takes no learning rate): add --optimizer adam, or drop --lr");
+            }
+            let (inducing, layers, batch, restarts) = (
+                inducing.unwrap_or(128),
+                layers.unwrap_or(3),
+                batch.unwrap_or(0),
+                restarts.unwrap_or(0),
+            );
             let table = Table::read(&data)?;
             let inputs = match inputs {
                 Some(cols) => cols,
@@ -166,11 +213,11 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 inputs.join(", ")
             ));
             let t0 = std::time::Instant::now();
-            let (state, objective, hyper, trace): (
+            let (state, objective, hyper, iters_done): (
                 serde_json::Value,
                 f64,
                 BTreeMap<String, f64>,
-                Vec<f64>,
+                usize,
             ) = match model {
                 ModelKind::Exact => {
                     let mut spec = ExactGpSpec::default_for_data(x.as_ref(), &y);
@@ -178,11 +225,6 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         spec.kernel = k;
                     }
                     let mut gp = ExactGp::from_spec(x.as_ref(), &y, &spec)?;
-                    let optimizer = match optimizer.as_str() {
-                        "lbfgs" => OptimizerKind::Lbfgs,
-                        "adam" => OptimizerKind::Adam,
-                        o => bail!("--optimizer: unknown optimiser '{o}' (lbfgs or adam)"),
-                    };
                     let mut cfg = ExactGpConfig {
                         optimizer,
                         seed,
@@ -200,7 +242,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         serde_json::from_str(&gp.to_json()?)?,
                         rep.objective,
                         rep.hyperparameters,
-                        rep.objective_trace,
+                        rep.iters,
                     )
                 }
                 ModelKind::Svgp => {
@@ -225,7 +267,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         serde_json::from_str(&gp.to_json()?)?,
                         -rep.final_elbo,
                         hyper,
-                        rep.trace.iter().map(|e| -e).collect(),
+                        rep.trace.len(),
                     )
                 }
                 ModelKind::Dgp => {
@@ -256,7 +298,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         serde_json::from_str(&gp.to_json()?)?,
                         -rep.final_elbo,
                         hyper,
-                        rep.trace.iter().map(|e| -e).collect(),
+                        rep.trace.len(),
                     )
                 }
             };
@@ -276,8 +318,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 "negative ELBO"
             };
             out.say(format!(
-                "{what}: {objective:.6} nats ({} iterations, {wall:.2} s)",
-                trace.len().saturating_sub(1)
+                "{what}: {objective:.6} nats ({iters_done} iterations, {wall:.2} s)"
             ));
             if model == ModelKind::Exact {
                 for (k, v) in &hyper {
@@ -291,7 +332,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 "objective_kind": what,
                 "hyperparameters": hyper,
                 "n_data": x.nrows(),
-                "iters": trace.len().saturating_sub(1),
+                "iters": iters_done,
                 "wall_s": wall,
                 "out": path,
             }))
@@ -366,6 +407,14 @@ fn dgp_hyper(gp: &DeepGp) -> BTreeMap<String, f64> {
     }
     h.insert("likelihood.variance".into(), gp.noise());
     h
+}
+
+fn model_flag(m: ModelKind) -> &'static str {
+    match m {
+        ModelKind::Exact => "exact",
+        ModelKind::Svgp => "svgp",
+        ModelKind::Dgp => "dgp",
+    }
 }
 
 fn model_name(m: ModelKind) -> &'static str {

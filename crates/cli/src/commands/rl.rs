@@ -165,6 +165,9 @@ pub fn train_config(
 
 /// Run `gprl eval`.
 pub fn run_eval(a: EvalArgs, out: Out) -> Result<()> {
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1 (the mean return of no episodes is undefined)");
+    }
     if !a.run.join("config.toml").is_file() {
         bail!(
             "{} is not a run folder (no config.toml): train one with gprl train",
