@@ -80,6 +80,16 @@ impl Table {
                 path.display()
             );
         }
+        for (j, c) in columns.iter().enumerate() {
+            if let Some(k) = columns[..j].iter().position(|p| p == c) {
+                bail!(
+                    "{}: duplicate column name '{c}' (columns {} and {}): every column needs its own name",
+                    path.display(),
+                    k + 1,
+                    j + 1
+                );
+            }
+        }
         let mut rows = Vec::new();
         for (i, rec) in rdr.records().enumerate() {
             let line = i + 2;
@@ -135,6 +145,11 @@ impl Table {
         inputs: &[String],
         target: Option<&str>,
     ) -> Result<(faer::Mat<f64>, Option<Vec<f64>>)> {
+        for (j, c) in inputs.iter().enumerate() {
+            if inputs[..j].contains(c) {
+                bail!("input column '{c}' is listed twice");
+            }
+        }
         let idx: Vec<usize> = inputs
             .iter()
             .map(|c| self.column(c))
@@ -175,6 +190,7 @@ mod tests {
             ("text", "a,y\n1,abc\n", "not a number"),
             ("ragged", "a,y\n1,2,3\n", "malformed"),
             ("binary", "a,y\n1,\u{0}\n", "binary data"),
+            ("dup", "x1,x1,y\n1,2,3\n", "duplicate column name 'x1'"),
         ];
         for (name, body, want) in cases {
             let err = Table::read(&write(name, body)).unwrap_err();

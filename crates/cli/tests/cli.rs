@@ -779,3 +779,21 @@ fn gp_fit_reports_the_iterations_it_ran() {
         assert_eq!(last_json(&out)["iters"], 7, "{model}");
     }
 }
+
+#[test]
+fn duplicate_column_names_are_refused() {
+    let dup = tmp("dup.csv");
+    std::fs::write(&dup, "x1,x1,y\n1,2,3\n4,5,6\n").unwrap();
+    let d = dup.display().to_string();
+    assert_one_line_error(
+        &["gp", "fit", "--data", &d, "--target", "y"],
+        "duplicate column name 'x1'",
+    );
+    let train = write_csv("train_dup.csv", 10, true);
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--inputs", "a,a",
+        ],
+        "listed twice",
+    );
+}
