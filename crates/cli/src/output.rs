@@ -92,6 +92,30 @@ pub fn check_extension(path: &Path, flag: &str, exts: &[&str]) -> Result<()> {
     }
 }
 
+/// Check, before a long run, that `path` can be written: its parent folder is created and a
+/// probe file is created in it and removed (nothing is left at `path` itself).
+pub fn check_writable(path: &Path, flag: &str) -> Result<()> {
+    let dir = match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) => d.to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{flag} {}: cannot create {}", path.display(), dir.display()))?;
+    if path.is_dir() {
+        anyhow::bail!("{flag} {}: is a directory", path.display());
+    }
+    let probe = dir.join(format!(".gprl-probe-{}", std::process::id()));
+    std::fs::File::create(&probe).with_context(|| {
+        format!(
+            "{flag} {}: cannot write in {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Create the parent folder of an output path.
 pub fn ensure_parent(path: &Path) -> Result<PathBuf> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

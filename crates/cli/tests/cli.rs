@@ -797,3 +797,36 @@ fn duplicate_column_names_are_refused() {
         "listed twice",
     );
 }
+
+#[test]
+fn output_paths_and_counts_are_checked_before_the_run() {
+    let t0 = std::time::Instant::now();
+    assert_one_line_error(
+        &["plan", "--plot", &tmp("x.jpg").display().to_string()],
+        ".png or .svg",
+    );
+    assert_one_line_error(
+        &["plan", "--render", &tmp("x.png").display().to_string()],
+        ".gif",
+    );
+    assert_one_line_error(
+        &["plan", "--render", "/proc/x.gif"],
+        "cannot write in /proc",
+    );
+    let out = tmp("cmp_mpc0");
+    assert_one_line_error(
+        &[
+            "compare",
+            "--suite",
+            "mpc",
+            "--episodes",
+            "0",
+            "--out",
+            &out.display().to_string(),
+        ],
+        "--episodes must be at least 1",
+    );
+    assert!(!out.exists(), "no partial files");
+    // all refused up front: far quicker than one MPC episode
+    assert!(t0.elapsed().as_secs_f64() < 5.0);
+}

@@ -7,7 +7,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{ExpError, Result};
 use gprl_control::blackbox::{optimize, OptimizeConfig, TestFunction};
 use gprl_control::mpc::{plan, PlanConfig};
 use gprl_control::priors::{PriorConfig, PriorKind};
@@ -120,6 +120,9 @@ pub struct CompareBlackboxResult {
 
 /// Run the black-box suite.
 pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxResult> {
+    if cfg.seeds == 0 {
+        return Err(ExpError::invalid("seeds", 0, "must be at least 1"));
+    }
     let mut jobs = Vec::new();
     for &f in &cfg.functions {
         for &m in &cfg.methods {
@@ -289,6 +292,16 @@ pub struct CompareMpcResult {
 
 /// Run the MPC suite.
 pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
+    if cfg.episodes == 0 {
+        return Err(ExpError::invalid("episodes", 0, "must be at least 1"));
+    }
+    if cfg.methods.is_empty() || cfg.priors.is_empty() {
+        return Err(ExpError::invalid(
+            "methods / priors",
+            "[]",
+            "need at least one of each",
+        ));
+    }
     let mut jobs = Vec::new();
     for &m in &cfg.methods {
         for &p in &cfg.priors {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 
-use crate::output::{refuse_non_empty_dir, Out};
+use crate::output::{check_writable, refuse_non_empty_dir, Out};
 
 /// Which suite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -78,11 +78,13 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
                 .out
                 .unwrap_or_else(|| PathBuf::from("runs/compare-blackbox"));
             refuse_non_empty_dir(&dir, "--out")?;
+            check_writable(&dir.join("report"), "--out")?;
             super::control::compare_blackbox_suite(a.seeds.unwrap_or(5), &dir, out)
         }
         Suite::Mpc => {
             let dir = a.out.unwrap_or_else(|| PathBuf::from("runs/compare-mpc"));
             refuse_non_empty_dir(&dir, "--out")?;
+            check_writable(&dir.join("report"), "--out")?;
             let env = a.env.as_deref().unwrap_or("Pendulum-v1");
             super::control::compare_mpc_suite(env, a.episodes.unwrap_or(10), &dir, out)
         }
@@ -103,6 +105,7 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
                 .out
                 .unwrap_or_else(|| PathBuf::from(format!("runs/compare-{name}")));
             refuse_non_empty_dir(&dir, "--out")?;
+            check_writable(&dir.join("report"), "--out")?;
             super::rl_compare::run(
                 super::rl_compare::RlCompareArgs {
                     suite,
@@ -157,6 +160,12 @@ fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
         if let Some((flag, _)) = mpc_only.iter().find(|(_, set)| *set) {
             bail!("{flag} does not apply to --suite {suite} (it is for mpc)");
         }
+    }
+    if a.episodes == Some(0) {
+        bail!("--episodes must be at least 1");
+    }
+    if a.seeds == Some(0) {
+        bail!("--seeds must be at least 1");
     }
     if a.suite == Suite::Mpc && a.seeds.is_some() {
         bail!("--seeds does not apply to --suite mpc (use --episodes: one seed per episode)");

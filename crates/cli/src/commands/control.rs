@@ -14,7 +14,7 @@ use gprl_experiments::control_compare::{
 };
 use gprl_plot::{Chart, Series};
 
-use crate::output::{ensure_parent, write_json, Out};
+use crate::output::{check_extension, check_writable, ensure_parent, write_json, Out};
 
 /// `gprl optimize`.
 #[derive(Args, Debug)]
@@ -145,6 +145,15 @@ pub fn run_plan(a: PlanArgs, out: Out) -> Result<()> {
     cfg.threads = a.threads;
     cfg.render = a.render.is_some();
     cfg.validate()?;
+    // Output paths are checked before the run, not after it.
+    if let Some(p) = &a.render {
+        check_extension(p, "--render", &["gif"])?;
+        check_writable(p, "--render")?;
+    }
+    if let Some(p) = &a.plot {
+        check_extension(p, "--plot", &["png", "svg"])?;
+        check_writable(p, "--plot")?;
+    }
     out.progress(format!(
         "MPC on {} with {} and a {} prior (K = {}, H = {}), {} episode(s)",
         a.env,
