@@ -14,7 +14,17 @@ use crate::output::Out;
 
 /// Gaussian processes for reinforcement learning and control.
 #[derive(Parser, Debug)]
-#[command(name = "gprl", version, about, long_about = None)]
+#[command(
+    name = "gprl",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit status: 0 on success; 1 when gprl refuses the input (a value out of range, \
+                  a file it cannot read or must not overwrite, a size over the memory limit) or \
+                  a run fails; 2 when the command line itself cannot be parsed (unknown flag, \
+                  missing or malformed value). Every error is one line on stderr starting with \
+                  'error: '; with --json the last line of stdout is also {\"error\": \"...\"}."
+)]
 struct Cli {
     /// Print exactly one JSON summary object as the last line of stdout.
     #[arg(long, global = true)]
@@ -67,6 +77,12 @@ fn main() {
                 .trim_start_matches("error: ")
                 .trim_end_matches(" For more information, try '--help'.");
             eprintln!("error: {line} (see gprl --help)");
+            // The parse failed, so look for --json by hand (before any `--`).
+            let json = std::env::args()
+                .skip(1)
+                .take_while(|a| a != "--")
+                .any(|a| a == "--json");
+            json_error(json, line);
             std::process::exit(2);
         }
     };
@@ -89,6 +105,16 @@ fn main() {
         // One readable line: the error and its causes, joined.
         let msg = format!("{e:#}").replace('\n', " ");
         eprintln!("error: {msg}");
+        json_error(out.json, &msg);
         std::process::exit(1);
+    }
+}
+
+/// With `--json`, the error as the last line of stdout: `{"error": "..."}`.
+fn json_error(json: bool, msg: &str) {
+    if json {
+        use std::io::Write;
+        let line = serde_json::json!({ "error": msg }).to_string();
+        let _ = writeln!(std::io::stdout().lock(), "{line}");
     }
 }

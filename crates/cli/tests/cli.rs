@@ -830,3 +830,30 @@ fn output_paths_and_counts_are_checked_before_the_run() {
     // all refused up front: far quicker than one MPC episode
     assert!(t0.elapsed().as_secs_f64() < 5.0);
 }
+
+#[test]
+fn errors_under_json_end_stdout_with_an_error_object() {
+    // the tool's own check: exit 1
+    let (code, out, err) = gprl(&[
+        "optimize",
+        "--function",
+        "rastrigin",
+        "--seeds",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    let v = last_json(&out);
+    assert!(v["error"].as_str().unwrap().contains("--seeds"), "{v}");
+    // a command-line error (clap): exit 2, same object
+    let (code, out, err) = gprl(&["optimize", "--function", "nope", "--json"]);
+    assert_eq!(code, 2, "{err}");
+    let v = last_json(&out);
+    assert!(v["error"].as_str().unwrap().contains("nope"), "{v}");
+    // without --json stdout stays empty
+    let (_, out, _) = gprl(&["optimize", "--function", "rastrigin", "--seeds", "0"]);
+    assert!(out.is_empty(), "{out}");
+    let (code, out, _) = gprl(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("Exit status"), "{out}");
+}
