@@ -56,6 +56,66 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
     std::fs::write(path, s).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Refuse an output folder that exists and is not empty (as `gprl train` does): results are
+/// never written over earlier ones.
+pub fn refuse_non_empty_dir(dir: &Path, flag: &str) -> Result<()> {
+    if dir.exists() {
+        let non_empty = !dir.is_dir()
+            || std::fs::read_dir(dir)
+                .with_context(|| format!("cannot read {}", dir.display()))?
+                .next()
+                .is_some();
+        if non_empty {
+            anyhow::bail!(
+                "{flag} {}: exists and is not an empty directory; refusing to overwrite (choose another {flag} or remove it)",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Refuse an output file whose extension is not one of `exts` (the format follows the
+/// extension, so `x.png` must not receive GIF bytes).
+pub fn check_extension(path: &Path, flag: &str, exts: &[&str]) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext {
+        Some(e) if exts.contains(&e.as_str()) => Ok(()),
+        _ => anyhow::bail!(
+            "{flag} {}: the file name must end in .{} (the format follows the extension)",
+            path.display(),
+            exts.join(" or .")
+        ),
+    }
+}
+
+/// Check, before a long run, that `path` can be written: its parent folder is created and a
+/// probe file is created in it and removed (nothing is left at `path` itself).
+pub fn check_writable(path: &Path, flag: &str) -> Result<()> {
+    let dir = match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) => d.to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{flag} {}: cannot create {}", path.display(), dir.display()))?;
+    if path.is_dir() {
+        anyhow::bail!("{flag} {}: is a directory", path.display());
+    }
+    let probe = dir.join(format!(".gprl-probe-{}", std::process::id()));
+    std::fs::File::create(&probe).with_context(|| {
+        format!(
+            "{flag} {}: cannot write in {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Create the parent folder of an output path.
 pub fn ensure_parent(path: &Path) -> Result<PathBuf> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

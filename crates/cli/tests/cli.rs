@@ -597,3 +597,263 @@ fn keep_best_config_writes_checks_and_the_flag_needs_a_check() {
     assert_ne!(code, 0);
     assert!(err.contains("--solve-check-every"), "{err}");
 }
+
+#[test]
+fn sizes_from_user_input_are_checked_before_allocating() {
+    assert_one_line_error(
+        &["optimize", "--function", "rastrigin", "--dim", "100000000"],
+        "would need about",
+    );
+    assert_one_line_error(
+        &[
+            "optimize",
+            "--function",
+            "rastrigin",
+            "--iters",
+            "1000000000000000000",
+        ],
+        "would need about",
+    );
+    assert_one_line_error(&["plan", "--samples", "1000000000"], "would need about");
+    assert_one_line_error(&["plan", "--horizon", "100000"], "would need about");
+    assert_one_line_error(&["plan", "--threads", "100000"], "threads");
+    let train = write_csv("train_big.csv", 20, true);
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--model", "dgp", "--hidden", "100000",
+        ],
+        "would need about",
+    );
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &train,
+            "--target",
+            "y",
+            "--model",
+            "svgp",
+            "--iters",
+            "1000000000000000000",
+        ],
+        "would need about",
+    );
+    assert_one_line_error(
+        &["gp", "fit", "--data", "/dev/zero", "--target", "y"],
+        "binary data",
+    );
+    let dir = tmp("a_dir");
+    std::fs::create_dir_all(&dir).unwrap();
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &dir.display().to_string(),
+            "--target",
+            "y",
+        ],
+        "a directory",
+    );
+}
+
+#[test]
+fn silently_accepted_input_is_refused() {
+    assert_one_line_error(
+        &["optimize", "--function", "rastrigin", "--seeds", "0"],
+        "--seeds must be at least 1",
+    );
+    assert_one_line_error(&["plan", "--max-steps", "0"], "max_steps");
+    // eval: 0 episodes (checked before the run folder is read)
+    let run = tmp("no_run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("config.toml"), "").unwrap();
+    assert_one_line_error(
+        &[
+            "eval",
+            "--run",
+            &run.display().to_string(),
+            "--episodes",
+            "0",
+        ],
+        "--episodes must be at least 1",
+    );
+    // compare over an existing non-empty folder, and options of other suites
+    let full = tmp("cmp_full");
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::write(full.join("keep.txt"), "x").unwrap();
+    let f = full.display().to_string();
+    assert_one_line_error(
+        &["compare", "--suite", "blackbox", "--out", &f],
+        "refusing to overwrite",
+    );
+    assert_one_line_error(
+        &["compare", "--suite", "blackbox", "--merge", "x.json"],
+        "--merge does not apply to --suite blackbox",
+    );
+    assert_one_line_error(
+        &["compare", "--suite", "cartpole", "--env", "Pendulum-v1"],
+        "--env does not apply",
+    );
+    assert_eq!(std::fs::read_to_string(full.join("keep.txt")).unwrap(), "x");
+    // env render writes GIF: other extensions are refused
+    assert_one_line_error(
+        &[
+            "env",
+            "render",
+            "--env",
+            "CartPole-v1",
+            "--out",
+            &tmp("x.png").display().to_string(),
+        ],
+        ".gif",
+    );
+    // a state far outside the physical range: no null reward
+    assert_one_line_error(
+        &[
+            "env",
+            "rollout",
+            "--env",
+            "Pendulum-v1",
+            "--state",
+            "0,1e300",
+            "--actions",
+            "0,0",
+        ],
+        "non-finite value in reward",
+    );
+    // options that do not apply to the model
+    let train = write_csv("train_na.csv", 12, true);
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &train,
+            "--target",
+            "y",
+            "--inducing",
+            "5",
+        ],
+        "--inducing does not apply to --model exact",
+    );
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--lr", "0.1",
+        ],
+        "--lr does not apply to L-BFGS",
+    );
+    assert_one_line_error(
+        &[
+            "gp",
+            "fit",
+            "--data",
+            &train,
+            "--target",
+            "y",
+            "--model",
+            "svgp",
+            "--restarts",
+            "2",
+        ],
+        "--restarts does not apply to --model svgp",
+    );
+}
+
+#[test]
+fn gp_fit_reports_the_iterations_it_ran() {
+    let train = write_csv("train_it.csv", 30, true);
+    for model in ["svgp", "dgp"] {
+        let m = tmp(&format!("it_{model}.json")).display().to_string();
+        let (code, out, err) = gprl(
+            &[
+                "gp", "fit", "--data", &train, "--target", "y", "--model", model, "--iters", "7",
+                "--layers", "2", "--out", &m, "--json",
+            ]
+            .into_iter()
+            .filter(|a| model == "dgp" || (*a != "--layers" && *a != "2"))
+            .collect::<Vec<_>>(),
+        );
+        assert_eq!(code, 0, "{model}: {err}");
+        assert_eq!(last_json(&out)["iters"], 7, "{model}");
+    }
+}
+
+#[test]
+fn duplicate_column_names_are_refused() {
+    let dup = tmp("dup.csv");
+    std::fs::write(&dup, "x1,x1,y\n1,2,3\n4,5,6\n").unwrap();
+    let d = dup.display().to_string();
+    assert_one_line_error(
+        &["gp", "fit", "--data", &d, "--target", "y"],
+        "duplicate column name 'x1'",
+    );
+    let train = write_csv("train_dup.csv", 10, true);
+    assert_one_line_error(
+        &[
+            "gp", "fit", "--data", &train, "--target", "y", "--inputs", "a,a",
+        ],
+        "listed twice",
+    );
+}
+
+#[test]
+fn output_paths_and_counts_are_checked_before_the_run() {
+    let t0 = std::time::Instant::now();
+    assert_one_line_error(
+        &["plan", "--plot", &tmp("x.jpg").display().to_string()],
+        ".png or .svg",
+    );
+    assert_one_line_error(
+        &["plan", "--render", &tmp("x.png").display().to_string()],
+        ".gif",
+    );
+    assert_one_line_error(
+        &["plan", "--render", "/proc/x.gif"],
+        "cannot write in /proc",
+    );
+    let out = tmp("cmp_mpc0");
+    assert_one_line_error(
+        &[
+            "compare",
+            "--suite",
+            "mpc",
+            "--episodes",
+            "0",
+            "--out",
+            &out.display().to_string(),
+        ],
+        "--episodes must be at least 1",
+    );
+    assert!(!out.exists(), "no partial files");
+    // all refused up front: far quicker than one MPC episode
+    assert!(t0.elapsed().as_secs_f64() < 5.0);
+}
+
+#[test]
+fn errors_under_json_end_stdout_with_an_error_object() {
+    // the tool's own check: exit 1
+    let (code, out, err) = gprl(&[
+        "optimize",
+        "--function",
+        "rastrigin",
+        "--seeds",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    let v = last_json(&out);
+    assert!(v["error"].as_str().unwrap().contains("--seeds"), "{v}");
+    // a command-line error (clap): exit 2, same object
+    let (code, out, err) = gprl(&["optimize", "--function", "nope", "--json"]);
+    assert_eq!(code, 2, "{err}");
+    let v = last_json(&out);
+    assert!(v["error"].as_str().unwrap().contains("nope"), "{v}");
+    // without --json stdout stays empty
+    let (_, out, _) = gprl(&["optimize", "--function", "rastrigin", "--seeds", "0"]);
+    assert!(out.is_empty(), "{out}");
+    let (code, out, _) = gprl(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("Exit status"), "{out}");
+}
