@@ -54,26 +54,13 @@ pub mod weights;
 
 pub use error::{ControlError, Result};
 
-/// The most memory a configuration may ask for (8 GiB): `validate()` estimates the buffers a
-/// run would allocate (samples, covariances, logs) and refuses larger ones with
-/// [`ControlError::TooLarge`] instead of aborting in the allocator.
-pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+/// The most memory a configuration may ask for (8 GiB, the one limit of every gprl crate):
+/// `validate()` estimates the buffers a run would allocate (samples, covariances, logs) and
+/// refuses larger ones with [`ControlError::TooLarge`] instead of aborting in the allocator.
+pub use gprl_gp::MEMORY_LIMIT_BYTES;
 
 /// Bytes in binary units, e.g. `12.3 GiB`.
-pub fn human_bytes(b: f64) -> String {
-    const UNITS: [&str; 7] = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
-    let mut v = b;
-    let mut u = 0;
-    while v >= 1024.0 && u + 1 < UNITS.len() {
-        v /= 1024.0;
-        u += 1;
-    }
-    if u == 0 {
-        format!("{v:.0} B")
-    } else {
-        format!("{v:.1} {}", UNITS[u])
-    }
-}
+pub use gprl_gp::human_bytes;
 
 /// [`ControlError::TooLarge`] when `bytes` exceeds [`MEMORY_LIMIT_BYTES`].
 pub(crate) fn check_bytes(what: impl FnOnce() -> String, bytes: f64) -> Result<()> {

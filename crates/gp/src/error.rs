@@ -84,8 +84,8 @@ pub(crate) fn check_finite(what: &str, v: impl IntoIterator<Item = f64>) -> Resu
 /// would exceed it are refused with [`GpError::InvalidConfig`] before anything is allocated.
 pub const MEMORY_LIMIT_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
 
-/// Bytes in binary units, e.g. `12.3 GiB`.
-pub(crate) fn human_bytes(b: f64) -> String {
+/// Bytes in binary units, e.g. `12.3 GiB` (the size messages of every gprl crate use it).
+pub fn human_bytes(b: f64) -> String {
     const UNITS: [&str; 7] = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
     let mut v = b;
     let mut u = 0;

@@ -61,7 +61,7 @@ pub mod model;
 pub mod optim;
 pub mod svgp;
 
-pub use error::{GpError, Result, MEMORY_LIMIT_BYTES};
+pub use error::{human_bytes, GpError, Result, MEMORY_LIMIT_BYTES};
 pub use exact::{ExactGp, ExactGpConfig, ExactGpSpec, FitReport};
 pub use io::{load_model, model_from_json, saved_model_kind};
 pub use kernels::{Kernel, KernelSpec};
