@@ -116,6 +116,70 @@ pub fn check_writable(path: &Path, flag: &str) -> Result<()> {
     Ok(())
 }
 
+/// Refuse an output file that already exists (checked before the work starts, so nothing is
+/// computed only to be thrown away): results are never written over earlier ones.
+pub fn refuse_existing_file(path: &Path, flag: &str) -> Result<()> {
+    if path.symlink_metadata().is_ok() {
+        anyhow::bail!(
+            "{flag} {}: exists; refusing to overwrite (choose another {flag} or remove it)",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Write a new file atomically: `write` fills a temporary file in the same folder (with the same
+/// extension, as formats follow it), which is then published at `path` without replacing
+/// anything (a file that appeared there meanwhile is refused, not overwritten). The temporary
+/// file is removed on every error, so a failed or refused write leaves nothing behind.
+pub fn write_new_file(
+    path: &Path,
+    flag: &str,
+    write: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static SERIAL: AtomicUsize = AtomicUsize::new(0);
+    refuse_existing_file(path, flag)?;
+    ensure_parent(path)?;
+    let dir = match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) => d.to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let tmp = dir.join(format!(
+        ".{stem}.tmp-{}-{}{ext}",
+        std::process::id(),
+        SERIAL.fetch_add(1, Ordering::Relaxed)
+    ));
+    if let Err(e) = write(&tmp) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    // A hard link publishes the file atomically and fails if `path` exists; file systems
+    // without hard links fall back to a checked rename.
+    let published = match std::fs::hard_link(&tmp, path) {
+        Ok(()) => {
+            let _ = std::fs::remove_file(&tmp);
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => refuse_existing_file(path, flag),
+        Err(_) => refuse_existing_file(path, flag).and_then(|()| {
+            std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+        }),
+    };
+    if published.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    published
+}
+
 /// Create the parent folder of an output path.
 pub fn ensure_parent(path: &Path) -> Result<PathBuf> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -857,3 +857,75 @@ fn errors_under_json_end_stdout_with_an_error_object() {
     assert_eq!(code, 0);
     assert!(out.contains("Exit status"), "{out}");
 }
+
+#[test]
+fn single_output_files_are_never_overwritten_and_written_atomically() {
+    let dir = tmp("no_clobber");
+    std::fs::create_dir_all(&dir).unwrap();
+    let train = write_csv("no_clobber_train.csv", 20, true);
+    let keep = |name: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, "keep").unwrap();
+        p.display().to_string()
+    };
+    let t0 = std::time::Instant::now();
+    let m = keep("model.json");
+    assert_one_line_error(
+        &["gp", "fit", "--data", &train, "--target", "y", "--out", &m],
+        "exists; refusing to overwrite",
+    );
+    let p = keep("pred.csv");
+    assert_one_line_error(
+        &[
+            "gp", "predict", "--model", &m, "--data", &train, "--out", &p,
+        ],
+        "exists; refusing to overwrite",
+    );
+    let g = keep("ep.gif");
+    assert_one_line_error(
+        &["env", "render", "--env", "CartPole-v1", "--out", &g],
+        "exists; refusing to overwrite",
+    );
+    let plot = keep("plan.png");
+    assert_one_line_error(&["plan", "--plot", &plot], "exists; refusing to overwrite");
+    let gif = keep("plan.gif");
+    assert_one_line_error(&["plan", "--render", &gif], "exists; refusing to overwrite");
+    // refused before the work starts (no MPC episode, no fit)
+    assert!(t0.elapsed().as_secs_f64() < 5.0);
+    for f in [&m, &p, &g, &plot, &gif] {
+        assert_eq!(std::fs::read_to_string(f).unwrap(), "keep", "{f}");
+    }
+    // New files are written whole, and no temporary file is left beside them.
+    let fresh = tmp("fresh_out");
+    let _ = std::fs::remove_dir_all(&fresh);
+    let s = |n: &str| fresh.join(n).display().to_string();
+    let (m2, p2, g2) = (s("m.json"), s("p.csv"), s("e.gif"));
+    for args in [
+        vec!["gp", "fit", "--data", &train, "--target", "y", "--out", &m2],
+        vec![
+            "gp", "predict", "--model", &m2, "--data", &train, "--out", &p2,
+        ],
+        vec![
+            "env",
+            "render",
+            "--env",
+            "CartPole-v1",
+            "--out",
+            &g2,
+            "--json",
+        ],
+    ] {
+        let (code, out, err) = gprl(&args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        if args[0] == "env" {
+            assert_eq!(last_json(&out)["out"], g2.as_str());
+        }
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&fresh)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["e.gif", "m.json", "p.csv"]);
+    assert!(std::fs::metadata(&g2).unwrap().len() > 0);
+}

@@ -14,7 +14,9 @@ use gprl_experiments::control_compare::{
 };
 use gprl_plot::{Chart, Series};
 
-use crate::output::{check_extension, check_writable, ensure_parent, write_json, Out};
+use crate::output::{
+    check_extension, check_writable, refuse_existing_file, write_json, write_new_file, Out,
+};
 
 /// `gprl optimize`.
 #[derive(Args, Debug)]
@@ -148,10 +150,12 @@ pub fn run_plan(a: PlanArgs, out: Out) -> Result<()> {
     // Output paths are checked before the run, not after it.
     if let Some(p) = &a.render {
         check_extension(p, "--render", &["gif"])?;
+        refuse_existing_file(p, "--render")?;
         check_writable(p, "--render")?;
     }
     if let Some(p) = &a.plot {
         check_extension(p, "--plot", &["png", "svg"])?;
+        refuse_existing_file(p, "--plot")?;
         check_writable(p, "--plot")?;
     }
     out.progress(format!(
@@ -175,10 +179,11 @@ pub fn run_plan(a: PlanArgs, out: Out) -> Result<()> {
         res.mean_return, res.std_return, res.mean_smoothness, res.mean_power, res.mean_step_ms
     ));
     if let Some(path) = &a.render {
-        ensure_parent(path)?;
         let frames = &res.episodes[0].frames;
-        gprl_envs::render::write_gif(path, frames, 1.0 / res.dt)
-            .with_context(|| format!("writing {}", path.display()))?;
+        write_new_file(path, "--render", |tmp| {
+            gprl_envs::render::write_gif(tmp, frames, 1.0 / res.dt)
+                .with_context(|| format!("writing {}", path.display()))
+        })?;
         out.say(format!(
             "wrote {} ({} frames)",
             path.display(),
@@ -186,7 +191,6 @@ pub fn run_plan(a: PlanArgs, out: Out) -> Result<()> {
         ));
     }
     if let Some(path) = &a.plot {
-        ensure_parent(path)?;
         let mut chart = Chart::new(
             format!(
                 "{}: executed actions ({}, {})",
@@ -207,7 +211,7 @@ pub fn run_plan(a: PlanArgs, out: Out) -> Result<()> {
                 ));
             }
         }
-        chart.save(path)?;
+        write_new_file(path, "--plot", |tmp| Ok(chart.save(tmp)?))?;
         out.say(format!("wrote {}", path.display()));
     }
     out.summary(&serde_json::json!({

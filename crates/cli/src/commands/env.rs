@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Subcommand;
 use gprl_envs::{PolicyKind, RenderConfig, RolloutConfig};
 
-use crate::output::{check_extension, ensure_parent, Out};
+use crate::output::{check_extension, refuse_existing_file, write_new_file, Out};
 
 /// Environment commands.
 #[derive(Subcommand, Debug)]
@@ -143,17 +143,25 @@ pub fn run(cmd: EnvCommand, out: Out) -> Result<()> {
             frame_skip,
         } => {
             check_extension(&path, "--out", &["gif"])?;
-            ensure_parent(&path)?;
-            let cfg = RenderConfig {
-                env,
-                policy,
-                seed,
-                out: path.clone(),
-                frame_skip,
-                ..RenderConfig::default()
-            };
-            let report = gprl_envs::render_episode(&cfg)
-                .with_context(|| format!("rendering {}", path.display()))?;
+            refuse_existing_file(&path, "--out")?;
+            let mut report = None;
+            write_new_file(&path, "--out", |tmp| {
+                let cfg = RenderConfig {
+                    env,
+                    policy,
+                    seed,
+                    out: tmp.to_path_buf(),
+                    frame_skip,
+                    ..RenderConfig::default()
+                };
+                report = Some(
+                    gprl_envs::render_episode(&cfg)
+                        .with_context(|| format!("rendering {}", path.display()))?,
+                );
+                Ok(())
+            })?;
+            let mut report = report.context("rendering produced no report")?;
+            report.out = path.clone();
             out.say(format!(
                 "wrote {} ({} frames): return {:.2}, length {}",
                 report.out.display(),

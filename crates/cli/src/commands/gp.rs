@@ -14,7 +14,7 @@ use gprl_gp::svgp::{Svgp, SvgpConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::data::Table;
-use crate::output::{ensure_parent, write_json, Out};
+use crate::output::{refuse_existing_file, write_json, write_new_file, Out};
 
 /// Which model `gp fit` trains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
@@ -136,6 +136,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             seed,
             out: path,
         } => {
+            refuse_existing_file(&path, "--out")?;
             // Options that do not apply to the chosen model are refused, not ignored.
             let given = |name: &'static str, set: bool| set.then_some(name);
             let not_for: Vec<&str> = match model {
@@ -303,7 +304,6 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 }
             };
             let wall = t0.elapsed().as_secs_f64();
-            ensure_parent(&path)?;
             let file = ModelFile {
                 format: MODEL_FORMAT.into(),
                 model,
@@ -311,7 +311,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 target,
                 state,
             };
-            write_json(&path, &file)?;
+            write_new_file(&path, "--out", |tmp| write_json(tmp, &file))?;
             let what = if model == ModelKind::Exact {
                 "negative log marginal likelihood"
             } else {
@@ -343,6 +343,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             data,
             out: path,
         } => {
+            refuse_existing_file(&path, "--out")?;
             let (file, gp) = load_model(&model)?;
             let table = Table::read(&data)?;
             let (x, y) = table.split(
@@ -354,8 +355,9 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             )?;
             let (mf, vf) = gp.predict_f(x.as_ref())?;
             let (_, vy) = gp.predict_y(x.as_ref())?;
-            ensure_parent(&path)?;
-            write_predictions(&path, &file.inputs, &x, &mf, &vf, &vy)?;
+            write_new_file(&path, "--out", |tmp| {
+                write_predictions(tmp, &file.inputs, &x, &mf, &vf, &vy)
+            })?;
             let mut summary =
                 serde_json::json!({ "n": x.nrows(), "out": path, "model": file.model });
             if let Some(y) = &y {
