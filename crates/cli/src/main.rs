@@ -103,7 +103,7 @@ fn main() {
     };
     if let Err(e) = result {
         // One readable line: the error and its causes, joined.
-        let msg = format!("{e:#}").replace('\n', " ");
+        let msg = one_line(&e);
         eprintln!("error: {msg}");
         json_error(out.json, &msg);
         std::process::exit(1);
@@ -117,4 +117,19 @@ fn json_error(json: bool, msg: &str) {
         let line = serde_json::json!({ "error": msg }).to_string();
         let _ = writeln!(std::io::stdout().lock(), "{line}");
     }
+}
+
+/// An error and its causes on one line, each cause once: a cause whose text the message
+/// already holds (a wrapper that prints its source, such as `json: {0}` over the JSON error)
+/// is not repeated.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg.push_str(": ");
+            msg.push_str(&c);
+        }
+    }
+    msg.replace('\n', " ")
 }

@@ -929,3 +929,64 @@ fn single_output_files_are_never_overwritten_and_written_atomically() {
     assert_eq!(names, ["e.gif", "m.json", "p.csv"]);
     assert!(std::fs::metadata(&g2).unwrap().len() > 0);
 }
+
+#[test]
+fn eval_refuses_bad_checkpoints_naming_the_file_once() {
+    let run = tmp("run_dqn_ck");
+    let _ = std::fs::remove_dir_all(&run);
+    let r = run.display().to_string();
+    let cfg = tmp("dqn_short.toml");
+    let toml = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../experiments/configs/cartpole-dqn-linear.toml"
+    ))
+    .unwrap();
+    let toml = toml
+        .lines()
+        .map(|l| {
+            if l.starts_with("episodes =") {
+                "episodes = 2".to_string()
+            } else if l.starts_with("eval_episodes =") {
+                "eval_episodes = 1".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&cfg, toml).unwrap();
+    let (code, _, err) = gprl(&["train", "--config", &cfg.display().to_string(), "--out", &r]);
+    assert_eq!(code, 0, "{err}");
+    let ck = run.join("checkpoint.json");
+    let file = ck.display().to_string();
+    let once = |want: &str| {
+        let (code, _, err) = gprl(&["eval", "--run", &r, "--episodes", "1"]);
+        assert_ne!(code, 0, "{err}");
+        let last = err.lines().last().unwrap_or_default();
+        assert!(last.starts_with("error: ") && last.contains(want), "{err}");
+        assert_eq!(last.matches(&file).count(), 1, "{last}");
+        // no cause repeated: "json: X: X"
+        let parts: Vec<&str> = last.split(": ").collect();
+        for w in parts.windows(2) {
+            assert_ne!(w[0], w[1], "{last}");
+        }
+    };
+    // a truncated checkpoint
+    let full = std::fs::read_to_string(&ck).unwrap();
+    std::fs::write(&ck, &full[..full.len() / 2]).unwrap();
+    once("truncated");
+    std::fs::write(&ck, &full).unwrap();
+    // the config changed to the random agent: the DQN checkpoint is refused, not ignored
+    let c = run.join("config.toml");
+    let text = std::fs::read_to_string(&c).unwrap();
+    let start = text.find("[agent]").expect("an [agent] table");
+    let rest = &text[start + 7..];
+    let end = rest.find("\n[").map_or(text.len(), |i| start + 7 + i);
+    let random = format!(
+        "{}[agent]\ntype = \"random\"\n{}",
+        &text[..start],
+        &text[end..]
+    );
+    std::fs::write(&c, random).unwrap();
+    once("another agent kind");
+}

@@ -33,6 +33,15 @@ pub enum ExpError {
         /// What is wrong.
         why: String,
     },
+    /// A run's `checkpoint.json` cannot be loaded (truncated, of another agent kind, invalid
+    /// normalisation statistics, not matching the config).
+    #[error("checkpoint {path}: {why}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: String,
+        /// What is wrong (the field, where one is at fault).
+        why: String,
+    },
     /// File system error.
     #[error("i/o error at {path}: {source}")]
     Io {

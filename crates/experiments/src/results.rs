@@ -197,17 +197,83 @@ pub fn read_summary(dir: &Path) -> Result<RunSummary> {
     Ok(serde_json::from_str(&io(&p, std::fs::read_to_string(&p))?)?)
 }
 
+/// Read and check `checkpoint.json` of a run with config `cfg`: valid JSON, saved by the agent
+/// kind the config trains, finite normalisation statistics (variances non-negative, count
+/// positive). Every refusal names the file and, where one is at fault, the field.
+fn read_checkpoint(p: &Path, cfg: &RunConfig) -> Result<Checkpoint> {
+    let refused = |why: String| ExpError::Checkpoint {
+        path: p.display().to_string(),
+        why,
+    };
+    let text = io(p, std::fs::read_to_string(p))?;
+    let ck: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+        refused(format!(
+            "not a valid checkpoint ({e}); truncated or edited?"
+        ))
+    })?;
+    let want = match cfg.agent {
+        crate::registry::AgentConfig::Random {} => "random",
+        crate::registry::AgentConfig::Dqn(_) => "dqn",
+        crate::registry::AgentConfig::Gpq(_) => "gpq",
+    };
+    match ck.agent.get("agent").and_then(|a| a.as_str()) {
+        Some(got) if got == want => {}
+        got => {
+            return Err(refused(format!(
+                "agent = {} but config.toml trains a \"{want}\" agent; refusing to load a checkpoint of another agent kind",
+                got.map_or("(missing)".to_string(), |g| format!("\"{g}\""))
+            )))
+        }
+    }
+    if let Some(s) = &ck.obs_stats {
+        if !(s.count.is_finite() && s.count > 0.0) {
+            return Err(refused(format!(
+                "obs_stats.count = {}: must be finite and positive",
+                s.count
+            )));
+        }
+        for (i, m) in s.mean.iter().enumerate() {
+            if !m.is_finite() {
+                return Err(refused(format!(
+                    "obs_stats.mean[{i}] = {m}: must be finite"
+                )));
+            }
+        }
+        for (i, v) in s.var.iter().enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err(refused(format!(
+                    "obs_stats.var[{i}] = {v}: must be finite and non-negative"
+                )));
+            }
+        }
+    }
+    Ok(ck)
+}
+
 /// `gprl eval --run DIR --episodes N`: rebuild the agent from `config.toml`, load
 /// `checkpoint.json` (weights and normalisation statistics) and evaluate it for `episodes`
-/// episodes on the evaluation seed of the run. Writes nothing.
+/// episodes on the evaluation seed of the run. Writes nothing. A checkpoint that does not fit
+/// the config (another agent kind, invalid statistics, truncated) and `episodes == 0` are
+/// refused.
 pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
+    if episodes == 0 {
+        return Err(ExpError::invalid("episodes", 0, "must be at least 1"));
+    }
     let cfg = read_config(dir)?;
     let p = dir.join("checkpoint.json");
-    let ck: Checkpoint = serde_json::from_str(&io(&p, std::fs::read_to_string(&p))?)?;
+    let ck = read_checkpoint(&p, &cfg)?;
+    let refused = |why: String| ExpError::Checkpoint {
+        path: p.display().to_string(),
+        why,
+    };
     let mut env = RunEnv::new(&cfg.train_config())?;
     let mut agent = build_agent(&cfg.agent, cfg.seed, env.env())?;
-    agent.load(&ck.agent)?;
-    env.set_stats(ck.obs_stats)?;
+    agent.load(&ck.agent).map_err(|e| match e {
+        gprl_rl::RlError::Checkpoint(why) => refused(why),
+        e => refused(e.to_string()),
+    })?;
+    env.set_stats(ck.obs_stats)
+        .map_err(|e| refused(format!("obs_stats: {e}")))?;
     Ok(evaluate(
         agent.as_mut(),
         &mut env,

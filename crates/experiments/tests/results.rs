@@ -85,3 +85,85 @@ fn dqn_and_random_checkpoints_round_trip() {
     assert_eq!(eval_run(&root.join("r"), 2).unwrap().episodes, 2);
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+fn copy_run(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+    }
+}
+
+#[test]
+fn bad_checkpoints_and_zero_episodes_are_refused_naming_file_and_field() {
+    let root = tmpdir("badck");
+    let mut cfg = preset_config("cartpole-random").unwrap();
+    cfg.episodes = 2;
+    cfg.eval_episodes = 1;
+    let r = root.join("r");
+    train_and_eval(&cfg, Some(&r), &mut []).unwrap();
+    let mut cfg = preset_config("cartpole-dqn-linear").unwrap();
+    cfg.episodes = 2;
+    cfg.eval_episodes = 1;
+    let d = root.join("d");
+    train_and_eval(&cfg, Some(&d), &mut []).unwrap();
+    // zero episodes
+    let err = eval_run(&r, 0).unwrap_err();
+    assert_eq!(err.invalid_field(), Some("episodes"), "{err}");
+    let refused = |dir: &std::path::Path, want: &str| {
+        let err = eval_run(dir, 1).unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, ExpError::Checkpoint { .. }), "{msg}");
+        let file = dir.join("checkpoint.json").display().to_string();
+        assert_eq!(msg.matches(&file).count(), 1, "{msg}");
+        assert!(msg.contains(want), "{msg}");
+    };
+    // a DQN checkpoint under a config that trains the random agent, and the reverse
+    let x = root.join("dqn_ck_random_cfg");
+    copy_run(&r, &x);
+    std::fs::copy(d.join("checkpoint.json"), x.join("checkpoint.json")).unwrap();
+    refused(&x, "another agent kind");
+    let y = root.join("random_ck_dqn_cfg");
+    copy_run(&d, &y);
+    std::fs::copy(r.join("checkpoint.json"), y.join("checkpoint.json")).unwrap();
+    refused(&y, "another agent kind");
+    // invalid normalisation statistics
+    let ck: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(r.join("checkpoint.json")).unwrap()).unwrap();
+    for (i, (stats, field)) in [
+        (
+            serde_json::json!({"mean": [0, 0, 0, 0], "var": [1, -1, 1, 1], "count": 5}),
+            "obs_stats.var[1]",
+        ),
+        (
+            serde_json::json!({"mean": [0, 0, 0, 0], "var": [1, 1, 1, 1], "count": 0}),
+            "obs_stats.count",
+        ),
+        (
+            serde_json::json!({"mean": [0, 0, 0, 0], "var": [1, 1, 1, 1], "count": -3}),
+            "obs_stats.count",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let z = root.join(format!("stats{i}"));
+        copy_run(&r, &z);
+        let mut ck = ck.clone();
+        ck["obs_stats"] = stats;
+        // (JSON has no infinities: serde_json refuses 1e309 as it parses, so the non-finite
+        // checks only guard hand-built values)
+        std::fs::write(z.join("checkpoint.json"), ck.to_string()).unwrap();
+        refused(&z, field);
+    }
+    // a truncated checkpoint
+    let t = root.join("truncated");
+    copy_run(&d, &t);
+    let full = std::fs::read_to_string(d.join("checkpoint.json")).unwrap();
+    std::fs::write(t.join("checkpoint.json"), &full[..full.len() / 2]).unwrap();
+    refused(&t, "truncated");
+    // the originals still load
+    assert_eq!(eval_run(&r, 1).unwrap().episodes, 1);
+    assert_eq!(eval_run(&d, 1).unwrap().episodes, 1);
+    std::fs::remove_dir_all(&root).unwrap();
+}

@@ -38,7 +38,17 @@ impl Agent for RandomAgent {
     fn save(&self) -> Result<serde_json::Value> {
         Ok(serde_json::json!({ "agent": "random", "n_actions": self.n_actions }))
     }
-    fn load(&mut self, _state: &serde_json::Value) -> Result<()> {
+    fn load(&mut self, state: &serde_json::Value) -> Result<()> {
+        // Nothing to restore, but a checkpoint of another agent kind is refused, not ignored.
+        let tag = state.get("agent").and_then(|a| a.as_str());
+        let n = state.get("n_actions").and_then(|n| n.as_u64());
+        if tag != Some("random") || n != Some(self.n_actions as u64) {
+            return Err(crate::error::RlError::Checkpoint(format!(
+                "not a random-agent checkpoint for {} actions (agent = {})",
+                self.n_actions,
+                tag.unwrap_or("(missing)")
+            )));
+        }
         Ok(())
     }
 }
