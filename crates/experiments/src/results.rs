@@ -89,7 +89,8 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T> {
 }
 
 /// Write a finished run to `dir` atomically (temp dir + rename). Errors if `dir` exists and is
-/// not empty. Returns `dir`.
+/// not empty. Temporary folders of the same run name left by dead processes (an interrupted
+/// `gprl train`) are removed first. Returns `dir`.
 pub fn write_run(
     dir: &Path,
     cfg: &RunConfig,
@@ -114,6 +115,7 @@ pub fn write_run(
         .file_name()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "run".into());
+    remove_stale_temp_dirs(parent, &base);
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
@@ -177,6 +179,38 @@ pub fn write_run(
         return Err(ExpError::io(dir, e));
     }
     Ok(dir.to_path_buf())
+}
+
+/// Remove the temporary folders `.BASE.tmp-PID-N` that a run of the same name left in `parent`
+/// when its process died before the rename (Ctrl-C, a crash). Only folders of processes that no
+/// longer exist are removed, and only where that can be told (`/proc`, Linux); elsewhere, and on
+/// any error, nothing is touched.
+fn remove_stale_temp_dirs(parent: &Path, base: &str) {
+    if !Path::new("/proc/self").is_dir() {
+        return;
+    }
+    let prefix = format!(".{base}.tmp-");
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .strip_prefix(&prefix)
+            .and_then(|rest| rest.split_once('-'))
+            .and_then(|(pid, n)| {
+                (n.bytes().all(|b| b.is_ascii_digit()) && !n.is_empty())
+                    .then(|| pid.parse::<u32>().ok())
+                    .flatten()
+            })
+        else {
+            continue;
+        };
+        let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
+        if is_dir && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// Read a run's config.

@@ -167,3 +167,28 @@ fn bad_checkpoints_and_zero_episodes_are_refused_naming_file_and_field() {
     assert_eq!(eval_run(&d, 1).unwrap().episodes, 1);
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+#[test]
+fn stale_temp_folders_of_dead_runs_are_removed_live_ones_kept() {
+    let root = tmpdir("stale");
+    std::fs::create_dir_all(&root).unwrap();
+    // pid 4194305 is above Linux's pid_max: that process cannot exist
+    let dead = root.join(".r.tmp-4194305-123");
+    let live = root.join(format!(".r.tmp-{}-123", std::process::id()));
+    let other = root.join(".other.tmp-4194305-123");
+    for d in [&dead, &live, &other] {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::write(d.join("episodes.csv"), "x").unwrap();
+    }
+    let mut cfg = preset_config("cartpole-random").unwrap();
+    cfg.episodes = 1;
+    cfg.eval_episodes = 0;
+    train_and_eval(&cfg, Some(&root.join("r")), &mut []).unwrap();
+    assert!(root.join("r").join("checkpoint.json").is_file());
+    if std::path::Path::new("/proc/self").is_dir() {
+        assert!(!dead.exists(), "a dead run's temp folder is removed");
+    }
+    assert!(live.exists(), "a live process's temp folder is kept");
+    assert!(other.exists(), "another run name's temp folder is kept");
+    std::fs::remove_dir_all(&root).unwrap();
+}
