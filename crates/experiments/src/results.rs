@@ -89,7 +89,8 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T> {
 }
 
 /// Write a finished run to `dir` atomically (temp dir + rename). Errors if `dir` exists and is
-/// not empty. Returns `dir`.
+/// not empty. Temporary folders of the same run name left by dead processes (an interrupted
+/// `gprl train`) are removed first. Returns `dir`.
 pub fn write_run(
     dir: &Path,
     cfg: &RunConfig,
@@ -114,6 +115,7 @@ pub fn write_run(
         .file_name()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "run".into());
+    remove_stale_temp_dirs(parent, &base);
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
@@ -179,6 +181,38 @@ pub fn write_run(
     Ok(dir.to_path_buf())
 }
 
+/// Remove the temporary folders `.BASE.tmp-PID-N` that a run of the same name left in `parent`
+/// when its process died before the rename (Ctrl-C, a crash). Only folders of processes that no
+/// longer exist are removed, and only where that can be told (`/proc`, Linux); elsewhere, and on
+/// any error, nothing is touched.
+fn remove_stale_temp_dirs(parent: &Path, base: &str) {
+    if !Path::new("/proc/self").is_dir() {
+        return;
+    }
+    let prefix = format!(".{base}.tmp-");
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .strip_prefix(&prefix)
+            .and_then(|rest| rest.split_once('-'))
+            .and_then(|(pid, n)| {
+                (n.bytes().all(|b| b.is_ascii_digit()) && !n.is_empty())
+                    .then(|| pid.parse::<u32>().ok())
+                    .flatten()
+            })
+        else {
+            continue;
+        };
+        let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
+        if is_dir && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// Read a run's config.
 pub fn read_config(dir: &Path) -> Result<RunConfig> {
     let p = dir.join("config.toml");
@@ -197,17 +231,83 @@ pub fn read_summary(dir: &Path) -> Result<RunSummary> {
     Ok(serde_json::from_str(&io(&p, std::fs::read_to_string(&p))?)?)
 }
 
+/// Read and check `checkpoint.json` of a run with config `cfg`: valid JSON, saved by the agent
+/// kind the config trains, finite normalisation statistics (variances non-negative, count
+/// positive). Every refusal names the file and, where one is at fault, the field.
+fn read_checkpoint(p: &Path, cfg: &RunConfig) -> Result<Checkpoint> {
+    let refused = |why: String| ExpError::Checkpoint {
+        path: p.display().to_string(),
+        why,
+    };
+    let text = io(p, std::fs::read_to_string(p))?;
+    let ck: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+        refused(format!(
+            "not a valid checkpoint ({e}); truncated or edited?"
+        ))
+    })?;
+    let want = match cfg.agent {
+        crate::registry::AgentConfig::Random {} => "random",
+        crate::registry::AgentConfig::Dqn(_) => "dqn",
+        crate::registry::AgentConfig::Gpq(_) => "gpq",
+    };
+    match ck.agent.get("agent").and_then(|a| a.as_str()) {
+        Some(got) if got == want => {}
+        got => {
+            return Err(refused(format!(
+                "agent = {} but config.toml trains a \"{want}\" agent; refusing to load a checkpoint of another agent kind",
+                got.map_or("(missing)".to_string(), |g| format!("\"{g}\""))
+            )))
+        }
+    }
+    if let Some(s) = &ck.obs_stats {
+        if !(s.count.is_finite() && s.count > 0.0) {
+            return Err(refused(format!(
+                "obs_stats.count = {}: must be finite and positive",
+                s.count
+            )));
+        }
+        for (i, m) in s.mean.iter().enumerate() {
+            if !m.is_finite() {
+                return Err(refused(format!(
+                    "obs_stats.mean[{i}] = {m}: must be finite"
+                )));
+            }
+        }
+        for (i, v) in s.var.iter().enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                return Err(refused(format!(
+                    "obs_stats.var[{i}] = {v}: must be finite and non-negative"
+                )));
+            }
+        }
+    }
+    Ok(ck)
+}
+
 /// `gprl eval --run DIR --episodes N`: rebuild the agent from `config.toml`, load
 /// `checkpoint.json` (weights and normalisation statistics) and evaluate it for `episodes`
-/// episodes on the evaluation seed of the run. Writes nothing.
+/// episodes on the evaluation seed of the run. Writes nothing. A checkpoint that does not fit
+/// the config (another agent kind, invalid statistics, truncated) and `episodes == 0` are
+/// refused.
 pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
+    if episodes == 0 {
+        return Err(ExpError::invalid("episodes", 0, "must be at least 1"));
+    }
     let cfg = read_config(dir)?;
     let p = dir.join("checkpoint.json");
-    let ck: Checkpoint = serde_json::from_str(&io(&p, std::fs::read_to_string(&p))?)?;
+    let ck = read_checkpoint(&p, &cfg)?;
+    let refused = |why: String| ExpError::Checkpoint {
+        path: p.display().to_string(),
+        why,
+    };
     let mut env = RunEnv::new(&cfg.train_config())?;
     let mut agent = build_agent(&cfg.agent, cfg.seed, env.env())?;
-    agent.load(&ck.agent)?;
-    env.set_stats(ck.obs_stats)?;
+    agent.load(&ck.agent).map_err(|e| match e {
+        gprl_rl::RlError::Checkpoint(why) => refused(why),
+        e => refused(e.to_string()),
+    })?;
+    env.set_stats(ck.obs_stats)
+        .map_err(|e| refused(format!("obs_stats: {e}")))?;
     Ok(evaluate(
         agent.as_mut(),
         &mut env,
