@@ -40,15 +40,15 @@ pub enum ControlError {
         /// The valid range.
         reason: &'static str,
     },
-    /// A configuration whose buffers would exceed [`crate::MEMORY_LIMIT_BYTES`] (checked by
+    /// A configuration whose buffers would exceed [`gprl_gp::MEMORY_LIMIT_BYTES`] (checked by
     /// `validate()` before anything is allocated).
-    #[error("{what} would need about {} (limit {})", crate::human_bytes(*.bytes), crate::human_bytes(*.limit))]
+    #[error("{what} would need about {} (limit {})", gprl_gp::human_bytes(*.bytes), gprl_gp::human_bytes(*.limit))]
     TooLarge {
         /// What was sized, with the values that sized it.
         what: String,
         /// The estimated bytes.
         bytes: f64,
-        /// The limit, [`crate::MEMORY_LIMIT_BYTES`].
+        /// The limit, [`gprl_gp::MEMORY_LIMIT_BYTES`].
         limit: f64,
     },
     /// Fewer samples than elites.

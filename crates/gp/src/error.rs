@@ -100,6 +100,15 @@ pub fn human_bytes(b: f64) -> String {
     }
 }
 
+/// `" on {n} rows of {d} inputs"` for a size message, or nothing before the data is known (n = 0).
+pub(crate) fn on_rows(n: usize, d: usize) -> String {
+    if n == 0 {
+        String::new()
+    } else {
+        format!(" on {n} rows of {d} inputs")
+    }
+}
+
 /// `InvalidConfig` when `doubles` f64 values (estimated) exceed [`MEMORY_LIMIT_BYTES`].
 pub(crate) fn check_size(what: impl FnOnce() -> String, doubles: f64) -> Result<()> {
     let bytes = 8.0 * doubles;

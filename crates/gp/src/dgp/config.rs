@@ -169,11 +169,7 @@ impl DeepGpConfig {
         let batch = s * b * (2.0 * m + 4.0 * width);
         crate::error::check_size(
             || {
-                let data = if n == 0 {
-                    String::new()
-                } else {
-                    format!(" on {n} rows of {d} inputs")
-                };
+                let data = crate::error::on_rows(n, d);
                 format!(
                     "a deep GP with {} layers of {} hidden units and {} inducing points{data}",
                     self.num_layers, self.hidden_units, self.num_inducing

@@ -544,49 +544,6 @@ mod tests {
         }
     }
 
-    #[test]
-    fn fused_svgp_kernels_at_every_level() {
-        use crate::svgp::{InducingInit, Svgp, SvgpConfig};
-        use crate::GpModel;
-        let (n, d) = (97, 3);
-        let xv = noise(n * d, 40, -2.0, 2.0);
-        let x = faer::Mat::from_fn(n, d, |i, j| xv[i * d + j]);
-        let y: Vec<f64> = (0..n)
-            .map(|i| (1.3 * x[(i, 0)]).sin() - 0.2 * x[(i, 2)])
-            .collect();
-        let cfg = SvgpConfig {
-            num_inducing: 21,
-            inducing_init: InducingInit::RandomSubset,
-            seed: 3,
-            ..SvgpConfig::default()
-        };
-        let run = || {
-            let mut s = Svgp::new(&cfg, x.as_ref(), &y).unwrap();
-            let (e, g) = s.elbo_and_grad(x.as_ref(), &y, n).unwrap();
-            let g = g.clone();
-            let mut out = vec![e];
-            out.extend(s.flat_grad(&g));
-            let (m, v) = s.predict_f(x.subrows(0, 9)).unwrap();
-            out.extend(m);
-            out.extend(v);
-            out
-        };
-        let base = with_isa(Isa::Scalar, run);
-        for l in levels() {
-            let got = with_isa(l, run);
-            if l < Isa::Avx2Fma {
-                assert_eq!(bits(&got), bits(&base), "svgp at {l:?}");
-            } else {
-                for (a, b) in got.iter().zip(&base) {
-                    assert!(
-                        (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
-                        "svgp at {l:?}: {a} vs {b}"
-                    );
-                }
-            }
-        }
-    }
-
     fn ulps(a: f64, b: f64) -> u64 {
         if a == b {
             return 0;

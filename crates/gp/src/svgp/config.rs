@@ -110,11 +110,7 @@ impl SvgpConfig {
         } as f64;
         crate::error::check_size(
             || {
-                let data = if n == 0 {
-                    String::new()
-                } else {
-                    format!(" on {n} rows of {d} inputs")
-                };
+                let data = crate::error::on_rows(n, d);
                 format!("an SVGP with {} inducing points{data}", self.num_inducing)
             },
             8.0 * m * m + 4.0 * m * d as f64 + 4.0 * b * (m + d as f64) + self.iters as f64,
