@@ -70,6 +70,14 @@ pub fn detected_isa() -> Isa {
     *DETECTED.get_or_init(detect)
 }
 
+/// The levels this CPU can run, from the baseline up (what tests iterate over with [`with_isa`]).
+pub fn supported_isas() -> Vec<Isa> {
+    Isa::ALL
+        .into_iter()
+        .filter(|&l| l <= detected_isa())
+        .collect()
+}
+
 fn detect() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {

@@ -373,15 +373,9 @@ multiversion_fma! {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::dispatch::{detected_isa, last_ran, with_isa};
+    use crate::linalg::dispatch::{last_ran, with_isa};
 
-    /// The levels this CPU can run, from the baseline up.
-    fn levels() -> Vec<Isa> {
-        Isa::ALL
-            .into_iter()
-            .filter(|&l| l <= detected_isa())
-            .collect()
-    }
+    use crate::linalg::dispatch::supported_isas as levels;
 
     /// Deterministic pseudo-random values in `[lo, hi)`.
     fn noise(n: usize, seed: u64, lo: f64, hi: f64) -> Vec<f64> {
