@@ -84,6 +84,17 @@ pub enum ControlError {
         /// The environment (or model) name.
         env: String,
     },
+    /// A sequence of seeds `first, first + 1, …` (one per episode or seed) that would pass
+    /// `u64::MAX` ([`crate::seed_sequence`]): seeds never wrap around.
+    #[error("{what}: {count} seeds from {first} would pass the largest seed {} (u64::MAX); the first seed can be at most {}", u64::MAX, u64::MAX - (*.count - 1))]
+    SeedOverflow {
+        /// What the seeds are for, with its option (`"--seeds (optimize)"`, `"episodes"`).
+        what: &'static str,
+        /// The first seed.
+        first: u64,
+        /// How many seeds (at least 2).
+        count: u64,
+    },
     /// Every sampled cost was non-finite.
     #[error("all {count} sampled costs were non-finite")]
     AllCostsNonFinite {

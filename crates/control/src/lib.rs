@@ -74,4 +74,58 @@ pub(crate) fn check_bytes(what: impl FnOnce() -> String, bytes: f64) -> Result<(
         })
     }
 }
+
+/// The seeds of `count` runs (episodes or seeds) that start at `first`: `first, first + 1, …,
+/// first + count − 1` — the one rule of every gprl command that runs several seeds. A
+/// sequence that would pass `u64::MAX` is refused with [`ControlError::SeedOverflow`] (naming
+/// `what`) rather than wrapped around, so no two runs share a seed and debug and release builds
+/// agree. `count == 0` gives an empty range.
+///
+/// ```
+/// use gprl_control::seed_sequence;
+/// assert_eq!(seed_sequence("episodes", 5, 3)?.collect::<Vec<_>>(), [5, 6, 7]);
+/// assert_eq!(seed_sequence("episodes", u64::MAX, 1)?.count(), 1);
+/// assert!(seed_sequence("episodes", u64::MAX, 2).is_err());
+/// # Ok::<(), gprl_control::ControlError>(())
+/// ```
+pub fn seed_sequence(
+    what: &'static str,
+    first: u64,
+    count: usize,
+) -> Result<std::ops::RangeInclusive<u64>> {
+    let Some(last) = (count as u64).checked_sub(1) else {
+        #[allow(clippy::reversed_empty_ranges)]
+        return Ok(1..=0);
+    };
+    match first.checked_add(last) {
+        Some(end) => Ok(first..=end),
+        None => Err(ControlError::SeedOverflow {
+            what,
+            first,
+            count: count as u64,
+        }),
+    }
+}
+
 pub use solver::{IterStats, Method, MethodConfig};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seed_sequences_stop_at_u64_max_instead_of_wrapping() {
+        assert_eq!(seed_sequence("s", 0, 0).unwrap().count(), 0);
+        assert_eq!(
+            seed_sequence("s", u64::MAX - 9, 10).unwrap().last(),
+            Some(u64::MAX)
+        );
+        let e = seed_sequence("--seeds", u64::MAX - 8, 10).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("--seeds") && msg.contains(&(u64::MAX - 9).to_string()),
+            "{msg}"
+        );
+        assert!(seed_sequence("s", u64::MAX, usize::MAX).is_err());
+    }
+}

@@ -166,6 +166,11 @@ impl PlanConfig {
         if self.max_steps == Some(0) {
             return bad("max_steps", "0".into(), "must be at least 1");
         }
+        crate::seed_sequence(
+            "episodes (seeds seed, seed + 1, …)",
+            self.seed,
+            self.episodes,
+        )?;
         if self.threads > MAX_THREADS {
             return bad(
                 "threads",
@@ -369,8 +374,8 @@ pub fn plan_with(
     cfg.validate()?;
     let mut episodes = Vec::new();
     let mut dt = 0.0;
-    for e in 0..cfg.episodes {
-        let seed = cfg.seed + e as u64;
+    let seeds = crate::seed_sequence("episodes (seeds seed, seed + 1, …)", cfg.seed, cfg.episodes)?;
+    for (e, seed) in seeds.enumerate() {
         let mut env = make_env()?;
         if e == 0 {
             if let gprl_envs::Space::Box { low, .. } = env.action_space() {

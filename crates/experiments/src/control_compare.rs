@@ -126,8 +126,8 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
     let mut jobs = Vec::new();
     for &f in &cfg.functions {
         for &m in &cfg.methods {
-            for s in 0..cfg.seeds {
-                let mut c = OptimizeConfig::new(f, m, cfg.first_seed + s as u64);
+            for seed in gprl_control::seed_sequence("seeds", cfg.first_seed, cfg.seeds)? {
+                let mut c = OptimizeConfig::new(f, m, seed);
                 if let Some(p) = &cfg.method_params {
                     c.method = MethodConfig {
                         method: m,
@@ -305,7 +305,8 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
     let mut jobs = Vec::new();
     for &m in &cfg.methods {
         for &p in &cfg.priors {
-            for e in 0..cfg.episodes {
+            let seeds = gprl_control::seed_sequence("episodes", cfg.seed, cfg.episodes)?;
+            for (e, seed) in seeds.enumerate() {
                 let mut c = PlanConfig::new(&cfg.env, m, p);
                 if let Some(mp) = &cfg.method_params {
                     c.method = MethodConfig {
@@ -320,7 +321,7 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
                 c.samples = cfg.samples;
                 c.horizon = cfg.horizon;
                 c.episodes = 1;
-                c.seed = cfg.seed + e as u64;
+                c.seed = seed;
                 c.max_steps = cfg.max_steps;
                 c.warmstart_iters = cfg.warmstart_iters;
                 c.threads = cfg.threads;
