@@ -6,6 +6,7 @@
 
 mod commands;
 mod data;
+mod interrupt;
 mod output;
 
 use clap::{Parser, Subcommand};
@@ -22,7 +23,9 @@ use crate::output::Out;
     after_help = "Exit status: 0 on success; 1 when gprl refuses the input (a value out of range, \
                   a file it cannot read or must not overwrite, a size over the memory limit) or \
                   a run fails; 2 when the command line itself cannot be parsed (unknown flag, \
-                  missing or malformed value). Every error is one line on stderr starting with \
+                  missing or malformed value); 130 when interrupted (Ctrl-C, SIGTERM: train and \
+                  compare stop at the next step and say what they kept, other commands stop at \
+                  once and remove their unfinished files; a second Ctrl-C stops at once). Every error is one line on stderr starting with \
                   'error: '; with --json the last line of stdout is also {\"error\": \"...\"}."
 )]
 struct Cli {
@@ -90,6 +93,7 @@ fn main() {
         json: cli.json,
         quiet: cli.quiet,
     };
+    interrupt::install(cli.quiet, cli.json);
     let result = match cli.command {
         None => commands::default::run(out),
         Some(Command::Gp(c)) => commands::gp::run(c, out),
@@ -101,12 +105,26 @@ fn main() {
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
     };
+    interrupt::hold_if_exiting();
     if let Err(e) = result {
         // One readable line: the error and its causes, joined.
         let msg = one_line(&e);
         eprintln!("error: {msg}");
         json_error(out.json, &msg);
-        std::process::exit(1);
+        let interrupted = e.downcast_ref::<interrupt::Interrupted>().is_some();
+        std::process::exit(if interrupted || interrupt::requested() {
+            interrupt::EXIT_INTERRUPTED
+        } else {
+            1
+        });
+    }
+    if interrupt::requested() {
+        // A command that took the stop flag and still finished: say so, with the status of an
+        // interrupt (a calling script stops too).
+        let msg = "interrupted: the stop came after the work was done; everything was written";
+        eprintln!("error: {msg}");
+        json_error(out.json, msg);
+        std::process::exit(interrupt::EXIT_INTERRUPTED);
     }
 }
 

@@ -116,6 +116,34 @@ pub fn check_writable(path: &Path, flag: &str) -> Result<()> {
     Ok(())
 }
 
+/// Check, before a long run, that the output folder `dir` can be made: absent or empty, its
+/// parent folder created and writable (a probe file is created there and removed). `dir`
+/// itself is not created: [`write_new_dir`] publishes it at the end.
+pub fn check_dir_writable(dir: &Path, flag: &str) -> Result<()> {
+    refuse_non_empty_dir(dir, flag)?;
+    let parent = match dir.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) => d.to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).with_context(|| {
+        format!(
+            "{flag} {}: cannot create {}",
+            dir.display(),
+            parent.display()
+        )
+    })?;
+    let probe = parent.join(format!(".gprl-probe-{}", std::process::id()));
+    std::fs::File::create(&probe).with_context(|| {
+        format!(
+            "{flag} {}: cannot write in {}",
+            dir.display(),
+            parent.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Refuse an output file that already exists (checked before the work starts, so nothing is
 /// computed only to be thrown away): results are never written over earlier ones.
 pub fn refuse_existing_file(path: &Path, flag: &str) -> Result<()> {
@@ -153,6 +181,7 @@ pub fn write_new_file(
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
+    crate::interrupt::watch_dir(&dir);
     let tmp = dir.join(format!(
         ".{stem}.tmp-{}-{}{ext}",
         std::process::id(),
@@ -176,6 +205,54 @@ pub fn write_new_file(
     };
     if published.is_err() {
         let _ = std::fs::remove_file(&tmp);
+    }
+    published
+}
+
+/// Write a new output folder atomically: `write` fills a hidden temporary sibling
+/// `.NAME.tmp-PID-N/` (created empty), which is then renamed to `dir` — `dir` must be absent or
+/// an empty folder, checked before and again at the rename. `write` returns the paths it wrote,
+/// given under the temporary folder; they come back under `dir`. The temporary folder is removed
+/// on every error, and on an interrupt ([`crate::interrupt`]).
+pub fn write_new_dir(
+    dir: &Path,
+    flag: &str,
+    write: impl FnOnce(&Path) -> Result<Vec<PathBuf>>,
+) -> Result<Vec<PathBuf>> {
+    refuse_non_empty_dir(dir, flag)?;
+    ensure_parent(dir)?;
+    let parent = match dir.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) => d.to_path_buf(),
+        None => PathBuf::from("."),
+    };
+    let name = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    crate::interrupt::watch_dir(&parent);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let tmp = parent.join(format!(".{name}.tmp-{}-{nanos}", std::process::id()));
+    std::fs::create_dir(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let published = write(&tmp).and_then(|paths| {
+        refuse_non_empty_dir(dir, flag)?;
+        if dir.is_dir() {
+            // empty: rename(2) replaces an empty folder atomically on Linux.
+            let _ = std::fs::remove_dir(dir);
+        }
+        std::fs::rename(&tmp, dir).with_context(|| format!("cannot write {}", dir.display()))?;
+        Ok(paths
+            .into_iter()
+            .map(|p| match p.strip_prefix(&tmp) {
+                Ok(rel) => dir.join(rel),
+                Err(_) => p,
+            })
+            .collect())
+    });
+    if published.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
     }
     published
 }

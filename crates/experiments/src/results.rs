@@ -7,7 +7,9 @@ use crate::error::{ExpError, Result};
 use crate::registry::build_agent;
 use gprl_envs::wrappers::RunningMeanStd;
 use gprl_rl::runner::{derive_seed, evaluate, return_stats, EvalResult, RunEnv, TrainOutcome};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// `summary.json`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -46,6 +48,11 @@ pub struct RunSummary {
     /// evaluation below and the checkpoint are of that policy.
     #[serde(default)]
     pub kept_best: bool,
+    /// Set when the run was stopped before it was complete (a stop request such as Ctrl-C,
+    /// [`train_and_eval_interruptible`]); the run then holds the finished episodes and the
+    /// agent as it was, and `eval` is `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interrupted: Option<Interrupted>,
     /// Evaluation after training, if run.
     pub eval: Option<EvalResult>,
     /// Per-action Q posterior (mean, variance) at the evaluation start state.
@@ -72,10 +79,22 @@ impl RunSummary {
             steps_to_solve: out.steps_to_solve,
             best_check: out.best_check.clone(),
             kept_best: out.kept_best,
+            interrupted: None,
             eval,
             q_at_start: out.q_at_start.clone(),
         }
     }
+}
+
+/// Where a run was stopped early ([`RunSummary::interrupted`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Interrupted {
+    /// Training was cut short (after the env step during which the stop came; the unfinished
+    /// episode is not recorded); no evaluation.
+    Training,
+    /// Training was complete; the evaluation was skipped.
+    BeforeEvaluation,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -90,41 +109,86 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T> {
 
 /// Write a finished run to `dir` atomically (temp dir + rename). Errors if `dir` exists and is
 /// not empty. Temporary folders of the same run name left by dead processes (an interrupted
-/// `gprl train`) are removed first. Returns `dir`.
+/// `gprl train`) are removed first. Returns `dir`. The same as [`PendingRun::create`] followed
+/// by [`PendingRun::finish`].
 pub fn write_run(
     dir: &Path,
     cfg: &RunConfig,
     out: &TrainOutcome,
     summary: &RunSummary,
 ) -> Result<PathBuf> {
-    if dir.exists() {
-        let non_empty = io(dir, std::fs::read_dir(dir))?.next().is_some();
-        if non_empty || !dir.is_dir() {
-            return Err(ExpError::RunDir {
-                path: dir.display().to_string(),
-                why: "exists and is not an empty directory; refusing to overwrite".into(),
-            });
+    PendingRun::create(dir, cfg)?.finish(out, summary)
+}
+
+/// A run folder being written: reserved before training as a hidden temporary sibling
+/// `.NAME.tmp-PID-N/` of `dir` that holds `config.toml` (so a taken or unwritable `dir` is
+/// refused before the training, not after it), and published by [`PendingRun::finish`] with one
+/// rename, so `dir` is never partially written. Dropped unfinished (an error, a panic unwinding,
+/// an abandoned run) it removes its temporary folder; a process killed outright leaves it, and
+/// the next run written beside it removes it (its process is gone).
+#[derive(Debug)]
+pub struct PendingRun {
+    dir: PathBuf,
+    tmp: PathBuf,
+    published: bool,
+}
+
+impl PendingRun {
+    /// Reserve `dir` for the run of `cfg`: refuse it if it exists and is not an empty directory,
+    /// create its parent, remove stale temporary folders of dead processes of the same name and
+    /// create the temporary folder with `config.toml` in it.
+    pub fn create(dir: &Path, cfg: &RunConfig) -> Result<Self> {
+        if dir.exists() {
+            let non_empty = !dir.is_dir() || io(dir, std::fs::read_dir(dir))?.next().is_some();
+            if non_empty {
+                return Err(ExpError::RunDir {
+                    path: dir.display().to_string(),
+                    why: "exists and is not an empty directory; refusing to overwrite".into(),
+                });
+            }
         }
-    }
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    io(parent, std::fs::create_dir_all(parent))?;
-    let base = dir
-        .file_name()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "run".into());
-    remove_stale_temp_dirs(parent, &base);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let tmp = parent.join(format!(".{base}.tmp-{}-{nanos}", std::process::id()));
-    io(&tmp, std::fs::create_dir(&tmp))?;
-    let res = (|| -> Result<()> {
-        let p = tmp.join("config.toml");
+        let parent = dir
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        io(parent, std::fs::create_dir_all(parent))?;
+        let base = dir
+            .file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "run".into());
+        remove_stale_temp_dirs(parent, &base);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        let tmp = parent.join(format!(".{base}.tmp-{}-{nanos}", std::process::id()));
+        io(&tmp, std::fs::create_dir(&tmp))?;
+        let run = Self {
+            dir: dir.to_path_buf(),
+            tmp,
+            published: false,
+        };
+        let p = run.tmp.join("config.toml");
         io(&p, std::fs::write(&p, cfg.to_toml()?))?;
+        Ok(run)
+    }
+
+    /// The run folder this will become.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The hidden temporary folder the run is written to until [`PendingRun::finish`].
+    pub fn temp_dir(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Write the run's files (`episodes.csv`, `updates.csv`, `checks.csv` if there were solve
+    /// checks, `summary.json`, `checkpoint.json`) and rename the temporary folder to the run
+    /// folder. Errors if the run folder meanwhile became non-empty; the temporary folder is
+    /// removed on every error. Returns the run folder.
+    pub fn finish(mut self, out: &TrainOutcome, summary: &RunSummary) -> Result<PathBuf> {
+        let tmp = self.tmp.clone();
         let mut csv = String::from("episode,return,length,total_steps,wall_s,terminated\n");
         for e in &out.episodes {
             csv.push_str(&format!(
@@ -164,21 +228,23 @@ pub fn write_run(
         };
         let p = tmp.join("checkpoint.json");
         io(&p, std::fs::write(&p, serde_json::to_string(&ck)?))?;
-        Ok(())
-    })();
-    if let Err(e) = res {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e);
+        let dir = self.dir.clone();
+        if dir.exists() {
+            // empty directory: rename(2) replaces it atomically on Linux; remove it elsewhere.
+            let _ = std::fs::remove_dir(&dir);
+        }
+        io(&dir, std::fs::rename(&tmp, &dir))?;
+        self.published = true;
+        Ok(dir)
     }
-    if dir.exists() {
-        // empty directory: rename(2) replaces it atomically on Linux; remove it elsewhere.
-        let _ = std::fs::remove_dir(dir);
+}
+
+impl Drop for PendingRun {
+    fn drop(&mut self) {
+        if !self.published {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
     }
-    if let Err(e) = std::fs::rename(&tmp, dir) {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(ExpError::io(dir, e));
-    }
-    Ok(dir.to_path_buf())
 }
 
 /// Remove the temporary folders `.BASE.tmp-PID-N` that a run of the same name left in `parent`
@@ -331,23 +397,78 @@ pub fn train(
 }
 
 /// Train `cfg`, evaluate for `cfg.eval_episodes`, and (if `out` is given) write the run.
-/// The one call behind `gprl train`.
+/// The one call behind `gprl train`; [`train_and_eval_interruptible`] with a stop flag that is
+/// never set.
 pub fn train_and_eval(
     cfg: &RunConfig,
     out: Option<&Path>,
     callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
 ) -> Result<(RunSummary, TrainOutcome)> {
-    if let Some(dir) = out {
-        // fail early, before hours of training
-        if dir.exists() && io(dir, std::fs::read_dir(dir))?.next().is_some() {
-            return Err(ExpError::RunDir {
-                path: dir.display().to_string(),
-                why: "exists and is not empty; refusing to overwrite".into(),
-            });
+    train_and_eval_interruptible(cfg, out, callbacks, &AtomicBool::new(false))
+}
+
+/// A training callback that ends training (`Break`) once `flag` is set, for example by a
+/// signal handler or another thread; [`StopFlag::fired`] tells whether it did.
+#[derive(Debug)]
+pub struct StopFlag<'a> {
+    flag: &'a AtomicBool,
+    fired: bool,
+}
+
+impl<'a> StopFlag<'a> {
+    /// Watch `flag`.
+    pub fn new(flag: &'a AtomicBool) -> Self {
+        Self { flag, fired: false }
+    }
+    /// Whether the callback has ended the training.
+    pub fn fired(&self) -> bool {
+        self.fired
+    }
+}
+
+impl gprl_rl::runner::Callback for StopFlag<'_> {
+    fn on_step(&mut self, _: &gprl_rl::runner::Ctx<'_>) -> ControlFlow<()> {
+        if self.flag.load(Ordering::Relaxed) {
+            self.fired = true;
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
     }
-    let mut outcome = train(cfg, callbacks)?;
-    let eval = if cfg.eval_episodes > 0 {
+}
+
+/// [`train_and_eval`] that stops early once `stop` is set (by a signal handler, another thread).
+///
+/// The run folder `out` (if given) is reserved before training ([`PendingRun`]). Training ends
+/// after the env step during which `stop` was set (a [`StopFlag`] callback's `Break`; a solve
+/// check under way finishes first): [`Interrupted::Training`]. The evaluation is skipped when
+/// `stop` is set before it starts ([`Interrupted::BeforeEvaluation`]; one under way finishes).
+/// Either way the summary says [`interrupted`](RunSummary::interrupted) and has no evaluation,
+/// and the run folder is written
+/// with what the run has: the finished episodes and a checkpoint of the agent as it was (the
+/// best check's policy with `keep_best`), which [`eval_run`] loads. Training cannot be resumed
+/// from it: replay buffers, optimiser states and random streams are not saved.
+pub fn train_and_eval_interruptible(
+    cfg: &RunConfig,
+    out: Option<&Path>,
+    callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
+    stop: &AtomicBool,
+) -> Result<(RunSummary, TrainOutcome)> {
+    cfg.validate()?;
+    // Fail early, before hours of training: the folder is reserved now.
+    let pending = out.map(|dir| PendingRun::create(dir, cfg)).transpose()?;
+    let mut stopper = StopFlag::new(stop);
+    let mut outcome = {
+        let mut all: Vec<&mut dyn gprl_rl::runner::Callback> =
+            Vec::with_capacity(callbacks.len() + 1);
+        for cb in callbacks.iter_mut() {
+            all.push(&mut **cb);
+        }
+        all.push(&mut stopper);
+        train(cfg, &mut all)?
+    };
+    let mut interrupted = stopper.fired().then_some(Interrupted::Training);
+    let eval = if cfg.eval_episodes > 0 && interrupted.is_none() && !stop.load(Ordering::Relaxed) {
         let mut env = RunEnv::new(&cfg.train_config())?;
         env.set_stats(outcome.obs_stats.clone())?;
         Some(evaluate(
@@ -357,11 +478,15 @@ pub fn train_and_eval(
             derive_seed(cfg.seed, "eval"),
         )?)
     } else {
+        if interrupted.is_none() && cfg.eval_episodes > 0 {
+            interrupted = Some(Interrupted::BeforeEvaluation);
+        }
         None
     };
-    let summary = RunSummary::new(cfg, &outcome, eval);
-    if let Some(dir) = out {
-        write_run(dir, cfg, &outcome, &summary)?;
+    let mut summary = RunSummary::new(cfg, &outcome, eval);
+    summary.interrupted = interrupted;
+    if let Some(run) = pending {
+        run.finish(&outcome, &summary)?;
     }
     Ok((summary, outcome))
 }

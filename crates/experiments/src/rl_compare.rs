@@ -13,9 +13,10 @@
 use crate::config::{AgentConfig, RunConfig};
 use crate::error::{ExpError, Result};
 use crate::presets::preset_config;
-use crate::results::train_and_eval;
+use crate::results::train_and_eval_interruptible;
 use gprl_rl::stats::{mann_whitney_greater, mean_std, Method};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Which environment's table to reproduce.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -229,6 +230,21 @@ pub struct CompareReport {
     pub rows: Vec<CompareRow>,
     /// Every run (curves for the plots).
     pub runs: Vec<RunResult>,
+    /// Set when the suite was stopped early ([`compare_interruptible`]): the rows and runs are
+    /// those of the runs that had finished. `None` for a complete suite (and for a merge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interrupted: Option<Interruption>,
+}
+
+/// How a suite that was stopped early ended: every run counts in exactly one field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Interruption {
+    /// Runs that had finished (training and evaluation); they are in the report.
+    pub finished: usize,
+    /// Runs in flight when the stop came: stopped at their next env step and left out.
+    pub abandoned: usize,
+    /// Runs that had not started.
+    pub not_started: usize,
 }
 
 /// CPU model and logical core count, e.g. `"Intel(R) Xeon(R) Processor, 2 cores"`.
@@ -248,12 +264,16 @@ pub fn machine_description() -> String {
     format!("{model}, {cores} cores")
 }
 
-fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
+/// One run of the suite; `None` when `stop` cut it short (an unfinished run is left out).
+fn run_one(cfg: &RunConfig, preset: &str, stop: &AtomicBool) -> Result<Option<RunResult>> {
     let meter = crate::energy::EnergyMeter::start();
-    let (summary, outcome) = train_and_eval(cfg, None, &mut [])?;
+    let (summary, outcome) = train_and_eval_interruptible(cfg, None, &mut [], stop)?;
+    if summary.interrupted.is_some() {
+        return Ok(None);
+    }
     let energy_kj = meter.and_then(|m| m.kj_since_start());
     let eval = summary.eval.clone();
-    Ok(RunResult {
+    Ok(Some(RunResult {
         preset: preset.to_string(),
         agent: summary.agent.clone(),
         seed: cfg.seed,
@@ -274,13 +294,33 @@ fn run_one(cfg: &RunConfig, preset: &str) -> Result<RunResult> {
         energy_kj,
         best_check: summary.best_check.clone(),
         kept_best: summary.kept_best,
-    })
+    }))
+}
+
+/// What became of one job of an interruptible suite.
+enum JobEnd {
+    Finished(Box<RunResult>),
+    Abandoned,
+    NotStarted,
 }
 
 /// Run the suite; `progress` is called (from worker threads) after each run.
+/// [`compare_interruptible`] with a stop flag that is never set.
 pub fn compare(
     opts: &CompareOptions,
     progress: &(dyn Fn(&RunResult) + Sync),
+) -> Result<CompareReport> {
+    compare_interruptible(opts, progress, &AtomicBool::new(false))
+}
+
+/// [`compare`] that stops early once `stop` is set (by a signal handler, another thread): the
+/// runs in flight stop at their next env step and are left out ([`RunSummary::interrupted`](
+/// crate::results::RunSummary::interrupted)), the runs not yet started are skipped, and the
+/// report holds the finished runs, with [`CompareReport::interrupted`] counting each kind.
+pub fn compare_interruptible(
+    opts: &CompareOptions,
+    progress: &(dyn Fn(&RunResult) + Sync),
+    stop: &AtomicBool,
 ) -> Result<CompareReport> {
     if opts.seeds == 0 {
         return Err(ExpError::invalid("seeds", 0, "must be >= 1"));
@@ -328,12 +368,19 @@ pub fn compare(
         AgentConfig::Dqn(_) => 1,
         AgentConfig::Random {} => 2,
     });
-    let exec = || -> Vec<Result<RunResult>> {
+    let exec = || -> Vec<Result<JobEnd>> {
         jobs.par_iter()
             .map(|(name, cfg)| {
-                let r = run_one(cfg, name)?;
-                progress(&r);
-                Ok(r)
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(JobEnd::NotStarted);
+                }
+                Ok(match run_one(cfg, name, stop)? {
+                    Some(r) => {
+                        progress(&r);
+                        JobEnd::Finished(Box::new(r))
+                    }
+                    None => JobEnd::Abandoned,
+                })
             })
             .collect()
     };
@@ -345,7 +392,21 @@ pub fn compare(
             .install(exec),
         None => exec(),
     };
-    let runs: Vec<RunResult> = results.into_iter().collect::<Result<_>>()?;
+    let ends: Vec<JobEnd> = results.into_iter().collect::<Result<_>>()?;
+    let (mut abandoned, mut not_started) = (0, 0);
+    let mut runs: Vec<RunResult> = Vec::with_capacity(ends.len());
+    for end in ends {
+        match end {
+            JobEnd::Finished(r) => runs.push(*r),
+            JobEnd::Abandoned => abandoned += 1,
+            JobEnd::NotStarted => not_started += 1,
+        }
+    }
+    let interrupted = (abandoned + not_started > 0).then_some(Interruption {
+        finished: runs.len(),
+        abandoned,
+        not_started,
+    });
     let rows = table_rows(&labels, &runs, opts.suite.solved_threshold());
     Ok(CompareReport {
         suite: opts.suite,
@@ -353,6 +414,7 @@ pub fn compare(
         machine: machine_description(),
         rows,
         runs,
+        interrupted,
     })
 }
 
@@ -408,6 +470,7 @@ pub fn merge(reports: Vec<CompareReport>) -> Result<CompareReport> {
         machine,
         rows,
         runs,
+        interrupted: None,
     })
 }
 
@@ -626,6 +689,7 @@ mod tests {
             machine: "m".into(),
             rows,
             runs,
+            interrupted: None,
         }
         .to_markdown();
         assert!(md.contains("| GP-Q |") && md.contains("NA"));
@@ -641,6 +705,7 @@ mod tests {
                 machine: "m".into(),
                 rows: table_rows(&names, &runs, 475.0),
                 runs,
+                interrupted: None,
             }
         };
         let a = report(vec![run("g", "GP-Q", 0, vec![500.0; 6])], &["g"]);
@@ -686,6 +751,7 @@ mod tests {
             machine: "m".into(),
             rows: table_rows(&names, &runs, 200.0),
             runs,
+            interrupted: None,
         };
         assert_eq!(rep.row_label(0), "DQN (MLP) [dqn-1e5]");
         assert_eq!(rep.row_label(1), "DQN (MLP) [dqn-3e5]");

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 
-use crate::output::{check_writable, refuse_non_empty_dir, Out};
+use crate::output::{check_dir_writable, Out};
 
 /// Which suite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -77,14 +77,12 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             let dir = a
                 .out
                 .unwrap_or_else(|| PathBuf::from("runs/compare-blackbox"));
-            refuse_non_empty_dir(&dir, "--out")?;
-            check_writable(&dir.join("report"), "--out")?;
+            check_dir_writable(&dir, "--out")?;
             super::control::compare_blackbox_suite(a.seeds.unwrap_or(5), &dir, out)
         }
         Suite::Mpc => {
             let dir = a.out.unwrap_or_else(|| PathBuf::from("runs/compare-mpc"));
-            refuse_non_empty_dir(&dir, "--out")?;
-            check_writable(&dir.join("report"), "--out")?;
+            check_dir_writable(&dir, "--out")?;
             let env = a.env.as_deref().unwrap_or("Pendulum-v1");
             super::control::compare_mpc_suite(env, a.episodes.unwrap_or(10), &dir, out)
         }
@@ -104,8 +102,7 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             let dir = a
                 .out
                 .unwrap_or_else(|| PathBuf::from(format!("runs/compare-{name}")));
-            refuse_non_empty_dir(&dir, "--out")?;
-            check_writable(&dir.join("report"), "--out")?;
+            check_dir_writable(&dir, "--out")?;
             super::rl_compare::run(
                 super::rl_compare::RlCompareArgs {
                     suite,

@@ -15,7 +15,8 @@ use gprl_experiments::control_compare::{
 use gprl_plot::{Chart, Series};
 
 use crate::output::{
-    check_extension, check_writable, refuse_existing_file, write_json, write_new_file, Out,
+    check_extension, check_writable, refuse_existing_file, write_json, write_new_dir,
+    write_new_file, Out,
 };
 
 /// `gprl optimize`.
@@ -96,9 +97,11 @@ pub fn run_optimize(a: OptimizeArgs, out: Out) -> Result<()> {
     if a.seeds == 0 {
         anyhow::bail!("--seeds must be at least 1");
     }
+    let seeds =
+        gprl_control::seed_sequence("--seeds (seeds --seed, --seed + 1, …)", a.seed, a.seeds)?;
     let mut results = Vec::new();
-    for s in 0..a.seeds {
-        let mut cfg = OptimizeConfig::new(a.function, a.method, a.seed + s as u64);
+    for seed in seeds {
+        let mut cfg = OptimizeConfig::new(a.function, a.method, seed);
         cfg.dim = a.dim;
         cfg.samples = a.samples;
         cfg.iters = a.iters;
@@ -255,8 +258,6 @@ pub fn compare_blackbox_suite(seeds: usize, dir: &Path, out: Out) -> Result<()> 
     let t0 = std::time::Instant::now();
     let res = compare_blackbox(&cfg)?;
     let wall = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    write_json(&dir.join("blackbox.json"), &res)?;
     let mut md = String::from(
         "Cells: median over seeds. f(μ) − f*: the final mean's cost; last-iteration sample mean: \
          the reference code's logged figure (`trace[\"mean\"][-1]`, the mean observed cost of the \
@@ -278,7 +279,29 @@ pub fn compare_blackbox_suite(seeds: usize, dir: &Path, out: Out) -> Result<()> 
             r.ms_per_iter
         );
     }
-    std::fs::write(dir.join("blackbox.md"), &md)?;
+    let figures = write_new_dir(dir, "--out", |tmp| {
+        write_json(&tmp.join("blackbox.json"), &res)?;
+        std::fs::write(tmp.join("blackbox.md"), &md)?;
+        blackbox_figures(&cfg, &res, tmp)
+    })?;
+    out.say(md.trim_end());
+    out.say(format!("wrote {} ({wall:.1} s)", dir.display()));
+    out.summary(&serde_json::json!({
+        "suite": "blackbox", "wall_s": wall, "out": dir, "figures": figures,
+        "rows": res.rows.iter().map(|r| serde_json::json!({
+            "function": r.function, "method": r.method, "median_final_cost": r.median_final_cost,
+            "final_costs": r.final_costs, "ms_per_iter": r.ms_per_iter,
+            "median_final_mean_sample_cost": r.median_final_mean_sample_cost,
+        })).collect::<Vec<_>>(),
+    }))
+}
+
+/// The cost-curve figures of the black-box suite (one per function, PNG and SVG) in `dir`.
+fn blackbox_figures(
+    cfg: &CompareBlackboxConfig,
+    res: &gprl_experiments::control_compare::CompareBlackboxResult,
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
     let mut figures = Vec::new();
     for f in &cfg.functions {
         let name = f.name();
@@ -302,16 +325,7 @@ pub fn compare_blackbox_suite(seeds: usize, dir: &Path, out: Out) -> Result<()> 
             figures.push(p);
         }
     }
-    out.say(md.trim_end());
-    out.say(format!("wrote {} ({wall:.1} s)", dir.display()));
-    out.summary(&serde_json::json!({
-        "suite": "blackbox", "wall_s": wall, "out": dir, "figures": figures,
-        "rows": res.rows.iter().map(|r| serde_json::json!({
-            "function": r.function, "method": r.method, "median_final_cost": r.median_final_cost,
-            "final_costs": r.final_costs, "ms_per_iter": r.ms_per_iter,
-            "median_final_mean_sample_cost": r.median_final_mean_sample_cost,
-        })).collect::<Vec<_>>(),
-    }))
+    Ok(figures)
 }
 
 /// `gprl compare --suite mpc`: method × prior table (return, Sm, power, time per planning step).
@@ -334,8 +348,6 @@ pub fn compare_mpc_suite(env: &str, episodes: usize, dir: &Path, out: Out) -> Re
     let t0 = std::time::Instant::now();
     let res = compare_mpc(&cfg)?;
     let wall = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    write_json(&dir.join("mpc.json"), &res)?;
     let mut md = String::from("| method | prior | return (mean ± sd) | Sm | power | ms / planning step |\n|---|---|---:|---:|---:|---:|\n");
     for r in &res.rows {
         md += &format!(
@@ -349,7 +361,6 @@ pub fn compare_mpc_suite(env: &str, episodes: usize, dir: &Path, out: Out) -> Re
             r.mean_step_ms
         );
     }
-    std::fs::write(dir.join("mpc.md"), &md)?;
     let mut chart = Chart::new(
         format!("{}: executed actions, first episode", cfg.env),
         "time [s]",
@@ -366,16 +377,21 @@ pub fn compare_mpc_suite(env: &str, episodes: usize, dir: &Path, out: Out) -> Re
             .collect();
         chart = chart.with(Series::line(format!("{} / {}", r.method, r.prior), t, y));
     }
-    let mut figures = Vec::new();
     let shift = time_shift_chart()?;
-    for ext in ["png", "svg"] {
-        let p = dir.join(format!("mpc_actions.{ext}"));
-        chart.save(&p)?;
-        figures.push(p);
-        let p = dir.join(format!("time_shift.{ext}"));
-        shift.save(&p)?;
-        figures.push(p);
-    }
+    let figures = write_new_dir(dir, "--out", |tmp| {
+        write_json(&tmp.join("mpc.json"), &res)?;
+        std::fs::write(tmp.join("mpc.md"), &md)?;
+        let mut figures = Vec::new();
+        for ext in ["png", "svg"] {
+            let p = tmp.join(format!("mpc_actions.{ext}"));
+            chart.save(&p)?;
+            figures.push(p);
+            let p = tmp.join(format!("time_shift.{ext}"));
+            shift.save(&p)?;
+            figures.push(p);
+        }
+        Ok(figures)
+    })?;
     out.say(md.trim_end());
     out.say(format!("wrote {} ({wall:.1} s)", dir.display()));
     out.summary(&serde_json::json!({

@@ -8,9 +8,12 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use gprl_experiments::config::RunConfig;
 use gprl_experiments::presets;
-use gprl_experiments::results::{eval_run, train_and_eval};
+use gprl_experiments::results::{
+    eval_run, train_and_eval_interruptible, Interrupted as Interrupt, RunSummary,
+};
 use gprl_rl::runner::{Callback, Ctx, FnCallback};
 
+use crate::interrupt::Interrupted;
 use crate::output::Out;
 
 /// `gprl train`.
@@ -89,7 +92,8 @@ pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
 }
 
 /// Train (and evaluate) `cfg` into the run folder `dir` with a progress bar; prints the summary
-/// and returns it.
+/// and returns it. An interrupt (Ctrl-C, SIGTERM) stops the training at its next env step; the
+/// partial run is then kept in `dir` and the error is [`Interrupted`], saying what was kept.
 pub fn train_config(
     cfg: &RunConfig,
     dir: &std::path::Path,
@@ -134,8 +138,14 @@ pub fn train_config(
         ControlFlow::Continue(())
     });
     let callbacks: &mut [&mut dyn Callback] = &mut [&mut cb];
-    let (summary, _) = train_and_eval(cfg, Some(dir), callbacks)?;
+    // A second interrupt removes the run's temporary folder before it ends the process.
+    crate::interrupt::watch_dir(dir.parent().unwrap_or(std::path::Path::new(".")));
+    let stop = crate::interrupt::stop_flag();
+    let (summary, _) = train_and_eval_interruptible(cfg, Some(dir), callbacks, stop)?;
     pb.finish_and_clear();
+    if let Some(stage) = summary.interrupted {
+        return Err(Interrupted(interrupted_run_message(&summary, stage, dir)).into());
+    }
     out.say(format!(
         "{} on {}: {} episodes, {} steps in {:.1} s; train return {:.1} ± {:.1} (max {:.1})",
         summary.agent,
@@ -161,6 +171,31 @@ pub fn train_config(
     out.say(format!("wrote {}", dir.display()));
     out.summary(&serde_json::json!({ "run": dir, "summary": summary }))?;
     Ok(summary)
+}
+
+/// What an interrupted `gprl train` kept and lost, in one line.
+fn interrupted_run_message(s: &RunSummary, stage: Interrupt, dir: &std::path::Path) -> String {
+    let agent = if s.kept_best {
+        let ep = s.best_check.as_ref().map_or(0, |c| c.episode + 1);
+        format!("the agent of the best solve check (after episode {ep})")
+    } else {
+        "the agent as it was".to_string()
+    };
+    let dir = dir.display();
+    match stage {
+        Interrupt::Training => format!(
+            "training stopped after {} steps ({:.1} s); kept the partial run in {dir}: {} \
+             finished episode(s) and {agent}, not evaluated (gprl eval --run {dir} evaluates \
+             it); lost: the unfinished episode, the rest of the training and the evaluation \
+             (training cannot be resumed from the checkpoint)",
+            s.train_steps, s.train_wall_s, s.train_episodes,
+        ),
+        Interrupt::BeforeEvaluation => format!(
+            "training was complete ({} episodes, {} steps); kept the run in {dir} with {agent}; \
+             lost: the evaluation (gprl eval --run {dir} runs it)",
+            s.train_episodes, s.train_steps,
+        ),
+    }
 }
 
 /// Run `gprl eval`.

@@ -5,10 +5,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use gprl_experiments::rl_compare::{compare, merge, CompareOptions, CompareReport, Suite};
+use gprl_experiments::rl_compare::{
+    compare_interruptible, merge, CompareOptions, CompareReport, Suite,
+};
 use gprl_plot::{Chart, Legend, Series};
 
-use crate::output::{write_json, Out};
+use crate::interrupt::Interrupted;
+use crate::output::{write_json, write_new_dir, Out};
 
 /// Options from the command line.
 pub struct RlCompareArgs {
@@ -93,13 +96,24 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
             }
             merge(reports)?
         }
-        None => compare(&opts, &progress)?,
+        None => {
+            // A second interrupt removes the report's temporary folder before it ends the process.
+            crate::interrupt::watch_dir(a.dir.parent().unwrap_or(Path::new(".")));
+            compare_interruptible(&opts, &progress, crate::interrupt::stop_flag())?
+        }
     };
     let wall = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&a.dir)
-        .with_context(|| format!("cannot create {}", a.dir.display()))?;
-    write_json(&a.dir.join("report.json"), &report)?;
-    let md = match &a.merge {
+    if let Some(i) = report.interrupted {
+        if i.finished == 0 {
+            return Err(Interrupted(format!(
+                "no run had finished; abandoned the {} run(s) in flight and the {} not started; \
+                 nothing written",
+                i.abandoned, i.not_started
+            ))
+            .into());
+        }
+    }
+    let mut md = match &a.merge {
         Some(paths) => format!(
             "{}\nMerged (gprl compare --merge) from: {}.\n",
             report.to_markdown(),
@@ -111,9 +125,32 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
         ),
         None => format!("{}\nSuite wall time: {wall:.0} s.\n", report.to_markdown()),
     };
-    std::fs::write(a.dir.join("tables.md"), &md)?;
-    let figures = figures(&report, &a.dir)?;
+    if let Some(i) = report.interrupted {
+        md.push_str(&format!(
+            "\nInterrupted: {} of {} runs finished; the tables are over those runs only.\n",
+            i.finished,
+            i.finished + i.abandoned + i.not_started
+        ));
+    }
+    let figures = write_new_dir(&a.dir, "--out", |tmp| {
+        write_json(&tmp.join("report.json"), &report)?;
+        std::fs::write(tmp.join("tables.md"), &md)
+            .with_context(|| format!("cannot write {}", tmp.join("tables.md").display()))?;
+        figures(&report, tmp)
+    })?;
     out.say(md.trim_end());
+    if let Some(i) = report.interrupted {
+        return Err(Interrupted(format!(
+            "kept the {} finished run(s) of {} in {} (report.json, tables.md and figures over \
+             those runs only); abandoned the {} run(s) in flight and the {} not started",
+            i.finished,
+            i.finished + i.abandoned + i.not_started,
+            a.dir.display(),
+            i.abandoned,
+            i.not_started
+        ))
+        .into());
+    }
     out.say(format!("wrote {} ({wall:.0} s)", a.dir.display()));
     out.summary(&serde_json::json!({
         "suite": report.suite, "seeds": report.seeds, "machine": report.machine, "wall_s": wall,
