@@ -163,7 +163,7 @@ pub fn rollout_with(
                 None => policy.act(&obs)?,
             };
             let step = env.step(&action)?;
-            // A state far outside the physical range (e.g. `--state 1e300,0`) overflows the
+            // A state far outside the physical range (e.g. `--state 0,1e300`) overflows the
             // dynamics: stop with an error rather than report a NaN / null return.
             if !step.reward.is_finite() {
                 return Err(EnvError::NonFinite {

@@ -18,7 +18,7 @@
 
 use std::f64::consts::PI;
 
-use crate::classic::{check_state, discrete_action, f32r, Phase, Seeder};
+use crate::classic::{check_angles, check_state, discrete_action, f32r, Phase, Seeder};
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};
 use crate::error::Result;
 use crate::render::{rotate, Canvas, Rgb};
@@ -186,6 +186,7 @@ impl Env for Acrobot {
 
     fn set_state(&mut self, state: &[f64]) -> Result<()> {
         check_state(state, 4)?;
+        check_angles(state, &[0, 1])?;
         self.state.copy_from_slice(state);
         self.phase = Phase::Running;
         Ok(())

@@ -24,7 +24,7 @@
 use std::f64::consts::PI;
 
 use crate::classic::cartpole::{cartpole_euler, draw_cartpole};
-use crate::classic::{check_state, scalar_action, Phase, Seeder};
+use crate::classic::{check_angles, check_state, scalar_action, Phase, Seeder};
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};
 use crate::error::{EnvError, Result};
 
@@ -192,6 +192,7 @@ impl Env for CartPoleSwingUp {
 
     fn set_state(&mut self, state: &[f64]) -> Result<()> {
         check_state(state, 4)?;
+        check_angles(state, &[2])?;
         self.state.copy_from_slice(state);
         self.phase = Phase::Running;
         Ok(())

@@ -91,6 +91,27 @@ pub(crate) fn check_state(state: &[f64], n: usize) -> Result<()> {
     Ok(())
 }
 
+/// The largest angle (radians) a state may hold: angles count modulo 2π, and beyond ±1e6 rad an
+/// f64 keeps less than 1e-9 rad of it (at 1e300 nothing at all), so a larger one is a typo, not
+/// a state.
+pub(crate) const MAX_ANGLE: f64 = 1e6;
+
+/// Refuse a state whose angles (`state[i]` for `i` in `angles`) exceed [`MAX_ANGLE`].
+pub(crate) fn check_angles(state: &[f64], angles: &[usize]) -> Result<()> {
+    for &i in angles {
+        if let Some(a) = state.get(i).filter(|a| a.abs() > MAX_ANGLE) {
+            return Err(EnvError::InvalidOption {
+                name: "state",
+                value: format!("{a:e} at index {i}"),
+                why: "an angle must lie within ±1e6 rad (it counts modulo 2π; a larger float \
+                      has lost its precision)"
+                    .into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The single value of a 1-D continuous action (after the space check).
 pub(crate) fn scalar_action(a: &crate::Action) -> f64 {
     match a {

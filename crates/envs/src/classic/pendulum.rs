@@ -18,7 +18,7 @@
 
 use std::f64::consts::PI;
 
-use crate::classic::{check_state, f32r, scalar_action, Phase, Seeder};
+use crate::classic::{check_angles, check_state, f32r, scalar_action, Phase, Seeder};
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};
 use crate::error::{EnvError, Result};
 use crate::render::{rotate, Canvas, Rgb};
@@ -170,6 +170,7 @@ impl Env for Pendulum {
 
     fn set_state(&mut self, state: &[f64]) -> Result<()> {
         check_state(state, 2)?;
+        check_angles(state, &[0])?;
         self.state.copy_from_slice(state);
         self.phase = Phase::Running;
         Ok(())
