@@ -85,6 +85,7 @@ impl RunConfig {
             return Err(ExpError::invalid("name", "\"\"", "must not be empty"));
         }
         self.train_config().validate()?;
+        gprl_rl::config::check_eval_episodes("eval_episodes", self.eval_episodes)?;
         if let (Some(_), AgentConfig::Dqn(d)) = (&self.normalize, &self.agent) {
             if d.normalize.is_some() {
                 return Err(ExpError::invalid(

@@ -42,6 +42,20 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// [`ControlError::TooLarge`] when a suite's `bytes` exceed [`gprl_control::MEMORY_LIMIT_BYTES`].
+fn too_large(what: impl FnOnce() -> String, bytes: f64) -> Result<()> {
+    if bytes.is_finite() && bytes <= gprl_control::MEMORY_LIMIT_BYTES {
+        Ok(())
+    } else {
+        Err(ControlError::TooLarge {
+            what: what(),
+            bytes,
+            limit: gprl_control::MEMORY_LIMIT_BYTES,
+        }
+        .into())
+    }
+}
+
 /// Configuration of the black-box suite (defaults: the reference setting).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -123,6 +137,15 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
     if cfg.seeds == 0 {
         return Err(ExpError::invalid("seeds", 0, "must be at least 1"));
     }
+    // Sizes before allocating: every job's config and result (with its per-iteration traces).
+    let runs = (cfg.functions.len() * cfg.methods.len()) as f64 * cfg.seeds as f64;
+    let per_run = (std::mem::size_of::<OptimizeConfig>()
+        + std::mem::size_of::<gprl_control::blackbox::OptimizeResult>()) as f64
+        + 8.0 * 4.0 * cfg.iters as f64;
+    too_large(
+        || format!("the black-box suite with {} seeds per cell", cfg.seeds),
+        runs * per_run,
+    )?;
     let mut jobs = Vec::new();
     for &f in &cfg.functions {
         for &m in &cfg.methods {
@@ -302,6 +325,15 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
             "need at least one of each",
         ));
     }
+    // Sizes before allocating: every job's config and result (actions and logs per step).
+    let runs = (cfg.methods.len() * cfg.priors.len()) as f64 * cfg.episodes as f64;
+    let per_run = (std::mem::size_of::<PlanConfig>()
+        + std::mem::size_of::<gprl_control::mpc::PlanResult>()) as f64
+        + 8.0 * 8.0 * cfg.max_steps.unwrap_or(1000) as f64;
+    too_large(
+        || format!("the MPC suite with {} episodes per cell", cfg.episodes),
+        runs * per_run,
+    )?;
     let mut jobs = Vec::new();
     for &m in &cfg.methods {
         for &p in &cfg.priors {

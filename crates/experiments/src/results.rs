@@ -1,6 +1,8 @@
 //! Results directories: `config.toml`, `episodes.csv`, `updates.csv`, (`checks.csv`), `summary.json`,
-//! `checkpoint.json`. A run is written to a temporary sibling directory and renamed into place,
-//! so a target is never partially written; an existing non-empty target is refused.
+//! `checkpoint.json`. A run is reserved before training as a hidden temporary sibling directory
+//! ([`PendingRun`]), written there and renamed into place, so a target is never partially
+//! written; an existing non-empty target is refused before the training starts. A run stopped
+//! early ([`train_and_eval_interruptible`]) keeps what it has and says so in its summary.
 
 use crate::config::RunConfig;
 use crate::error::{ExpError, Result};
@@ -359,6 +361,7 @@ pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
     if episodes == 0 {
         return Err(ExpError::invalid("episodes", 0, "must be at least 1"));
     }
+    gprl_rl::config::check_eval_episodes("episodes", episodes)?;
     let cfg = read_config(dir)?;
     let p = dir.join("checkpoint.json");
     let ck = read_checkpoint(&p, &cfg)?;

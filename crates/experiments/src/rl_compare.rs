@@ -325,12 +325,23 @@ pub fn compare_interruptible(
     if opts.seeds == 0 {
         return Err(ExpError::invalid("seeds", 0, "must be >= 1"));
     }
+    if opts.threads == Some(0) {
+        return Err(ExpError::invalid("threads", 0, "must be >= 1"));
+    }
+    if opts.eval_episodes == Some(0) {
+        return Err(ExpError::invalid(
+            "eval_episodes",
+            0,
+            "must be >= 1 (the tables compare evaluation returns)",
+        ));
+    }
     let names: Vec<String> = match &opts.presets {
         Some(p) => p.clone(),
         None => opts.suite.presets().iter().map(|s| s.to_string()).collect(),
     };
     let mut jobs = Vec::new();
     let mut labels = Vec::with_capacity(names.len());
+    let mut total_bytes = 0.0;
     for file_or_name in &names {
         let base = preset_config(file_or_name)?;
         // A config file is labelled by its `name`.
@@ -340,6 +351,25 @@ pub fn compare_interruptible(
             file_or_name
         };
         labels.push(name.clone());
+        // Sizes before allocating: every run's config and result, with a return per training
+        // and evaluation episode.
+        let episodes = opts.episodes.unwrap_or(base.episodes);
+        let episodes = base.max_steps.map_or(episodes, |m| episodes.min(m));
+        let eval = opts.eval_episodes.unwrap_or(base.eval_episodes);
+        let per_run = (std::mem::size_of::<(String, RunConfig)>()
+            + std::mem::size_of::<RunResult>()) as f64
+            + 8.0 * (episodes as f64 + eval as f64);
+        total_bytes += opts.seeds as f64 * per_run;
+        gprl_rl::RlError::check_bytes(
+            || {
+                format!(
+                    "compare with {} seeds of {} preset(s)",
+                    opts.seeds,
+                    labels.len()
+                )
+            },
+            total_bytes,
+        )?;
         for seed in 0..opts.seeds {
             let mut cfg = base.clone();
             cfg.seed = seed;

@@ -38,8 +38,17 @@ impl SolveCheck {
                 "must be >= 1",
             ));
         }
-        Ok(())
+        check_eval_episodes("solve_check.episodes", self.episodes)
     }
+}
+
+/// [`RlError::TooLarge`] when an evaluation of `episodes` episodes would keep more returns and
+/// lengths (16 bytes an episode) than [`gprl_gp::MEMORY_LIMIT_BYTES`]; `what` names the option.
+pub fn check_eval_episodes(what: &str, episodes: usize) -> Result<()> {
+    RlError::check_bytes(
+        || format!("an evaluation of {what} = {episodes} episodes"),
+        16.0 * episodes as f64,
+    )
 }
 
 /// The training loop's view of a run.

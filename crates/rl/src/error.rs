@@ -43,6 +43,17 @@ pub enum RlError {
         /// What is wrong.
         what: String,
     },
+    /// A configuration whose buffers would exceed [`gprl_gp::MEMORY_LIMIT_BYTES`] (checked before
+    /// anything is allocated, instead of aborting in the allocator).
+    #[error("{what} would need about {} (limit {})", gprl_gp::human_bytes(*.bytes), gprl_gp::human_bytes(*.limit))]
+    TooLarge {
+        /// What was sized, with the values that sized it.
+        what: String,
+        /// The estimated bytes.
+        bytes: f64,
+        /// The limit, [`gprl_gp::MEMORY_LIMIT_BYTES`].
+        limit: f64,
+    },
     /// A checkpoint does not match the agent it is loaded into.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
@@ -71,6 +82,19 @@ impl RlError {
             field: field.into(),
             value: value.to_string(),
             why: why.into(),
+        }
+    }
+
+    /// [`RlError::TooLarge`] when `bytes` exceeds [`gprl_gp::MEMORY_LIMIT_BYTES`].
+    pub fn check_bytes(what: impl FnOnce() -> String, bytes: f64) -> Result<()> {
+        if bytes.is_finite() && bytes <= gprl_gp::MEMORY_LIMIT_BYTES {
+            Ok(())
+        } else {
+            Err(RlError::TooLarge {
+                what: what(),
+                bytes,
+                limit: gprl_gp::MEMORY_LIMIT_BYTES,
+            })
         }
     }
 }

@@ -215,8 +215,9 @@ pub fn evaluate(
 ) -> Result<EvalResult> {
     let start = Instant::now();
     env.set_training(false);
-    let mut returns = Vec::with_capacity(episodes);
-    let mut lengths = Vec::with_capacity(episodes);
+    // (sized by the caller's count: reserved up to a bound, grown past it)
+    let mut returns = Vec::with_capacity(episodes.min(4096));
+    let mut lengths = Vec::with_capacity(episodes.min(4096));
     for ep in 0..episodes {
         let mut obs = env.env().reset(if ep == 0 { Some(seed) } else { None })?;
         let (mut ret, mut len) = (0.0, 0u64);

@@ -164,6 +164,12 @@ fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
     if a.seeds == Some(0) {
         bail!("--seeds must be at least 1");
     }
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    if a.eval_episodes == Some(0) {
+        bail!("--eval-episodes must be at least 1 (the tables compare evaluation returns)");
+    }
     if a.suite == Suite::Mpc && a.seeds.is_some() {
         bail!("--seeds does not apply to --suite mpc (use --episodes: one seed per episode)");
     }

@@ -38,7 +38,8 @@ pub struct TrainArgs {
     #[arg(long)]
     pub eval_episodes: Option<usize>,
     /// Run folder (config.toml, episodes.csv, summary.json, checkpoint.json); must not exist or
-    /// be empty. Default runs/PRESET-sSEED.
+    /// be empty. Default runs/PRESET-sSEED. Ctrl-C stops the training at the next step and keeps
+    /// the partial run there (not evaluated, not resumable; exit status 130).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }

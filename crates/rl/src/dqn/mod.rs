@@ -101,6 +101,34 @@ impl Default for DqnConfig {
 }
 
 impl DqnConfig {
+    /// Estimated bytes of an agent's buffers for `obs_dim` observations and `n_actions`
+    /// actions: the replay buffer (observation and next observation, action, reward, done per
+    /// slot), five copies of the network's parameters (online, target, gradient, Adam's two
+    /// moments) and a minibatch's activations through both networks, all f32.
+    pub fn memory_bytes(&self, obs_dim: usize, n_actions: usize) -> f64 {
+        let mut widths = vec![obs_dim as f64];
+        widths.extend(self.net_arch.iter().map(|&w| w as f64));
+        widths.push(n_actions as f64);
+        let params: f64 = widths.windows(2).map(|w| (w[0] + 1.0) * w[1]).sum();
+        let buffer = self.buffer_size as f64 * (2.0 * obs_dim as f64 + 3.0);
+        let batch = 4.0 * self.batch_size as f64 * widths.iter().sum::<f64>();
+        4.0 * (buffer + 5.0 * params + batch)
+    }
+
+    /// [`RlError::TooLarge`] when [`DqnConfig::memory_bytes`] exceeds
+    /// [`gprl_gp::MEMORY_LIMIT_BYTES`] (checked before anything is allocated).
+    pub fn check_size(&self, obs_dim: usize, n_actions: usize) -> Result<()> {
+        RlError::check_bytes(
+            || {
+                format!(
+                    "DQN with buffer_size = {}, net_arch = {:?} and batch_size = {} ({obs_dim} observations)",
+                    self.buffer_size, self.net_arch, self.batch_size
+                )
+            },
+            self.memory_bytes(obs_dim, n_actions),
+        )
+    }
+
     /// Check ranges; errors name the field.
     pub fn validate(&self) -> Result<()> {
         let f = |n: &str| format!("dqn.{n}");
@@ -234,6 +262,7 @@ impl Dqn {
     pub fn new(cfg: DqnConfig, obs_dim: usize, action_space: &Space, seed: u64) -> Result<Self> {
         cfg.validate()?;
         let n_actions = discrete_n(action_space, "dqn")?;
+        cfg.check_size(obs_dim, n_actions)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let q = Mlp::new(obs_dim, &cfg.net_arch, n_actions, &mut rng).map_err(nn_err)?;
         let target = q.clone();
