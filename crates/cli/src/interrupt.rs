@@ -111,7 +111,7 @@ fn on_signal() {
         msg.to_string()
     };
     eprintln!("\nerror: {msg}");
-    crate::json_error(JSON.load(Ordering::Relaxed), &msg);
+    crate::error_line::json_error(JSON.load(Ordering::Relaxed), &msg);
     std::process::exit(EXIT_INTERRUPTED);
 }
 

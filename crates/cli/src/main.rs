@@ -6,11 +6,13 @@
 
 mod commands;
 mod data;
+mod error_line;
 mod interrupt;
 mod output;
 
 use clap::{Parser, Subcommand};
 
+use crate::error_line::{json_error, one_line};
 use crate::output::Out;
 
 /// Gaussian processes for reinforcement learning and control.
@@ -126,28 +128,4 @@ fn main() {
         json_error(out.json, msg);
         std::process::exit(interrupt::EXIT_INTERRUPTED);
     }
-}
-
-/// With `--json`, the error as the last line of stdout: `{"error": "..."}`.
-fn json_error(json: bool, msg: &str) {
-    if json {
-        use std::io::Write;
-        let line = serde_json::json!({ "error": msg }).to_string();
-        let _ = writeln!(std::io::stdout().lock(), "{line}");
-    }
-}
-
-/// An error and its causes on one line, each cause once: a cause whose text the message
-/// already holds (a wrapper that prints its source, such as `json: {0}` over the JSON error)
-/// is not repeated.
-fn one_line(e: &anyhow::Error) -> String {
-    let mut msg = e.to_string();
-    for cause in e.chain().skip(1) {
-        let c = cause.to_string();
-        if !msg.contains(&c) {
-            msg.push_str(": ");
-            msg.push_str(&c);
-        }
-    }
-    msg.replace('\n', " ")
 }
