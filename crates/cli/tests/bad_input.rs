@@ -239,7 +239,7 @@ fn unwritable_run_and_report_folders_are_refused_before_the_run() {
             "--out",
             "/proc/gprl-no/run",
         ],
-        "/proc/gprl-no",
+        "run directory /proc/gprl-no/run: cannot create /proc/gprl-no",
     );
     refused(
         &[

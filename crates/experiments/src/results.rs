@@ -153,7 +153,10 @@ impl PendingRun {
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        io(parent, std::fs::create_dir_all(parent))?;
+        std::fs::create_dir_all(parent).map_err(|e| ExpError::RunDir {
+            path: dir.display().to_string(),
+            why: format!("cannot create {}: {e}", parent.display()),
+        })?;
         let base = dir
             .file_name()
             .map(|s| s.to_string_lossy().to_string())

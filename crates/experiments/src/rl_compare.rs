@@ -361,13 +361,7 @@ pub fn compare_interruptible(
             + 8.0 * (episodes as f64 + eval as f64);
         total_bytes += opts.seeds as f64 * per_run;
         gprl_rl::RlError::check_bytes(
-            || {
-                format!(
-                    "compare with {} seeds of {} preset(s)",
-                    opts.seeds,
-                    labels.len()
-                )
-            },
+            || format!("compare with {} seeds per preset", opts.seeds),
             total_bytes,
         )?;
         for seed in 0..opts.seeds {
