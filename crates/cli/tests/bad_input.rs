@@ -371,3 +371,36 @@ fn compare_refuses_zero_threads_and_zero_evaluation_episodes() {
         "--eval-episodes must be at least 1",
     );
 }
+
+#[test]
+fn compare_folders_are_published_whole_with_nothing_left_beside_them() {
+    let root = tmp("whole");
+    std::fs::create_dir_all(&root).unwrap();
+    let out = root.join("bb");
+    let (code, stdout, err) = gprl(&[
+        "compare",
+        "--suite",
+        "blackbox",
+        "--seeds",
+        "1",
+        "--out",
+        &s(&out),
+        "--json",
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let figures = v["figures"].as_array().unwrap();
+    assert_eq!(figures.len(), 10);
+    for f in figures {
+        let f = f.as_str().unwrap();
+        assert!(f.starts_with(&s(&out)), "{f}");
+        assert!(std::path::Path::new(f).is_file(), "{f}");
+    }
+    assert!(out.join("blackbox.json").is_file() && out.join("blackbox.md").is_file());
+    let names: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["bb"]);
+}
