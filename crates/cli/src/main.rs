@@ -6,10 +6,13 @@
 
 mod commands;
 mod data;
+mod error_line;
+mod interrupt;
 mod output;
 
 use clap::{Parser, Subcommand};
 
+use crate::error_line::{json_error, one_line};
 use crate::output::Out;
 
 /// Gaussian processes for reinforcement learning and control.
@@ -22,7 +25,9 @@ use crate::output::Out;
     after_help = "Exit status: 0 on success; 1 when gprl refuses the input (a value out of range, \
                   a file it cannot read or must not overwrite, a size over the memory limit) or \
                   a run fails; 2 when the command line itself cannot be parsed (unknown flag, \
-                  missing or malformed value). Every error is one line on stderr starting with \
+                  missing or malformed value); 130 when interrupted (Ctrl-C, SIGTERM: train and \
+                  compare stop at the next step and say what they kept, other commands stop at \
+                  once and remove their unfinished files; a second Ctrl-C stops at once). Every error is one line on stderr starting with \
                   'error: '; with --json the last line of stdout is also {\"error\": \"...\"}."
 )]
 struct Cli {
@@ -90,6 +95,7 @@ fn main() {
         json: cli.json,
         quiet: cli.quiet,
     };
+    interrupt::install(cli.quiet, cli.json);
     let result = match cli.command {
         None => commands::default::run(out),
         Some(Command::Gp(c)) => commands::gp::run(c, out),
@@ -101,35 +107,25 @@ fn main() {
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
     };
+    interrupt::hold_if_exiting();
     if let Err(e) = result {
         // One readable line: the error and its causes, joined.
         let msg = one_line(&e);
         eprintln!("error: {msg}");
         json_error(out.json, &msg);
-        std::process::exit(1);
+        let interrupted = e.downcast_ref::<interrupt::Interrupted>().is_some();
+        std::process::exit(if interrupted || interrupt::requested() {
+            interrupt::EXIT_INTERRUPTED
+        } else {
+            1
+        });
     }
-}
-
-/// With `--json`, the error as the last line of stdout: `{"error": "..."}`.
-fn json_error(json: bool, msg: &str) {
-    if json {
-        use std::io::Write;
-        let line = serde_json::json!({ "error": msg }).to_string();
-        let _ = writeln!(std::io::stdout().lock(), "{line}");
+    if interrupt::requested() {
+        // A command that took the stop flag and still finished: say so, with the status of an
+        // interrupt (a calling script stops too).
+        let msg = "interrupted: the stop came after the work was done; everything was written";
+        eprintln!("error: {msg}");
+        json_error(out.json, msg);
+        std::process::exit(interrupt::EXIT_INTERRUPTED);
     }
-}
-
-/// An error and its causes on one line, each cause once: a cause whose text the message
-/// already holds (a wrapper that prints its source, such as `json: {0}` over the JSON error)
-/// is not repeated.
-fn one_line(e: &anyhow::Error) -> String {
-    let mut msg = e.to_string();
-    for cause in e.chain().skip(1) {
-        let c = cause.to_string();
-        if !msg.contains(&c) {
-            msg.push_str(": ");
-            msg.push_str(&c);
-        }
-    }
-    msg.replace('\n', " ")
 }

@@ -42,6 +42,20 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// [`ControlError::TooLarge`] when a suite's `bytes` exceed [`gprl_control::MEMORY_LIMIT_BYTES`].
+fn too_large(what: impl FnOnce() -> String, bytes: f64) -> Result<()> {
+    if bytes.is_finite() && bytes <= gprl_control::MEMORY_LIMIT_BYTES {
+        Ok(())
+    } else {
+        Err(ControlError::TooLarge {
+            what: what(),
+            bytes,
+            limit: gprl_control::MEMORY_LIMIT_BYTES,
+        }
+        .into())
+    }
+}
+
 /// Configuration of the black-box suite (defaults: the reference setting).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -123,11 +137,20 @@ pub fn compare_blackbox(cfg: &CompareBlackboxConfig) -> Result<CompareBlackboxRe
     if cfg.seeds == 0 {
         return Err(ExpError::invalid("seeds", 0, "must be at least 1"));
     }
+    // Sizes before allocating: every job's config and result (with its per-iteration traces).
+    let runs = (cfg.functions.len() * cfg.methods.len()) as f64 * cfg.seeds as f64;
+    let per_run = (std::mem::size_of::<OptimizeConfig>()
+        + std::mem::size_of::<gprl_control::blackbox::OptimizeResult>()) as f64
+        + 8.0 * 4.0 * cfg.iters as f64;
+    too_large(
+        || format!("the black-box suite with {} seeds per cell", cfg.seeds),
+        runs * per_run,
+    )?;
     let mut jobs = Vec::new();
     for &f in &cfg.functions {
         for &m in &cfg.methods {
-            for s in 0..cfg.seeds {
-                let mut c = OptimizeConfig::new(f, m, cfg.first_seed + s as u64);
+            for seed in gprl_control::seed_sequence("seeds", cfg.first_seed, cfg.seeds)? {
+                let mut c = OptimizeConfig::new(f, m, seed);
                 if let Some(p) = &cfg.method_params {
                     c.method = MethodConfig {
                         method: m,
@@ -302,10 +325,20 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
             "need at least one of each",
         ));
     }
+    // Sizes before allocating: every job's config and result (actions and logs per step).
+    let runs = (cfg.methods.len() * cfg.priors.len()) as f64 * cfg.episodes as f64;
+    let per_run = (std::mem::size_of::<PlanConfig>()
+        + std::mem::size_of::<gprl_control::mpc::PlanResult>()) as f64
+        + 8.0 * 8.0 * cfg.max_steps.unwrap_or(1000) as f64;
+    too_large(
+        || format!("the MPC suite with {} episodes per cell", cfg.episodes),
+        runs * per_run,
+    )?;
     let mut jobs = Vec::new();
     for &m in &cfg.methods {
         for &p in &cfg.priors {
-            for e in 0..cfg.episodes {
+            let seeds = gprl_control::seed_sequence("episodes", cfg.seed, cfg.episodes)?;
+            for (e, seed) in seeds.enumerate() {
                 let mut c = PlanConfig::new(&cfg.env, m, p);
                 if let Some(mp) = &cfg.method_params {
                     c.method = MethodConfig {
@@ -320,7 +353,7 @@ pub fn compare_mpc(cfg: &CompareMpcConfig) -> Result<CompareMpcResult> {
                 c.samples = cfg.samples;
                 c.horizon = cfg.horizon;
                 c.episodes = 1;
-                c.seed = cfg.seed + e as u64;
+                c.seed = seed;
                 c.max_steps = cfg.max_steps;
                 c.warmstart_iters = cfg.warmstart_iters;
                 c.threads = cfg.threads;
