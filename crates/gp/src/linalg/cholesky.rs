@@ -58,6 +58,14 @@ impl Cholesky {
         Self::factor_with_ladder(k, &JITTER_LADDER)
     }
 
+    /// Factor without any jitter: [`GpError::NotPositiveDefinite`] with `jitter: 0` when `k` is
+    /// not (numerically) positive definite. For callers that have their own rule for a failed
+    /// factorisation (control's M-steps keep the previous covariance, as the CoRL 2022 code
+    /// does) and must not have a jittered factor substituted for it.
+    pub fn factor_without_jitter(k: MatRef<'_, f64>) -> Result<Self> {
+        Self::factor_with_ladder(k, &[0.0])
+    }
+
     /// Factor with a custom ladder of relative jitters (see [`JITTER_LADDER`]).
     pub fn factor_with_ladder(k: MatRef<'_, f64>, ladder: &[f64]) -> Result<Self> {
         let n = k.nrows();
@@ -155,6 +163,13 @@ impl Cholesky {
         super::solve_lower_transpose_in_place(self.l.as_ref(), b);
     }
 
+    /// `K⁻¹ B` as a new matrix (`B` is `[n, m]`; see [`Cholesky::solve_in_place`]).
+    pub fn solve(&self, b: MatRef<'_, f64>) -> Mat<f64> {
+        let mut x = b.to_owned();
+        self.solve_in_place(x.as_mut());
+        x
+    }
+
     /// `K⁻¹ b` for a vector.
     pub fn solve_vec(&self, b: &[f64]) -> Vec<f64> {
         let mut m = Mat::from_fn(b.len(), 1, |i, _| b[i]);
@@ -242,5 +257,49 @@ mod tests {
             Cholesky::factor(k.as_ref()),
             Err(GpError::NonFinite { .. })
         ));
+    }
+
+    #[test]
+    fn singular_psd_takes_the_first_nonzero_rung_and_no_jitter_refuses_it() {
+        // all-ones (rank 1, mean diagonal 1): rung 0 fails, rung 1 (1e-8 · 1) succeeds
+        let k = Mat::from_fn(3, 3, |_, _| 1.0);
+        let c = Cholesky::factor(k.as_ref()).unwrap();
+        assert_eq!(c.jitter(), JITTER_LADDER[1]);
+        // the rung is relative to the mean diagonal
+        let k4 = Mat::from_fn(3, 3, |_, _| 4.0);
+        assert_eq!(Cholesky::factor(k4.as_ref()).unwrap().jitter(), 4.0 * 1e-8);
+        match Cholesky::factor_without_jitter(k.as_ref()) {
+            Err(GpError::NotPositiveDefinite { jitter }) => assert_eq!(jitter, 0.0),
+            other => panic!("expected NotPositiveDefinite, got {other:?}"),
+        }
+        // on a positive definite matrix both give the same factor, bit for bit
+        let k = spd(7);
+        let a = Cholesky::factor(k.as_ref()).unwrap();
+        let b = Cholesky::factor_without_jitter(k.as_ref()).unwrap();
+        assert_eq!(b.jitter(), 0.0);
+        assert_eq!(a.l(), b.l());
+        let bad = Mat::from_fn(2, 2, |i, j| if i == j { f64::INFINITY } else { 0.0 });
+        assert!(matches!(
+            Cholesky::factor_without_jitter(bad.as_ref()),
+            Err(GpError::NonFinite { .. })
+        ));
+    }
+
+    #[test]
+    fn solve_returns_k_inverse_b_for_several_columns() {
+        let k = spd(6);
+        let c = Cholesky::factor(k.as_ref()).unwrap();
+        let b = Mat::from_fn(6, 3, |i, j| (i as f64 - 2.0) * (j as f64 + 1.0) + 0.5);
+        let x = c.solve(b.as_ref());
+        let kx = super::super::mm(k.as_ref(), x.as_ref());
+        for i in 0..6 {
+            for j in 0..3 {
+                assert!((kx[(i, j)] - b[(i, j)]).abs() < 1e-10);
+            }
+        }
+        // the same numbers as the in-place solve
+        let mut y = b.clone();
+        c.solve_in_place(y.as_mut());
+        assert_eq!(x, y);
     }
 }

@@ -23,7 +23,7 @@ pub(crate) use cholesky::llt_in_place;
 pub use cholesky::{cholesky, cholesky_with_ladder, Cholesky, JITTER_LADDER};
 pub use triangular::{
     log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
-    solve_lower_transpose_in_place, symmetrize_from_lower,
+    solve_lower_transpose_in_place, symmetrize, symmetrize_from_lower,
 };
 pub(crate) use triangular::{solve_upper_in_place, tri_matmul};
 

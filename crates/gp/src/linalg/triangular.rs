@@ -72,6 +72,19 @@ pub fn symmetrize_from_lower(mut a: MatMut<'_, f64>) {
     }
 }
 
+/// Symmetrises a square matrix in place, `A ← (A + Aᵀ) / 2` (for covariances assembled as
+/// differences of products, whose two triangles differ by rounding).
+pub fn symmetrize(mut a: MatMut<'_, f64>) {
+    let n = a.nrows();
+    for i in 0..n {
+        for j in 0..i {
+            let v = 0.5 * (a[(i, j)] + a[(j, i)]);
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+    }
+}
+
 /// `dst ← beta·dst + alpha·lhs·rhs` (`Accum::Replace` ignores `dst`), single-threaded faer GEMM.
 pub fn matmul(
     dst: MatMut<'_, f64>,
@@ -132,6 +145,18 @@ mod tests {
             for j in 0..2 {
                 assert!((lb[(i, j)] - b[(i, j)]).abs() < 1e-12);
                 assert!((ltb[(i, j)] - b[(i, j)]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn symmetrize_averages_the_two_triangles() {
+        let mut a = Mat::from_fn(3, 3, |i, j| (3 * i + j) as f64);
+        symmetrize(a.as_mut());
+        for i in 0..3 {
+            for j in 0..3 {
+                let want = 0.5 * ((3 * i + j) as f64 + (3 * j + i) as f64);
+                assert_eq!(a[(i, j)], want);
             }
         }
     }
