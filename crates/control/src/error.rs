@@ -77,6 +77,12 @@ pub enum ControlError {
         /// The largest jitter tried.
         jitter: f64,
     },
+    /// A matrix passed to a factorisation held NaN or infinite entries.
+    #[error("non-finite entries in {what}")]
+    NonFinite {
+        /// The matrix.
+        what: &'static str,
+    },
     /// The action space is not a bounded box (an env's, or a [`crate::dynamics::Dynamics`]
     /// model's action bounds).
     #[error("environment `{env}` needs a bounded continuous (Box) action space")]
@@ -93,6 +99,20 @@ pub enum ControlError {
     /// An error from the environments.
     #[error(transparent)]
     Env(#[from] gprl_envs::EnvError),
+}
+
+impl ControlError {
+    /// The error of a failed factorisation of `what` (through `gprl_gp::linalg`):
+    /// [`ControlError::NotPositiveDefinite`] with the largest absolute jitter tried, or
+    /// [`ControlError::NonFinite`].
+    pub(crate) fn factor(what: &'static str) -> impl Fn(gprl_gp::GpError) -> ControlError {
+        move |e| match e {
+            gprl_gp::GpError::NotPositiveDefinite { jitter } => {
+                ControlError::NotPositiveDefinite { what, jitter }
+            }
+            _ => ControlError::NonFinite { what },
+        }
+    }
 }
 
 /// Result alias.

@@ -43,7 +43,6 @@
 pub mod blackbox;
 pub mod dynamics;
 pub mod error;
-pub mod linalg;
 pub mod metrics;
 pub mod mpc;
 mod numpy_normals;

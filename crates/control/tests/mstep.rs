@@ -135,3 +135,33 @@ fn coloured_m_step_fits_weighted_mean_and_std() {
         assert!((c.std[i] - var.sqrt()).abs() < 1e-12);
     }
 }
+
+#[test]
+fn failed_factorisations_are_typed_errors() {
+    use gprl_control::ControlError;
+    // a singular covariance is refused without jitter (the caller decides what to do)
+    let ones = Mat::from_fn(3, 3, |_, _| 1.0);
+    match Gaussian::new(vec![0.0; 3], ones, false) {
+        Err(ControlError::NotPositiveDefinite { jitter, .. }) => assert_eq!(jitter, 0.0),
+        other => panic!("expected NotPositiveDefinite, got {other:?}"),
+    }
+    let nan = Mat::from_fn(2, 2, |i, j| if i == j { f64::NAN } else { 0.0 });
+    assert!(matches!(
+        Gaussian::new(vec![0.0; 2], nan.clone(), false),
+        Err(ControlError::NonFinite { .. })
+    ));
+    // an indefinite row covariance fails at the last rung: 1e-2 × the mean diagonal (2)
+    let k = TimeKernel::new(TimeKernelKind::Se, 0.2, 1.0, 1.0);
+    let mut m = MatrixNormal::new(k, vec![0.0, 0.1], vec![0.0], vec![1.0], false).unwrap();
+    let indefinite = Mat::from_fn(2, 2, |i, j| if i == j { 2.0 } else { 5.0 });
+    match m.set_cov_in(indefinite) {
+        Err(ControlError::NotPositiveDefinite { jitter, .. }) => {
+            assert!((jitter - 2e-2).abs() < 1e-15, "{jitter}")
+        }
+        other => panic!("expected NotPositiveDefinite, got {other:?}"),
+    }
+    assert!(matches!(
+        m.set_cov_in(nan),
+        Err(ControlError::NonFinite { .. })
+    ));
+}

@@ -4,11 +4,11 @@
 //! fitted covariance is not positive definite the old one is kept and `1e-6 I` added.
 
 use faer::Mat;
+use gprl_gp::linalg::Cholesky;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
 use crate::error::{ControlError, Result};
-use crate::linalg;
 
 /// Jitter added to the previous covariance when an M-step's fit fails (`SIGMA_MIN` in the
 /// reference code).
@@ -44,10 +44,9 @@ impl Gaussian {
                 got: cov.nrows(),
             });
         }
-        let chol = linalg::cholesky(cov.as_ref()).ok_or(ControlError::NotPositiveDefinite {
-            what: "Gaussian covariance",
-            jitter: 0.0,
-        })?;
+        let chol = Cholesky::factor_without_jitter(cov.as_ref())
+            .map_err(ControlError::factor("Gaussian covariance"))?
+            .into_l();
         Ok(Self {
             mean,
             cov_init: cov.clone(),
@@ -86,18 +85,18 @@ impl Gaussian {
         if !update_cov {
             return false;
         }
-        match linalg::cholesky(cov.as_ref()) {
-            Some(l) => {
+        match Cholesky::factor_without_jitter(cov.as_ref()) {
+            Ok(c) => {
                 self.cov = cov;
-                self.chol = l;
+                self.chol = c.into_l();
                 false
             }
-            None => {
+            Err(_) => {
                 for i in 0..n {
                     self.cov[(i, i)] += MSTEP_JITTER;
                 }
-                if let Some(l) = linalg::cholesky(self.cov.as_ref()) {
-                    self.chol = l;
+                if let Ok(c) = Cholesky::factor_without_jitter(self.cov.as_ref()) {
+                    self.chol = c.into_l();
                 }
                 true
             }
@@ -107,7 +106,9 @@ impl Gaussian {
     /// Restore the initial covariance (CEM restarts its covariance in every MPC step).
     pub fn reset_covariance(&mut self) {
         self.cov = self.cov_init.clone();
-        self.chol = linalg::cholesky(self.cov.as_ref()).unwrap_or_else(|| self.chol.clone());
+        if let Ok(c) = Cholesky::factor_without_jitter(self.cov.as_ref()) {
+            self.chol = c.into_l();
+        }
     }
 }
 

@@ -12,13 +12,21 @@
 //!   `Σ_new = k(t_new, t_new) − anneal · K_np K_pp⁻¹ (K_pp − Σ_old) K_pp⁻¹ K_pn + ε σ I`.
 
 use faer::Mat;
+use gprl_gp::linalg::{self, Cholesky};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
 use super::gaussian::MSTEP_JITTER;
 use super::kernel::TimeKernel;
 use crate::error::{ControlError, Result};
-use crate::linalg;
+
+/// The relative jitters the time-kernel factorisations try (scaled by the mean diagonal).
+const LADDER: [f64; 6] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2];
+
+/// Factor `a` with [`LADDER`]; the error names `what`.
+fn factor(what: &'static str, a: &Mat<f64>) -> Result<Cholesky> {
+    Cholesky::factor_with_ladder(a.as_ref(), &LADDER).map_err(ControlError::factor(what))
+}
 
 /// Matrix-normal policy over `[T, d]` action sequences.
 #[derive(Debug, Clone)]
@@ -122,11 +130,7 @@ impl MatrixNormal {
             });
         }
         let cov_in = kernel.gram(&t);
-        let (chol_in, _) =
-            linalg::cholesky_jitter(cov_in.as_ref()).ok_or(ControlError::NotPositiveDefinite {
-                what: "time-kernel Gram matrix",
-                jitter: 1e-2,
-            })?;
+        let chol_in = factor("time-kernel Gram matrix", &cov_in)?.into_l();
         let n = t.len();
         Ok(Self {
             kernel,
@@ -162,11 +166,7 @@ impl MatrixNormal {
 
     /// Replace the row covariance (re-factorised with a jitter ladder).
     pub fn set_cov_in(&mut self, cov: Mat<f64>) -> Result<()> {
-        let (l, _) =
-            linalg::cholesky_jitter(cov.as_ref()).ok_or(ControlError::NotPositiveDefinite {
-                what: "row covariance",
-                jitter: 1e-2,
-            })?;
+        let l = factor("row covariance", &cov)?.into_l();
         self.cov_in = cov;
         self.set_chol(l);
         Ok(())
@@ -265,18 +265,18 @@ impl MatrixNormal {
                 cov[(b, a)] = cov[(a, b)];
             }
         }
-        match linalg::cholesky(cov.as_ref()) {
-            Some(l) => {
+        match Cholesky::factor_without_jitter(cov.as_ref()) {
+            Ok(c) => {
                 self.cov_in = cov;
-                self.set_chol(l);
+                self.set_chol(c.into_l());
                 false
             }
-            None => {
+            Err(_) => {
                 for a in 0..n {
                     self.cov_in[(a, a)] += MSTEP_JITTER;
                 }
-                if let Some((l, _)) = linalg::cholesky_jitter(self.cov_in.as_ref()) {
-                    self.set_chol(l);
+                if let Ok(c) = factor("row covariance", &self.cov_in) {
+                    self.set_chol(c.into_l());
                 }
                 true
             }
@@ -286,9 +286,9 @@ impl MatrixNormal {
     /// Reset the row covariance to the prior `k(t, t)`.
     pub fn reset_covariance(&mut self) {
         let g = self.kernel.gram(&self.t);
-        if let Some((l, _)) = linalg::cholesky_jitter(g.as_ref()) {
+        if let Ok(c) = factor("time-kernel Gram matrix", &g) {
             self.cov_in = g;
-            self.set_chol(l);
+            self.set_chol(c.into_l());
         }
     }
 
@@ -335,14 +335,10 @@ impl MatrixNormal {
     /// `(A = K_np K_pp⁻¹, K_pp, K_nn)` for a shift from `self.t` to `t_new`.
     fn shift_operators(&self, t_new: &[f64]) -> Result<(Mat<f64>, Mat<f64>, Mat<f64>)> {
         let k_pp = self.kernel.gram(&self.t);
-        let (l_pp, _) =
-            linalg::cholesky_jitter(k_pp.as_ref()).ok_or(ControlError::NotPositiveDefinite {
-                what: "time shift K_pp",
-                jitter: 1e-2,
-            })?;
+        let l_pp = factor("time shift K_pp", &k_pp)?;
         let k_np = self.kernel.cross(t_new, &self.t);
         // Aᵀ = K_pp⁻¹ K_pn, A = K_np K_pp⁻¹  [T_new, T_old]
-        let a_t = linalg::chol_solve(l_pp.as_ref(), k_np.transpose());
+        let a_t = l_pp.solve(k_np.transpose());
         Ok((a_t.transpose().to_owned(), k_pp, self.kernel.gram(t_new)))
     }
 
@@ -359,7 +355,7 @@ impl MatrixNormal {
         let t_new_len = n_new;
         let n_old = self.t.len();
         let m_old = Mat::from_fn(n_old, d, |i, j| self.mean[i * d + j]);
-        let m_new = a * &m_old;
+        let m_new = linalg::mm(a.as_ref(), m_old.as_ref());
         let mut mean = vec![0.0; t_new_len * d];
         for i in 0..t_new_len {
             for j in 0..d {
@@ -371,11 +367,12 @@ impl MatrixNormal {
             }
         }
         let diff = k_pp - &self.cov_in;
-        let mut cov = k_nn - (a * &diff * a.transpose()) * faer::Scale(anneal);
+        let a_diff = linalg::mm(a.as_ref(), diff.as_ref());
+        let mut cov = k_nn - linalg::mm(a_diff.as_ref(), a.transpose()) * faer::Scale(anneal);
         for i in 0..t_new_len {
             cov[(i, i)] += self.shift_jitter * self.kernel.variance;
         }
-        linalg::symmetrize(&mut cov);
+        linalg::symmetrize(cov.as_mut());
         (mean, cov)
     }
 
@@ -397,18 +394,14 @@ impl MatrixNormal {
         for i in 0..m {
             k_oo[(i, i)] += noise;
         }
-        let (l, _) =
-            linalg::cholesky_jitter(k_oo.as_ref()).ok_or(ControlError::NotPositiveDefinite {
-                what: "conditioning Gram",
-                jitter: 1e-2,
-            })?;
+        let l = factor("conditioning Gram", &k_oo)?;
         let k_to = self.kernel.cross(&self.t, t_obs);
         let yc = Mat::from_fn(m, d, |i, j| y[i * d + j] - self.mean_fn[j]);
-        let alpha = linalg::chol_solve(l.as_ref(), yc.as_ref());
-        let mean = &k_to * &alpha;
-        let v = linalg::chol_solve(l.as_ref(), k_to.transpose());
-        let mut cov = self.kernel.gram(&self.t) - &k_to * &v;
-        linalg::symmetrize(&mut cov);
+        let alpha = l.solve(yc.as_ref());
+        let mean = linalg::mm(k_to.as_ref(), alpha.as_ref());
+        let v = l.solve(k_to.transpose());
+        let mut cov = self.kernel.gram(&self.t) - linalg::mm(k_to.as_ref(), v.as_ref());
+        linalg::symmetrize(cov.as_mut());
         let n = self.t.len();
         self.mean = (0..n * d).map(|i| mean[(i / d, i % d)]).collect();
         self.set_cov_in(cov)
