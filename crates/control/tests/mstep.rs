@@ -165,3 +165,16 @@ fn failed_factorisations_are_typed_errors() {
         Err(ControlError::NonFinite { .. })
     ));
 }
+
+#[test]
+fn a_singular_row_covariance_takes_gps_first_jitter_rung() {
+    // all-ones (rank 1, mean diagonal 1): the unjittered factor fails and gp's ladder
+    // (gprl_gp::linalg::JITTER_LADDER) adds 1e-8 — control's own ladder used to add 1e-10.
+    let k = TimeKernel::new(TimeKernelKind::Se, 0.2, 1.0, 1.0);
+    let mut m = MatrixNormal::new(k, vec![0.0, 0.1, 0.2], vec![0.0], vec![1.0], false).unwrap();
+    m.set_cov_in(Mat::from_fn(3, 3, |_, _| 1.0)).unwrap();
+    let l = m.chol_in();
+    let llt00 = l[(0, 0)] * l[(0, 0)];
+    assert_eq!(gprl_gp::linalg::JITTER_LADDER[1], 1e-8);
+    assert!((llt00 - 1.0 - 1e-8).abs() < 1e-15, "jitter {}", llt00 - 1.0);
+}

@@ -56,8 +56,18 @@ fn shifted_posterior_equals_direct_conditioning() {
                     ec = ec.max((shifted.cov_in[(i, j)] - direct.cov_in[(i, j)]).abs());
                 }
             }
-            assert!(em < 1e-8, "{kind:?} shift {shift}: mean error {em}");
-            assert!(ec < 1e-8, "{kind:?} shift {shift}: cov error {ec}");
+            // The periodic K_pp is singular (the 0.95 s window is longer than the 0.9 s period,
+            // so t = 0 and t = 0.9 have the same row): its factor takes the first rung of gp's
+            // jitter ladder, 1e-8 × the mean diagonal 1.3, and the shifted moments are off by
+            // that order (measured: mean 8.1e-9, covariance 2.5e-8). The other kernels are exact
+            // to rounding (< 4e-14).
+            let tol = if kind == TimeKernelKind::Periodic {
+                1e-7
+            } else {
+                1e-8
+            };
+            assert!(em < tol, "{kind:?} shift {shift}: mean error {em}");
+            assert!(ec < tol, "{kind:?} shift {shift}: cov error {ec}");
 
             // on the overlap the shifted mean is the old mean
             let overlap = 20 - shift;

@@ -20,12 +20,10 @@ use super::gaussian::MSTEP_JITTER;
 use super::kernel::TimeKernel;
 use crate::error::{ControlError, Result};
 
-/// The relative jitters the time-kernel factorisations try (scaled by the mean diagonal).
-const LADDER: [f64; 6] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2];
-
-/// Factor `a` with [`LADDER`]; the error names `what`.
+/// Factor `a` with gp's jitter ladder ([`gprl_gp::linalg::JITTER_LADDER`]); the error names
+/// `what`.
 fn factor(what: &'static str, a: &Mat<f64>) -> Result<Cholesky> {
-    Cholesky::factor_with_ladder(a.as_ref(), &LADDER).map_err(ControlError::factor(what))
+    Cholesky::factor(a.as_ref()).map_err(ControlError::factor(what))
 }
 
 /// Matrix-normal policy over `[T, d]` action sequences.
