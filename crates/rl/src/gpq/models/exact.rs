@@ -1,7 +1,7 @@
 //! A small exact GP with fixed hyperparameters ([`ExactRbf`], `[agent.model] kind = "exact"`): a
 //! dependency-free q model for small budgets and tests.
 
-use super::{joint_draw, QModel};
+use super::{draw, QModel};
 use crate::error::{Result, RlError};
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par, Side};
@@ -117,7 +117,7 @@ impl QModel for ExactRbf {
     }
     fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>> {
         let (m, c) = self.posterior(x)?;
-        joint_draw(&m, &c, rng)
+        draw(&m, c.as_ref(), rng)
     }
     fn set_lr(&mut self, _lr: f64) {}
     fn save(&self) -> Result<serde_json::Value> {

@@ -13,9 +13,9 @@ pub mod exact;
 pub mod svgp;
 
 use crate::error::{Result, RlError};
-use faer::{Mat, Side};
+use faer::{Mat, MatRef};
+use gprl_gp::model::sample_mvn;
 use rand::RngCore;
-use rand_distr::{Distribution, StandardNormal};
 
 /// An action-value model q(z), z = encoded (state, action), rows of `x` are inputs `[n, dim]`.
 pub trait QModel: Send {
@@ -47,34 +47,57 @@ pub trait QModel: Send {
     fn load(&mut self, v: &serde_json::Value) -> Result<()>;
 }
 
-/// Draw `mean + L z` with `L L^T = cov + jitter` (jitter escalates 1e-10 .. 1e-4 relative).
-pub fn joint_draw(mean: &[f64], cov: &Mat<f64>, rng: &mut dyn RngCore) -> Result<Vec<f64>> {
-    let n = mean.len();
-    let scale = (0..n).map(|i| cov[(i, i)].abs()).fold(1e-12, f64::max);
-    for jit in [1e-10, 1e-8, 1e-6, 1e-4] {
-        let c = Mat::from_fn(n, n, |i, j| {
-            cov[(i, j)] + if i == j { jit * scale } else { 0.0 }
-        });
-        if let Ok(llt) = c.llt(Side::Lower) {
-            let l = llt.L();
-            let z: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut *rng)).collect();
-            return Ok((0..n)
-                .map(|i| mean[i] + (0..=i).map(|k| l[(i, k)] * z[k]).sum::<f64>())
-                .collect());
-        }
-    }
-    Err(RlError::NonFinite {
-        what: "posterior covariance (not positive definite)".into(),
-    })
+/// One joint draw from `N(mean, cov)` through `gprl_gp`'s sampler
+/// ([`gprl_gp::model::sample_mvn`], with its jitter ladder [`gprl_gp::linalg::JITTER_LADDER`]).
+pub(crate) fn draw(mean: &[f64], cov: MatRef<'_, f64>, rng: &mut dyn RngCore) -> Result<Vec<f64>> {
+    let s = sample_mvn(mean, cov, 1, rng).map_err(gp_err)?;
+    Ok(s.row(0).iter().copied().collect())
 }
 
 /// A draw from the prior of an unfitted model: independent N(0, `prior_var`) at the `n` inputs.
 pub(crate) fn prior_draw(n: usize, prior_var: f64, rng: &mut dyn RngCore) -> Result<Vec<f64>> {
     let c = Mat::from_fn(n, n, |i, j| if i == j { prior_var } else { 0.0 });
-    joint_draw(&vec![0.0; n], &c, rng)
+    draw(&vec![0.0; n], c.as_ref(), rng)
 }
 
 /// A `gprl_gp` error as this crate's.
 pub(crate) fn gp_err(e: gprl_gp::GpError) -> RlError {
     RlError::Gp(e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    #[test]
+    fn a_positive_definite_covariance_is_drawn_without_jitter() {
+        // diag(4): gp's ladder starts at 0, so the draw is exactly 2 z (the old sampler always
+        // added 1e-10 × the largest variance)
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let d = prior_draw(4, 4.0, &mut rng).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for v in d {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            assert_eq!(v, 2.0 * z);
+        }
+    }
+
+    #[test]
+    fn a_singular_covariance_is_drawn_on_its_subspace() {
+        // rank 1, v vᵀ with v = (1, 2): every draw is mean + t v (up to the 1e-8 jitter)
+        let cov = Mat::from_fn(2, 2, |i, j| ((i + 1) * (j + 1)) as f64);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        for _ in 0..20 {
+            let s = draw(&[1.0, -1.0], cov.as_ref(), &mut rng).unwrap();
+            assert!(((s[1] + 1.0) - 2.0 * (s[0] - 1.0)).abs() < 1e-3, "{s:?}");
+        }
+        let bad = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 3.0 });
+        assert!(matches!(
+            draw(&[0.0, 0.0], bad.as_ref(), &mut rng),
+            Err(RlError::Gp(_))
+        ));
+    }
 }

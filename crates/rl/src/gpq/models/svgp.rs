@@ -10,7 +10,7 @@
 //! Thompson draw until the next Adam step (`SvgpUnit::factor_kzz` / `forward_with_factor`), so
 //! acting costs O(M² · actions) instead of an O(M³) Cholesky per step.
 
-use super::{gp_err, joint_draw, prior_draw, QModel};
+use super::{draw, gp_err, prior_draw, QModel};
 use crate::error::Result;
 use crate::gpq::config::SvgpModelConfig;
 use faer::MatRef;
@@ -134,7 +134,7 @@ impl QModel for SvgpQModel {
         match &self.inner {
             Some(g) => {
                 let (m, _, cov) = self.predict_full(g, x, true)?;
-                joint_draw(&m, &cov.expect("full covariance requested"), rng)
+                draw(&m, cov.expect("full covariance requested").as_ref(), rng)
             }
             None => prior_draw(x.len() / self.dim, self.prior_var, rng),
         }
