@@ -11,7 +11,7 @@
 //!   [`gpq::GpqConfig`] (the algorithm) with a [`gpq::GpqModelConfig`] (the value model,
 //!   `[agent.model] kind = "svgp" | "dgp" | "exact"`); the models are behind
 //!   [`gpq::models::QModel`]: `gprl_gp`'s SVGP ([`gpq::models::svgp`]) and deep GP
-//!   ([`gpq::models::dgp`]), and [`gpq::ExactRbf`], a fixed-hyperparameter exact GP for small
+//!   ([`gpq::models::dgp`]), and [`gpq::ExactQModel`] (`gprl_gp`'s exact GP, fixed hyperparameters) for small
 //!   budgets. The module is split by verb (config, dataset, act, targets, update, io).
 //! - [`dqn`]: DQN (SB3 semantics) on `gprl_nn`'s hand-differentiated f32 MLP with Adam.
 //! - [`random`], [`buffer`] (SB3 replay buffer), [`exploration`] (SB3 linear schedule, behaviour

@@ -199,7 +199,7 @@ impl Default for DgpModelConfig {
 }
 
 /// An exact GP q model with fixed hyperparameters (`[agent.model] kind = "exact"`; small budgets
-/// and tests; see [`crate::gpq::models::exact::ExactRbf`]).
+/// and tests; see [`crate::gpq::models::exact::ExactQModel`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExactModelConfig {

@@ -63,7 +63,7 @@ pub use config::{
     ActionEncoding, Algorithm, DgpModelConfig, EarlyStop, EvalPolicy, ExactModelConfig, GpqConfig,
     GpqModelConfig, InducingInitKind, ModelKind, SvgpModelConfig, TargetMode,
 };
-pub use models::exact::ExactRbf;
+pub use models::exact::ExactQModel;
 pub use models::QModel;
 
 /// GP-SARSA (Engel et al. 2005; thesis Algorithm 3.1 with the SARSA target): the same agent as

@@ -2,7 +2,7 @@
 //! [`crate::gpq::ModelFactory`]).
 
 use super::dgp::DgpQModel;
-use super::exact::ExactRbf;
+use super::exact::ExactQModel;
 use super::svgp::SvgpQModel;
 use super::QModel;
 use crate::error::Result;
@@ -22,12 +22,12 @@ pub fn build(
     Ok(match model {
         GpqModelConfig::Svgp(c) => Box::new(SvgpQModel::new(c, lr, dim, x, y, seed)?),
         GpqModelConfig::Dgp(c) => Box::new(DgpQModel::new(c, lr, dim, x, y, seed)?),
-        GpqModelConfig::Exact(c) => Box::new(ExactRbf::new(
+        GpqModelConfig::Exact(c) => Box::new(ExactQModel::new(
             dim,
             c.lengthscale,
             c.signal_variance,
             c.noise_variance,
-        )),
+        )?),
     })
 }
 

@@ -1,6 +1,6 @@
 //! The value models of GP-Q / GP-SARSA: the [`QModel`] interface the agent talks to, and its
 //! implementations — [`svgp::SvgpQModel`] and [`dgp::DgpQModel`] (adapters of `gprl_gp`'s sparse
-//! variational GP and deep GP), [`exact::ExactRbf`] (a small exact GP with fixed hyperparameters,
+//! variational GP and deep GP), [`exact::ExactQModel`] (`gprl_gp`'s exact GP with fixed hyperparameters,
 //! for small budgets and tests) — and [`build`], which builds the model a config names.
 //!
 //! GP-Q talks to its model through [`QModel`]: one Adam step on a minibatch (warm-started, the
