@@ -56,6 +56,8 @@ enum Command {
     Presets,
     /// Run a comparison suite and write its table, JSON and plots.
     Compare(commands::compare::CompareArgs),
+    /// Imitation learning: the tabular CSIL experiment (--tabular) and its baselines.
+    Imitate(commands::imitate::ImitateArgs),
 }
 
 fn main() {
@@ -100,6 +102,7 @@ fn main() {
         Some(Command::Train(a)) => commands::rl::run_train(a, out),
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
+        Some(Command::Imitate(a)) => commands::imitate::run(a, out),
     };
     if let Err(e) = result {
         // One readable line: the error and its causes, joined.

@@ -4,6 +4,7 @@ pub mod control;
 pub mod default;
 pub mod env;
 pub mod gp;
+pub mod imitate;
 pub mod rl;
 pub mod rl_compare;
 pub mod step_function;
