@@ -41,13 +41,19 @@ fn imitate_tabular_json_has_every_method_and_setting() {
     ];
     for m in methods {
         for s in settings {
-            let r = v["table"][m][s].as_f64().unwrap_or_else(|| panic!("table.{m}.{s}"));
+            let r = v["table"][m][s]
+                .as_f64()
+                .unwrap_or_else(|| panic!("table.{m}.{s}"));
             assert!(r.is_finite() && r > 0.0 && r < 1.3, "{m} {s}: {r}");
         }
     }
     assert_eq!(v["table"].as_object().unwrap().len(), methods.len());
     // The reference (nominal columns) and the differences beside it.
-    for (m, sparse, dense) in [("expert", 1.237, 0.266), ("bc", 1.237, 0.210), ("csil", 1.237, 0.257)] {
+    for (m, sparse, dense) in [
+        ("expert", 1.237, 0.266),
+        ("bc", 1.237, 0.210),
+        ("csil", 1.237, 0.257),
+    ] {
         assert_eq!(v["reference"][m]["sparse-nominal"].as_f64(), Some(sparse));
         assert_eq!(v["reference"][m]["dense-nominal"].as_f64(), Some(dense));
         let d = v["difference"][m]["dense-nominal"].as_f64().unwrap();

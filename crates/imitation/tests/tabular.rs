@@ -8,8 +8,8 @@ use std::sync::OnceLock;
 use gprl_imitation::tabular::demos::{simulate, DemoRng};
 use gprl_imitation::tabular::table::{jax_rerun, reference, run_task};
 use gprl_imitation::tabular::{
-    bc, evaluate, expert, soft, soft_bellman_residual, soft_value_iteration, tabular_table,
-    Mdp, Method, Setting, SoftPolicyIteration, TabularConfig, TabularTable, Task, Wind,
+    bc, evaluate, expert, soft, soft_bellman_residual, soft_value_iteration, tabular_table, Mdp,
+    Method, Setting, SoftPolicyIteration, TabularConfig, TabularTable, Task, Wind,
 };
 
 /// The default table (seed 0, Threefry draws), computed once for every test of this file.
@@ -19,7 +19,10 @@ fn table() -> &'static TabularTable {
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Two states that swap whatever the action: `V(s) = m_s + γ V(1 − s)` with
@@ -45,7 +48,11 @@ fn soft_value_iteration_matches_closed_forms() {
         (m(0) + gamma * m(1)) / (1.0 - gamma * gamma),
         (m(1) + gamma * m(0)) / (1.0 - gamma * gamma),
     ];
-    assert!(max_abs_diff(&svi.solution.v, &v) < 1e-11, "{:?} vs {v:?}", svi.solution.v);
+    assert!(
+        max_abs_diff(&svi.solution.v, &v) < 1e-11,
+        "{:?} vs {v:?}",
+        svi.solution.v
+    );
     for s in 0..2 {
         let w: Vec<f64> = (0..2)
             .map(|a| prior[2 * s + a] * (reward[2 * s + a] / alpha).exp())
@@ -69,7 +76,11 @@ fn soft_value_iteration_matches_closed_forms() {
             .sum::<f64>()
             .ln()
         / (1.0 - 0.8);
-    assert!((svi.solution.v[0] - want).abs() < 1e-11, "{} vs {want}", svi.solution.v[0]);
+    assert!(
+        (svi.solution.v[0] - want).abs() < 1e-11,
+        "{} vs {want}",
+        svi.solution.v[0]
+    );
 }
 
 /// On the grid worlds soft value iteration reaches the soft Bellman fixed point (residual
@@ -82,10 +93,14 @@ fn soft_bellman_fixed_point_and_the_notebooks_iteration() {
         let mdp = task.mdp(Wind::Nominal).unwrap();
         let prior = soft::uniform_policy(mdp.n_states(), mdp.n_actions());
         for alpha in [0.1, 1e-3] {
-            let svi = soft_value_iteration(&mdp, mdp.reward(), &prior, alpha, 1e-13, 100_000)
-                .unwrap();
-            let residual = soft_bellman_residual(&mdp, mdp.reward(), &prior, alpha, &svi.solution.q);
-            assert!(residual < 1e-10, "{task:?} α {alpha}: residual {residual:e}");
+            let svi =
+                soft_value_iteration(&mdp, mdp.reward(), &prior, alpha, 1e-13, 100_000).unwrap();
+            let residual =
+                soft_bellman_residual(&mdp, mdp.reward(), &prior, alpha, &svi.solution.q);
+            assert!(
+                residual < 1e-10,
+                "{task:?} α {alpha}: residual {residual:e}"
+            );
             assert_eq!(residual, svi.residual);
             for s in 0..mdp.n_states() {
                 let row = s * 4..(s + 1) * 4;
@@ -98,15 +113,28 @@ fn soft_bellman_fixed_point_and_the_notebooks_iteration() {
                     .map(|p| p * (p / 0.25).ln())
                     .sum();
                 let v = svi.solution.v[s];
-                assert!((v - (eq - alpha * kl)).abs() < 1e-9 * v.abs().max(1.0), "{task:?} s {s}");
+                assert!(
+                    (v - (eq - alpha * kl)).abs() < 1e-9 * v.abs().max(1.0),
+                    "{task:?} s {s}"
+                );
             }
-            let nb = SoftPolicyIteration::new(&prior, alpha).run(&mdp, mdp.reward()).unwrap();
+            let nb = SoftPolicyIteration::new(&prior, alpha)
+                .run(&mdp, mdp.reward())
+                .unwrap();
             let dp = max_abs_diff(&nb.policy, &svi.solution.policy);
             assert!(dp < 1e-5, "{task:?} α {alpha}: policies differ by {dp:e}");
-            let shift: Vec<f64> = nb.q.iter().zip(&svi.solution.q).map(|(a, b)| a - b).collect();
+            let shift: Vec<f64> =
+                nb.q.iter()
+                    .zip(&svi.solution.q)
+                    .map(|(a, b)| a - b)
+                    .collect();
             let lo = shift.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = shift.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            assert!(hi - lo < 1e-5, "{task:?} α {alpha}: shift spread {}", hi - lo);
+            assert!(
+                hi - lo < 1e-5,
+                "{task:?} α {alpha}: shift spread {}",
+                hi - lo
+            );
         }
     }
 }
@@ -128,7 +156,15 @@ fn behaviour_cloning_counts() {
     let mdp = Task::Sparse.mdp(Wind::Nominal).unwrap();
     let teacher = expert::soft_expert(&mdp).unwrap();
     for rng in [DemoRng::Threefry, DemoRng::ChaCha8] {
-        let demos = simulate(&mdp, &teacher.policy, &Task::Sparse.absorbing(), 100, rng, 3).unwrap();
+        let demos = simulate(
+            &mdp,
+            &teacher.policy,
+            &Task::Sparse.absorbing(),
+            100,
+            rng,
+            3,
+        )
+        .unwrap();
         assert_eq!((demos.episodes, demos.steps.len()), (100, 1200));
         let visited: Vec<f64> = demos.counts.iter().copied().filter(|c| *c > 0.0).collect();
         assert_eq!(visited, vec![100.0; 12]);
@@ -143,8 +179,15 @@ fn behaviour_cloning_counts() {
 fn dense_demonstrations_are_the_notebooks() {
     let mdp = Task::Dense.mdp(Wind::Nominal).unwrap();
     let teacher = expert::soft_expert(&mdp).unwrap();
-    let demos = simulate(&mdp, &teacher.policy, &Task::Dense.absorbing(), 100, DemoRng::Threefry, 0)
-        .unwrap();
+    let demos = simulate(
+        &mdp,
+        &teacher.policy,
+        &Task::Dense.absorbing(),
+        100,
+        DemoRng::Threefry,
+        0,
+    )
+    .unwrap();
     let pairs: Vec<(usize, usize, usize)> = demos
         .counts
         .iter()
@@ -153,26 +196,102 @@ fn dense_demonstrations_are_the_notebooks() {
         .map(|(i, c)| (i / 4, i % 4, *c as usize))
         .collect();
     assert_eq!(pairs, DENSE_VISITED_PAIRS);
-    let other = simulate(&mdp, &teacher.policy, &Task::Dense.absorbing(), 100, DemoRng::ChaCha8, 0)
-        .unwrap();
+    let other = simulate(
+        &mdp,
+        &teacher.policy,
+        &Task::Dense.absorbing(),
+        100,
+        DemoRng::ChaCha8,
+        0,
+    )
+    .unwrap();
     assert_ne!(other.counts, demos.counts);
 }
 
 /// `(state, action, count)` of the notebook's dense demonstrations (`experience.sum(0)`, its
 /// non-zero entries), printed by tools/csil_tabular_reference.py (JAX 0.10.2).
 const DENSE_VISITED_PAIRS: &[(usize, usize, usize)] = &[
-    (1, 2, 1), (4, 2, 1), (5, 2, 2), (6, 2, 2), (7, 2, 1), (8, 2, 1), (10, 2, 1), (11, 2, 3),
-    (12, 2, 2), (14, 2, 2), (15, 2, 4), (16, 2, 3), (17, 2, 4), (18, 2, 2), (19, 2, 2),
-    (20, 0, 1), (21, 2, 4), (22, 2, 2), (23, 2, 6), (24, 1, 4), (25, 0, 4), (26, 2, 8),
-    (27, 2, 5), (28, 2, 4), (29, 1, 2), (30, 0, 2), (31, 0, 6), (32, 0, 21), (33, 1, 8),
-    (34, 1, 2), (35, 0, 2), (36, 0, 11), (37, 0, 27), (38, 1, 8), (39, 1, 2), (40, 0, 2),
-    (41, 0, 2), (42, 3, 5), (43, 1, 3), (44, 1, 1), (47, 3, 1), (50, 0, 2), (51, 0, 3),
-    (52, 2, 6), (53, 1, 2), (55, 0, 2), (56, 0, 4), (57, 2, 5), (58, 1, 1), (60, 0, 1),
-    (61, 0, 3), (62, 2, 11), (66, 0, 1), (67, 2, 10), (68, 1, 2), (69, 1, 1), (70, 0, 1),
-    (71, 0, 6), (72, 0, 27), (73, 1, 8), (74, 1, 2), (75, 0, 1), (76, 0, 9), (77, 0, 25),
-    (78, 1, 5), (80, 0, 3), (81, 3, 5), (82, 3, 2), (83, 3, 6), (84, 1, 3), (85, 0, 3),
-    (86, 3, 4), (88, 3, 4), (89, 1, 2), (90, 3, 3), (91, 3, 2), (93, 3, 2), (94, 3, 3),
-    (95, 3, 1), (96, 3, 1), (98, 3, 1),
+    (1, 2, 1),
+    (4, 2, 1),
+    (5, 2, 2),
+    (6, 2, 2),
+    (7, 2, 1),
+    (8, 2, 1),
+    (10, 2, 1),
+    (11, 2, 3),
+    (12, 2, 2),
+    (14, 2, 2),
+    (15, 2, 4),
+    (16, 2, 3),
+    (17, 2, 4),
+    (18, 2, 2),
+    (19, 2, 2),
+    (20, 0, 1),
+    (21, 2, 4),
+    (22, 2, 2),
+    (23, 2, 6),
+    (24, 1, 4),
+    (25, 0, 4),
+    (26, 2, 8),
+    (27, 2, 5),
+    (28, 2, 4),
+    (29, 1, 2),
+    (30, 0, 2),
+    (31, 0, 6),
+    (32, 0, 21),
+    (33, 1, 8),
+    (34, 1, 2),
+    (35, 0, 2),
+    (36, 0, 11),
+    (37, 0, 27),
+    (38, 1, 8),
+    (39, 1, 2),
+    (40, 0, 2),
+    (41, 0, 2),
+    (42, 3, 5),
+    (43, 1, 3),
+    (44, 1, 1),
+    (47, 3, 1),
+    (50, 0, 2),
+    (51, 0, 3),
+    (52, 2, 6),
+    (53, 1, 2),
+    (55, 0, 2),
+    (56, 0, 4),
+    (57, 2, 5),
+    (58, 1, 1),
+    (60, 0, 1),
+    (61, 0, 3),
+    (62, 2, 11),
+    (66, 0, 1),
+    (67, 2, 10),
+    (68, 1, 2),
+    (69, 1, 1),
+    (70, 0, 1),
+    (71, 0, 6),
+    (72, 0, 27),
+    (73, 1, 8),
+    (74, 1, 2),
+    (75, 0, 1),
+    (76, 0, 9),
+    (77, 0, 25),
+    (78, 1, 5),
+    (80, 0, 3),
+    (81, 3, 5),
+    (82, 3, 2),
+    (83, 3, 6),
+    (84, 1, 3),
+    (85, 0, 3),
+    (86, 3, 4),
+    (88, 3, 4),
+    (89, 1, 2),
+    (90, 3, 3),
+    (91, 3, 2),
+    (93, 3, 2),
+    (94, 3, 3),
+    (95, 3, 1),
+    (96, 3, 1),
+    (98, 3, 1),
 ];
 
 fn fmt3(x: f64) -> String {
@@ -189,7 +308,12 @@ fn expert_bc_csil_equal_the_reference() {
         for s in ["sparse-nominal", "dense-nominal"] {
             let got = t.table[m.name()][s];
             let want = r[m.name()][s];
-            assert_eq!(fmt3(got), fmt3(want), "{} {s}: {got} vs reference {want}", m.name());
+            assert_eq!(
+                fmt3(got),
+                fmt3(want),
+                "{} {s}: {got} vs reference {want}",
+                m.name()
+            );
         }
     }
 }
@@ -204,7 +328,12 @@ fn baselines_equal_the_reference() {
         for s in ["sparse-nominal", "dense-nominal"] {
             let got = t.table[m.name()][s];
             let want = r[m.name()][s];
-            assert_eq!(fmt3(got), fmt3(want), "{} {s}: {got} vs reference {want}", m.name());
+            assert_eq!(
+                fmt3(got),
+                fmt3(want),
+                "{} {s}: {got} vs reference {want}",
+                m.name()
+            );
         }
     }
 }
@@ -221,7 +350,12 @@ fn every_cell_matches_the_jax_rerun() {
     for m in Method::ALL {
         for s in Setting::ALL {
             let (got, want) = (t.table[m.name()][&s.name()], jax[m.name()][&s.name()]);
-            assert!((got - want).abs() < 1e-5, "{} {}: {got} vs JAX {want}", m.name(), s.name());
+            assert!(
+                (got - want).abs() < 1e-5,
+                "{} {}: {got} vs JAX {want}",
+                m.name(),
+                s.name()
+            );
         }
     }
 }
@@ -260,8 +394,16 @@ fn the_notebooks_tolerance_moves_returns_by_less_than_1e_3() {
     let t = table();
     for m in Method::ALL {
         for s in Setting::ALL {
-            let (a, b) = (t.table[m.name()][&s.name()], t.converged[m.name()][&s.name()]);
-            assert!((a - b).abs() < 1e-3, "{} {}: {a} vs {b}", m.name(), s.name());
+            let (a, b) = (
+                t.table[m.name()][&s.name()],
+                t.converged[m.name()][&s.name()],
+            );
+            assert!(
+                (a - b).abs() < 1e-3,
+                "{} {}: {a} vs {b}",
+                m.name(),
+                s.name()
+            );
         }
     }
 }

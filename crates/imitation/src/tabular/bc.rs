@@ -17,11 +17,7 @@ use crate::error::Result;
 /// The notebook's `fit_policy(data, prior) + EPS`: `counts` and `prior` are `[S, A]`.
 pub fn behaviour_cloning(counts: &[f64], prior: &[f64], n_actions: usize) -> Result<Vec<f64>> {
     check_len("prior [S, A]", prior, counts.len())?;
-    let mut out: Vec<f64> = counts
-        .iter()
-        .zip(prior)
-        .map(|(c, p)| c + p.ln())
-        .collect();
+    let mut out: Vec<f64> = counts.iter().zip(prior).map(|(c, p)| c + p.ln()).collect();
     for row in out.chunks_mut(n_actions) {
         // exp(x − logsumexp(x)), logsumexp max-shifted (jax.scipy.special.logsumexp).
         let max = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);

@@ -24,7 +24,12 @@ pub fn classifier_reward(counts: &[f64]) -> Vec<f64> {
 }
 
 /// Classifier IRL from the demonstration counts and the BC policy.
-pub fn classifier_irl(mdp: &Mdp, counts: &[f64], bc: &[f64], prior: &[f64]) -> Result<SoftSolution> {
+pub fn classifier_irl(
+    mdp: &Mdp,
+    counts: &[f64],
+    bc: &[f64],
+    prior: &[f64],
+) -> Result<SoftSolution> {
     check_len("counts [S, A]", counts, mdp.n_pairs())?;
     let reward = classifier_reward(counts);
     SoftPolicyIteration::new(prior, ALPHA)

@@ -53,7 +53,7 @@ impl DemoRng {
 /// `advance`.
 enum Uniforms {
     Threefry(ThreefryKey),
-    ChaCha8(ChaCha8Rng, f64),
+    ChaCha8(Box<ChaCha8Rng>, f64),
 }
 
 impl Uniforms {
@@ -63,7 +63,7 @@ impl Uniforms {
             DemoRng::ChaCha8 => {
                 let mut r = ChaCha8Rng::seed_from_u64(seed);
                 let u = r.random::<f64>();
-                Uniforms::ChaCha8(r, u)
+                Uniforms::ChaCha8(Box::new(r), u)
             }
         }
     }

@@ -32,7 +32,12 @@ pub struct Occupancy {
 
 /// The notebook's `stationary_distribution(initial, transition, policy, discount, n_iters)` with
 /// its tolerance `tol` (the notebook's is [`NOTEBOOK_TOL`]).
-pub fn stationary_distribution(mdp: &Mdp, policy: &[f64], iters: usize, tol: f64) -> Result<Occupancy> {
+pub fn stationary_distribution(
+    mdp: &Mdp,
+    policy: &[f64],
+    iters: usize,
+    tol: f64,
+) -> Result<Occupancy> {
     check_len("policy [S, A]", policy, mdp.n_pairs())?;
     let (a, gamma) = (mdp.n_actions(), mdp.gamma());
     let mut rho = mdp.initial().to_vec();
@@ -91,12 +96,22 @@ pub fn policy_eval(reward: &[f64], policy: &[f64], rho: &[f64], n_actions: usize
 /// notebook's [`stationary_distribution`] (tolerance `1e-4`, at most 1000 steps).
 pub fn notebook_return(mdp: &Mdp, policy: &[f64]) -> Result<f64> {
     let rho = stationary_distribution(mdp, policy, NOTEBOOK_ITERS, NOTEBOOK_TOL)?;
-    Ok(policy_eval(mdp.reward(), policy, &rho.distribution, mdp.n_actions()))
+    Ok(policy_eval(
+        mdp.reward(),
+        policy,
+        &rho.distribution,
+        mdp.n_actions(),
+    ))
 }
 
 /// `(1 − γ) E[Σ_t γᵗ r_t]` from the initial distribution, to rounding: the same iteration
 /// continued to a tolerance of `1e-15` (γ = 0.95 needs about 700 steps).
 pub fn converged_return(mdp: &Mdp, policy: &[f64]) -> Result<f64> {
     let rho = stationary_distribution(mdp, policy, 100_000, 1e-15)?;
-    Ok(policy_eval(mdp.reward(), policy, &rho.distribution, mdp.n_actions()))
+    Ok(policy_eval(
+        mdp.reward(),
+        policy,
+        &rho.distribution,
+        mdp.n_actions(),
+    ))
 }

@@ -18,7 +18,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::evaluate::{stationary_distribution, state_action_distribution, NOTEBOOK_TOL};
+use super::evaluate::{state_action_distribution, stationary_distribution, NOTEBOOK_TOL};
 use super::mdp::{check_len, Mdp};
 use super::soft::{SoftPolicyIteration, SoftSolution, EPS};
 use crate::error::{ImitationError, Result};
@@ -115,7 +115,8 @@ pub fn gail(mdp: &Mdp, counts: &[f64], prior: &[f64], cfg: &GailConfig) -> Resul
         .iter()
         .map(|c| 1.0 - if *c > 0.0 { 1.0 } else { 0.0 })
         .collect();
-    let reward_of = |w: &[f64]| -> Vec<f64> { w.iter().map(|w| (EPS + sigmoid(*w)).ln()).collect() };
+    let reward_of =
+        |w: &[f64]| -> Vec<f64> { w.iter().map(|w| (EPS + sigmoid(*w)).ln()).collect() };
     let spi = SoftPolicyIteration::new(prior, cfg.alpha).iters(cfg.spi_iters);
     let mut reward = reward_of(&w);
     let mut grad = vec![0.0; w.len()];
@@ -162,7 +163,11 @@ mod tests {
             let fd = (discriminator_loss(&wp, &e, &p, &mut scratch)
                 - discriminator_loss(&wm, &e, &p, &mut scratch))
                 / (2.0 * h);
-            assert!((fd - g[i]).abs() < 1e-7 * (1.0 + fd.abs()), "{i}: {fd} vs {}", g[i]);
+            assert!(
+                (fd - g[i]).abs() < 1e-7 * (1.0 + fd.abs()),
+                "{i}: {fd} vs {}",
+                g[i]
+            );
         }
     }
 }

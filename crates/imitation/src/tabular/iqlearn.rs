@@ -71,7 +71,11 @@ fn soft_value(q: &[f64], pi: &[f64], log_prior: &[f64], alpha: f64, n_actions: u
     (0..q.len() / n_actions)
         .map(|s| {
             let row = s * n_actions..(s + 1) * n_actions;
-            let qpi: f64 = q[row.clone()].iter().zip(&pi[row.clone()]).map(|(q, p)| q * p).sum();
+            let qpi: f64 = q[row.clone()]
+                .iter()
+                .zip(&pi[row.clone()])
+                .map(|(q, p)| q * p)
+                .sum();
             let kl: f64 = pi[row.clone()]
                 .iter()
                 .zip(&log_prior[row])
@@ -121,7 +125,11 @@ pub fn inverse_q_learning(
     }
     let v = soft_value(&q, &pi, &log_prior, cfg.alpha, a);
     let next = mdp.expected_next(&v);
-    let reward = q.iter().zip(&next).map(|(q, n)| q - mdp.gamma() * n).collect();
+    let reward = q
+        .iter()
+        .zip(&next)
+        .map(|(q, n)| q - mdp.gamma() * n)
+        .collect();
     Ok(IqLearn {
         solution: SoftSolution { policy: pi, q, v },
         reward,

@@ -212,7 +212,14 @@ mod tests {
             Err(ImitationError::ShapeMismatch { .. })
         ));
         assert!(matches!(
-            Mdp::new(2, 1, 0.9, vec![0.0; 2], vec![0.5, 0.6, 1.0, 0.0], vec![1.0, 0.0]),
+            Mdp::new(
+                2,
+                1,
+                0.9,
+                vec![0.0; 2],
+                vec![0.5, 0.6, 1.0, 0.0],
+                vec![1.0, 0.0]
+            ),
             Err(ImitationError::NotADistribution { row: 0, .. })
         ));
         assert!(matches!(
@@ -229,8 +236,18 @@ mod tests {
         let mdp = Mdp::new(2, 2, 0.9, vec![0.0; 4], p, vec![1.0, 0.0]).unwrap();
         let v = [1.5, -2.0];
         let c = [0.1, 0.7, -0.3, 2.0];
-        let lhs: f64 = mdp.expected_next(&v).iter().zip(&c).map(|(a, b)| a * b).sum();
-        let rhs: f64 = mdp.push_forward(&c).iter().zip(&v).map(|(a, b)| a * b).sum();
+        let lhs: f64 = mdp
+            .expected_next(&v)
+            .iter()
+            .zip(&c)
+            .map(|(a, b)| a * b)
+            .sum();
+        let rhs: f64 = mdp
+            .push_forward(&c)
+            .iter()
+            .zip(&v)
+            .map(|(a, b)| a * b)
+            .sum();
         assert!((lhs - rhs).abs() < 1e-12, "{lhs} vs {rhs}");
     }
 }

@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::evaluate::{stationary_distribution, state_action_distribution, NOTEBOOK_TOL};
+use super::evaluate::{state_action_distribution, stationary_distribution, NOTEBOOK_TOL};
 use super::mdp::{check_len, Mdp};
 use super::soft::{SoftPolicyIteration, SoftSolution};
 use crate::error::{ImitationError, Result};

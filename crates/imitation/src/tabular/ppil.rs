@@ -22,7 +22,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::evaluate::{stationary_distribution, state_action_distribution, NOTEBOOK_TOL};
+use super::evaluate::{state_action_distribution, stationary_distribution, NOTEBOOK_TOL};
 use super::mdp::{check_len, Mdp};
 use super::soft::{softmax, SoftSolution, EPS};
 use crate::error::{ImitationError, Result};
@@ -99,7 +99,11 @@ fn soft_min(q: &[f64], prior: &[f64], alpha: f64, n_actions: usize) -> (Vec<f64>
     let mut sigma = vec![0.0; q.len()];
     let mut v = Vec::with_capacity(q.len() / n_actions);
     for (s, (qs, ps)) in q.chunks(n_actions).zip(prior.chunks(n_actions)).enumerate() {
-        let logits: Vec<f64> = qs.iter().zip(ps).map(|(q, p)| -q / alpha + (EPS + p).ln()).collect();
+        let logits: Vec<f64> = qs
+            .iter()
+            .zip(ps)
+            .map(|(q, p)| -q / alpha + (EPS + p).ln())
+            .collect();
         let max = logits.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let sum: f64 = logits.iter().map(|l| (l - max).exp()).sum();
         v.push(-alpha * (max + sum.ln()));
@@ -133,8 +137,14 @@ pub fn dual_loss(
     // c = d_π · softmax_a(scale · be), held fixed.
     let mut c = vec![0.0; q.len()];
     for (s, row) in be.chunks(a).enumerate() {
-        let max = row.iter().map(|b| cfg.weight_scale * b).fold(f64::NEG_INFINITY, f64::max);
-        let e: Vec<f64> = row.iter().map(|b| (cfg.weight_scale * b - max).exp()).collect();
+        let max = row
+            .iter()
+            .map(|b| cfg.weight_scale * b)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let e: Vec<f64> = row
+            .iter()
+            .map(|b| (cfg.weight_scale * b - max).exp())
+            .collect();
         let sum: f64 = e.iter().sum();
         for (k, ek) in e.iter().enumerate() {
             let i = s * a + k;
@@ -217,22 +227,28 @@ mod tests {
         let d_pi = norm(wave(0.9).iter().map(|x| x.abs()).collect());
         let proximal = softmax(&wave(2.1), 1.0, &vec![0.25; n], 4);
         let (mut gq, mut gr) = (vec![0.0; n], vec![0.0; n]);
-        dual_loss(&mdp, &q, &r, &expert, &d_pi, &proximal, &cfg, &mut gq, &mut gr);
+        dual_loss(
+            &mdp, &q, &r, &expert, &d_pi, &proximal, &cfg, &mut gq, &mut gr,
+        );
         let (mut sq, mut sr) = (vec![0.0; n], vec![0.0; n]);
         let h = 1e-6;
         for &i in &[0usize, 7, 123, 361, 399] {
             let (mut qp, mut qm) = (q.clone(), q.clone());
             qp[i] += h;
             qm[i] -= h;
-            let fd = (dual_loss(&mdp, &qp, &r, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr)
-                - dual_loss(&mdp, &qm, &r, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr))
-                / (2.0 * h);
+            let fd = (dual_loss(
+                &mdp, &qp, &r, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr,
+            ) - dual_loss(
+                &mdp, &qm, &r, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr,
+            )) / (2.0 * h);
             let (mut rp, mut rm) = (r.clone(), r.clone());
             rp[i] += h;
             rm[i] -= h;
-            let fdr = (dual_loss(&mdp, &q, &rp, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr)
-                - dual_loss(&mdp, &q, &rm, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr))
-                / (2.0 * h);
+            let fdr = (dual_loss(
+                &mdp, &q, &rp, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr,
+            ) - dual_loss(
+                &mdp, &q, &rm, &expert, &d_pi, &proximal, &cfg, &mut sq, &mut sr,
+            )) / (2.0 * h);
             assert!((fd - gq[i]).abs() < 1e-7, "q[{i}]: fd {fd} vs {}", gq[i]);
             assert!((fdr - gr[i]).abs() < 1e-7, "r[{i}]: fd {fdr} vs {}", gr[i]);
         }

@@ -164,7 +164,11 @@ impl<'a> SoftPolicyIteration<'a> {
                     .zip(&log_prior[row.clone()])
                     .map(|(p, lp)| p * (lp - (EPS + p).ln()))
                     .sum();
-                let qpi: f64 = q[row.clone()].iter().zip(&pi[row]).map(|(q, p)| q * p).sum();
+                let qpi: f64 = q[row.clone()]
+                    .iter()
+                    .zip(&pi[row])
+                    .map(|(q, p)| q * p)
+                    .sum();
                 *vs = qpi + alpha * kl;
             }
             let next = mdp.expected_next(&v);
@@ -236,7 +240,13 @@ pub fn soft_value_iteration(
 
 /// `max_{s,a} |Q(s, a) − (r(s, a) + γ Σ_s' P(s' | s, a) V(s'))|` with
 /// `V = α log Σ_a p exp(Q / α)`: zero exactly at the soft Bellman fixed point.
-pub fn soft_bellman_residual(mdp: &Mdp, reward: &[f64], prior: &[f64], alpha: f64, q: &[f64]) -> f64 {
+pub fn soft_bellman_residual(
+    mdp: &Mdp,
+    reward: &[f64],
+    prior: &[f64],
+    alpha: f64,
+    q: &[f64],
+) -> f64 {
     let v = soft_max_value(q, prior, alpha, mdp.n_actions());
     let next = mdp.expected_next(&v);
     q.iter()

@@ -221,7 +221,9 @@ pub fn run_task(task: Task, cfg: &TabularConfig) -> Result<TaskRun> {
     );
     policies.insert(
         Method::Gail,
-        gail(&mdp, &demos.counts, &prior, &cfg.gail)?.solution.policy,
+        gail(&mdp, &demos.counts, &prior, &cfg.gail)?
+            .solution
+            .policy,
     );
     policies.insert(
         Method::IqLearn,
@@ -268,11 +270,11 @@ pub struct TabularTable {
     pub converged: ReturnTable,
     /// The notebook's "Greedy Soft Expert" row by setting (the demonstrator's own policy).
     pub greedy_expert: BTreeMap<String, f64>,
-    /// The reference values ([`reference`]: the nominal columns only).
+    /// The reference values ([`reference()`]: the nominal columns only).
     pub reference: ReturnTable,
     /// `table − reference` where a reference value exists.
     pub difference: ReturnTable,
-    /// The notebook re-run with JAX ([`jax_rerun`]), every cell.
+    /// The notebook re-run with JAX ([`jax_rerun()`]), every cell.
     pub jax_rerun: ReturnTable,
     /// The demonstrations of each task (`"sparse"`, `"dense"`).
     pub demonstrations: BTreeMap<String, DemoSummary>,
@@ -368,7 +370,12 @@ pub fn tabular_table(cfg: &TabularConfig) -> Result<TabularTable> {
         .map(|(m, row)| {
             let diffs = row
                 .iter()
-                .filter_map(|(s, r)| table.get(m).and_then(|t| t.get(s)).map(|v| (s.clone(), v - r)))
+                .filter_map(|(s, r)| {
+                    table
+                        .get(m)
+                        .and_then(|t| t.get(s))
+                        .map(|v| (s.clone(), v - r))
+                })
                 .collect();
             (m.clone(), diffs)
         })
