@@ -8,8 +8,8 @@ use std::sync::OnceLock;
 use gprl_imitation::tabular::demos::{simulate, DemoRng};
 use gprl_imitation::tabular::table::{jax_rerun, reference, run_task};
 use gprl_imitation::tabular::{
-    bc, evaluate, expert, soft, soft_bellman_residual, soft_value_iteration, tabular_table, Mdp,
-    Method, Setting, SoftPolicyIteration, TabularConfig, TabularTable, Task, Wind,
+    bc, evaluate, expert, gail, soft, soft_bellman_residual, soft_value_iteration, tabular_table,
+    Mdp, Method, Setting, SoftPolicyIteration, TabularConfig, TabularTable, Task, Wind,
 };
 
 /// The default table (seed 0, Threefry draws), computed once for every test of this file.
@@ -318,8 +318,17 @@ fn expert_bc_csil_equal_the_reference() {
     }
 }
 
-/// The baselines follow the notebook's settings step for step, so they equal the reference to
-/// three decimals too (the notes give no classifier-IRL row).
+/// The baselines follow the notebook's settings step for step, so IQ-Learn, PPIL and ME-IRL
+/// equal the reference to three decimals too (the notes give no classifier-IRL row), and so does
+/// GAIL on the sparse task.
+///
+/// GAIL on the dense task is within 5e-3 ([`GAIL_DENSE_TOLERANCE`]): its 100 adversarial rounds
+/// amplify differences in the last bit. Its discriminator is `float32` (as the notebook's), and
+/// XLA's `float32` exp and log are polynomial approximations that differ from the correctly
+/// rounded libm values gprl gets in about 10% of the arguments by one ulp; the discriminator
+/// losses agree to 1e-8 over the first rounds, drift apart by O(1) around rounds 38-46 and
+/// settle again. The dense returns: 0.2554 / 0.1109 here, 0.2530 / 0.1083 in JAX, 0.2529 / 0.1079
+/// with an `f64` discriminator; the tolerance is twice the largest spread.
 #[test]
 fn baselines_equal_the_reference() {
     let t = table();
@@ -328,21 +337,68 @@ fn baselines_equal_the_reference() {
         for s in ["sparse-nominal", "dense-nominal"] {
             let got = t.table[m.name()][s];
             let want = r[m.name()][s];
-            assert_eq!(
-                fmt3(got),
-                fmt3(want),
-                "{} {s}: {got} vs reference {want}",
-                m.name()
-            );
+            if m == Method::Gail && s == "dense-nominal" {
+                assert!(
+                    (got - want).abs() < GAIL_DENSE_TOLERANCE,
+                    "gail {s}: {got} vs {want}"
+                );
+            } else {
+                assert_eq!(
+                    fmt3(got),
+                    fmt3(want),
+                    "{} {s}: {got} vs reference {want}",
+                    m.name()
+                );
+            }
         }
     }
 }
 
-/// Every cell, windy columns and classifier IRL included, against the notebook re-run with JAX.
-/// Tolerance 1e-5: the computations are the same deterministic steps; what differs is the
-/// order of floating-point sums (XLA's reductions against sequential ones), 1e-16 relative per
-/// step, which the iterative methods carry but do not amplify to 1e-5 (the largest difference
-/// measured is below 1e-8).
+/// How far GAIL's dense cells may be from the notebook's (see `baselines_equal_the_reference`).
+const GAIL_DENSE_TOLERANCE: f64 = 5e-3;
+
+/// GAIL with an `f64` discriminator lands in the same band: the spread is the method's
+/// sensitivity to rounding, not a difference of algorithm.
+#[test]
+fn gail_with_an_f64_discriminator_is_in_the_same_band() {
+    let mdp = Task::Dense.mdp(Wind::Nominal).unwrap();
+    let prior = soft::uniform_policy(mdp.n_states(), mdp.n_actions());
+    let teacher = expert::soft_expert(&mdp).unwrap();
+    let demos = simulate(
+        &mdp,
+        &teacher.policy,
+        &Task::Dense.absorbing(),
+        100,
+        DemoRng::Threefry,
+        0,
+    )
+    .unwrap();
+    let cfg = gail::GailConfig {
+        float32_discriminator: false,
+        ..gail::GailConfig::default()
+    };
+    let g = gail::gail(&mdp, &demos.counts, &prior, &cfg).unwrap();
+    let jax = jax_rerun();
+    for wind in Wind::ALL {
+        let got =
+            evaluate::notebook_return(&Task::Dense.mdp(wind).unwrap(), &g.solution.policy).unwrap();
+        let want = jax["gail"][&Setting::new(Task::Dense, wind).name()];
+        assert!(
+            (got - want).abs() < GAIL_DENSE_TOLERANCE,
+            "{wind:?}: {got} vs {want}"
+        );
+    }
+}
+
+/// Every cell, windy columns and classifier IRL included, against the notebook re-run with
+/// JAX, to 1e-6: the computations are the same deterministic steps, and what differs is the
+/// order of floating-point sums (XLA's reductions against sequential ones); the largest
+/// difference measured is 3e-7 (IQ-Learn sparse-windy). GAIL's dense cells: within
+/// [`GAIL_DENSE_TOLERANCE`]. The greedy expert's sparse-windy cell differs by a tie: in state 54
+/// = (4, 5) moving left and moving up are worth the same (the grid is symmetric about the
+/// anti-diagonal through the goal, but for the −20 state, whose e^{−200} weight is below f64
+/// resolution); JAX's rounding keeps the two probabilities equal, so `greedy_pi` splits them,
+/// gprl's differ by 2 ulp, so it takes one.
 #[test]
 fn every_cell_matches_the_jax_rerun() {
     let t = table();
@@ -350,13 +406,31 @@ fn every_cell_matches_the_jax_rerun() {
     for m in Method::ALL {
         for s in Setting::ALL {
             let (got, want) = (t.table[m.name()][&s.name()], jax[m.name()][&s.name()]);
+            let tol = if m == Method::Gail && s.task == Task::Dense {
+                GAIL_DENSE_TOLERANCE
+            } else {
+                1e-6
+            };
             assert!(
-                (got - want).abs() < 1e-5,
+                (got - want).abs() < tol,
                 "{} {}: {got} vs JAX {want}",
                 m.name(),
                 s.name()
             );
         }
+    }
+    for s in Setting::ALL {
+        let (got, want) = (t.greedy_expert[&s.name()], jax["greedy-expert"][&s.name()]);
+        let tol = if s.name() == "sparse-windy" {
+            1e-3
+        } else {
+            1e-6
+        };
+        assert!(
+            (got - want).abs() < tol,
+            "greedy expert {}: {got} vs JAX {want}",
+            s.name()
+        );
     }
 }
 

@@ -15,6 +15,11 @@
 //!
 //! The gradient of the discriminator loss is elementwise, with `σ' = σ (1 − σ)`:
 //! `∂/∂w = −d_E σ(1 − σ) / (EPS + 1 − σ) + d_π σ(1 − σ) / (EPS + σ)`.
+//!
+//! The discriminator is `float32` in the notebook (its initial weights come from a `float32`
+//! array, and JAX keeps the dtype through the sigmoid, the reward, the gradient and the update),
+//! so by default it is `f32` here too ([`GailConfig::float32_discriminator`]); everything else,
+//! the soft policy iteration on its reward included, is `f64`.
 
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +44,10 @@ pub struct GailConfig {
     pub spi_iters: usize,
     /// Stationary-distribution steps per round (100).
     pub rho_iters: usize,
+    /// Keep the discriminator in `f32`, as the notebook does (true): its initial weights are
+    /// `1. − (counts > 0).astype(np.float32)`, and JAX keeps `float32` through the sigmoid, the
+    /// reward, the gradient and the update. `false` runs it in `f64`.
+    pub float32_discriminator: bool,
 }
 
 impl Default for GailConfig {
@@ -50,6 +59,7 @@ impl Default for GailConfig {
             classifier_iters: 200,
             spi_iters: 100,
             rho_iters: 100,
+            float32_discriminator: true,
         }
     }
 }
@@ -93,7 +103,7 @@ fn sigmoid(x: f64) -> f64 {
 }
 
 /// The discriminator loss `Σ log(EPS + 1 − σ(w)) d_E + log(EPS + σ(w)) d_π` and, into `grad`,
-/// its gradient.
+/// its gradient, in `f64`.
 pub fn discriminator_loss(w: &[f64], expert: &[f64], policy: &[f64], grad: &mut [f64]) -> f64 {
     let mut loss = 0.0;
     for (((w, e), p), g) in w.iter().zip(expert).zip(policy).zip(grad.iter_mut()) {
@@ -105,40 +115,97 @@ pub fn discriminator_loss(w: &[f64], expert: &[f64], policy: &[f64], grad: &mut 
     loss
 }
 
+/// The same loss and gradient with the discriminator in `f32`, operation for operation as JAX
+/// evaluates the notebook's `discrimator_loss` and its `jax.value_and_grad` on `float32`
+/// weights: `σ(w) = 1 / (1 + exp(−w))`; the constants `EPS + 1.` and `EPS` rounded to `f32`; the
+/// logarithms in `f32`, widened to `f64` to be weighted by the (`f64`) distributions and summed;
+/// the backward pass in `f32` (`ct · (σ (1 − σ))`, the cotangents `f32(d_E)` and `f32(d_π)`).
+pub fn discriminator_loss_f32(w: &[f32], expert: &[f64], policy: &[f64], grad: &mut [f32]) -> f64 {
+    let (eps, one_eps) = (EPS as f32, (EPS + 1.0) as f32);
+    let mut loss = 0.0;
+    for (((w, e), p), g) in w.iter().zip(expert).zip(policy).zip(grad.iter_mut()) {
+        let s = sigmoid_f32(*w);
+        loss += f64::from((one_eps - s).ln()) * e + f64::from((eps + s).ln()) * p;
+        let ct = -((*e as f32) / (one_eps - s)) + (*p as f32) / (eps + s);
+        *g = ct * (s * (1.0 - s));
+    }
+    loss
+}
+
+fn sigmoid_f32(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// The discriminator's weights: `f32` as in the notebook, or `f64`.
+enum Weights {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+}
+
+impl Weights {
+    /// `log(EPS + σ(w))`, the reward (computed in the weights' precision).
+    fn reward(&self) -> Vec<f64> {
+        match self {
+            Weights::F32(w) => w
+                .iter()
+                .map(|w| f64::from(((EPS as f32) + sigmoid_f32(*w)).ln()))
+                .collect(),
+            Weights::F64(w) => w.iter().map(|w| (EPS + sigmoid(*w)).ln()).collect(),
+        }
+    }
+
+    /// One gradient step of size `lr`; the loss before it.
+    fn step(&mut self, expert: &[f64], policy: &[f64], lr: f64) -> f64 {
+        match self {
+            Weights::F32(w) => {
+                let mut g = vec![0.0; w.len()];
+                let loss = discriminator_loss_f32(w, expert, policy, &mut g);
+                let lr = lr as f32;
+                w.iter_mut().zip(&g).for_each(|(w, g)| *w -= lr * g);
+                loss
+            }
+            Weights::F64(w) => {
+                let mut g = vec![0.0; w.len()];
+                let loss = discriminator_loss(w, expert, policy, &mut g);
+                w.iter_mut().zip(&g).for_each(|(w, g)| *w -= lr * g);
+                loss
+            }
+        }
+    }
+}
+
 /// GAIL from the demonstration counts.
 pub fn gail(mdp: &Mdp, counts: &[f64], prior: &[f64], cfg: &GailConfig) -> Result<Gail> {
     cfg.validate()?;
     check_len("counts [S, A]", counts, mdp.n_pairs())?;
     let total: f64 = counts.iter().sum();
     let expert: Vec<f64> = counts.iter().map(|c| c / total).collect();
-    let mut w: Vec<f64> = counts
+    let init = counts
         .iter()
-        .map(|c| 1.0 - if *c > 0.0 { 1.0 } else { 0.0 })
-        .collect();
-    let reward_of =
-        |w: &[f64]| -> Vec<f64> { w.iter().map(|w| (EPS + sigmoid(*w)).ln()).collect() };
+        .map(|c| 1.0 - if *c > 0.0 { 1.0 } else { 0.0 });
+    let mut w = if cfg.float32_discriminator {
+        Weights::F32(init.map(|x| x as f32).collect())
+    } else {
+        Weights::F64(init.collect())
+    };
     let spi = SoftPolicyIteration::new(prior, cfg.alpha).iters(cfg.spi_iters);
-    let mut reward = reward_of(&w);
-    let mut grad = vec![0.0; w.len()];
+    let mut reward = w.reward();
     let mut losses = Vec::with_capacity(cfg.iters);
     for _ in 0..cfg.iters {
-        reward = reward_of(&w);
+        reward = w.reward();
         let sol = spi.run(mdp, &reward)?;
         let rho = stationary_distribution(mdp, &sol.policy, cfg.rho_iters, NOTEBOOK_TOL)?;
         let occupancy = state_action_distribution(&rho.distribution, &sol.policy, mdp.n_actions());
         let mut loss = f64::NAN;
         for _ in 0..cfg.classifier_iters {
-            loss = discriminator_loss(&w, &expert, &occupancy, &mut grad);
-            for (w, g) in w.iter_mut().zip(&grad) {
-                *w -= cfg.lr * g;
-            }
+            loss = w.step(&expert, &occupancy, cfg.lr);
         }
         losses.push(loss);
     }
     let solution = spi.run(mdp, &reward)?;
     Ok(Gail {
         solution,
-        reward: reward_of(&w),
+        reward: w.reward(),
         losses,
     })
 }
@@ -168,6 +235,19 @@ mod tests {
                 "{i}: {fd} vs {}",
                 g[i]
             );
+        }
+        // The f32 version is the same gradient to f32 precision.
+        let w32 = w.map(|x| x as f32);
+        let mut g32 = [0.0_f32; 4];
+        let loss32 = discriminator_loss_f32(&w32, &e, &p, &mut g32);
+        let loss = discriminator_loss(&w, &e, &p, &mut g);
+        assert!(
+            (loss32 - loss).abs() < 1e-6 * loss.abs(),
+            "{loss32} vs {loss}"
+        );
+        for i in 0..4 {
+            let d = (f64::from(g32[i]) - g[i]).abs();
+            assert!(d < 1e-6 * (1.0 + g[i].abs()), "{i}: {} vs {}", g32[i], g[i]);
         }
     }
 }

@@ -274,7 +274,7 @@ pub struct TabularTable {
     pub reference: ReturnTable,
     /// `table − reference` where a reference value exists.
     pub difference: ReturnTable,
-    /// The notebook re-run with JAX ([`jax_rerun()`]), every cell.
+    /// The notebook re-run with JAX ([`jax_rerun()`]), every cell (and the greedy expert).
     pub jax_rerun: ReturnTable,
     /// The demonstrations of each task (`"sparse"`, `"dense"`).
     pub demonstrations: BTreeMap<String, DemoSummary>,
@@ -310,10 +310,94 @@ pub fn reference() -> ReturnTable {
     ])
 }
 
-/// Every cell of the notebook's table as its own code prints it with JAX 0.10.2 (CPU, x64),
-/// both tasks: `python3 tools/csil_tabular_reference.py` (six decimals).
+/// Every cell of the notebook's table as its own code computes it with JAX 0.10.2 (CPU, x64),
+/// both tasks, printed by `python3 tools/csil_tabular_reference.py` (nine decimals): the eight
+/// methods and, as `"greedy-expert"`, the notebook's "Greedy Soft Expert" row.
 pub fn jax_rerun() -> ReturnTable {
-    ReturnTable::new()
+    let mut t = cells(&[
+        (
+            Method::Expert,
+            [
+                Some(1.237265660),
+                Some(0.051637645),
+                Some(0.265719497),
+                Some(0.122558087),
+            ],
+        ),
+        (
+            Method::Bc,
+            [
+                Some(1.237352633),
+                Some(0.002071129),
+                Some(0.209619917),
+                Some(0.083243664),
+            ],
+        ),
+        (
+            Method::Csil,
+            [
+                Some(1.237369645),
+                Some(0.043883895),
+                Some(0.257337384),
+                Some(0.115893888),
+            ],
+        ),
+        (
+            Method::IqLearn,
+            [
+                Some(1.237369645),
+                Some(0.002071414),
+                Some(0.249916835),
+                Some(0.108121791),
+            ],
+        ),
+        (
+            Method::Ppil,
+            [
+                Some(1.237369645),
+                Some(0.001964121),
+                Some(0.238978108),
+                Some(0.100361273),
+            ],
+        ),
+        (
+            Method::Gail,
+            [
+                Some(1.237369645),
+                Some(0.042756009),
+                Some(0.252974436),
+                Some(0.108269104),
+            ],
+        ),
+        (
+            Method::MeIrl,
+            [
+                Some(1.131054962),
+                Some(0.035839932),
+                Some(0.254044520),
+                Some(0.117789906),
+            ],
+        ),
+        (
+            Method::ClassifierIrl,
+            [
+                Some(1.237369645),
+                Some(0.043883895),
+                Some(0.251631108),
+                Some(0.106712479),
+            ],
+        ),
+    ]);
+    let greedy = [1.237369645, 0.051891746, 0.270709753, 0.121351574];
+    t.insert(
+        "greedy-expert".into(),
+        Setting::ALL
+            .iter()
+            .zip(greedy)
+            .map(|(s, v)| (s.name(), v))
+            .collect(),
+    );
+    t
 }
 
 /// Run the experiment: both tasks, every method, all four settings.
