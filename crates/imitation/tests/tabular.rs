@@ -391,9 +391,9 @@ fn gail_with_an_f64_discriminator_is_in_the_same_band() {
 }
 
 /// Every cell, windy columns and classifier IRL included, against the notebook re-run with
-/// JAX, to 1e-6: the computations are the same deterministic steps, and what differs is the
-/// order of floating-point sums (XLA's reductions against sequential ones); the largest
-/// difference measured is 3e-7 (IQ-Learn sparse-windy). GAIL's dense cells: within
+/// JAX, to 1e-8: the computations are the same deterministic steps, and what differs is the
+/// order of floating-point sums (XLA's reductions against sequential ones); every difference
+/// measured is below 1e-9. GAIL's dense cells: within
 /// [`GAIL_DENSE_TOLERANCE`]. The greedy expert's sparse-windy cell differs by a tie: in state 54
 /// = (4, 5) moving left and moving up are worth the same (the grid is symmetric about the
 /// anti-diagonal through the goal, but for the −20 state, whose e^{−200} weight is below f64
@@ -409,7 +409,7 @@ fn every_cell_matches_the_jax_rerun() {
             let tol = if m == Method::Gail && s.task == Task::Dense {
                 GAIL_DENSE_TOLERANCE
             } else {
-                1e-6
+                1e-8
             };
             assert!(
                 (got - want).abs() < tol,
@@ -424,7 +424,7 @@ fn every_cell_matches_the_jax_rerun() {
         let tol = if s.name() == "sparse-windy" {
             1e-3
         } else {
-            1e-6
+            1e-8
         };
         assert!(
             (got - want).abs() < tol,
