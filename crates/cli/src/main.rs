@@ -61,6 +61,8 @@ enum Command {
     Presets,
     /// Run a comparison suite and write its table, JSON and plots.
     Compare(commands::compare::CompareArgs),
+    /// Imitation learning: the tabular CSIL experiment (--tabular) and its baselines.
+    Imitate(commands::imitate::ImitateArgs),
 }
 
 fn main() {
@@ -106,6 +108,7 @@ fn main() {
         Some(Command::Train(a)) => commands::rl::run_train(a, out),
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
+        Some(Command::Imitate(a)) => commands::imitate::run(a, out),
     };
     interrupt::hold_if_exiting();
     if let Err(e) = result {
