@@ -3,8 +3,8 @@
 //! (128, 102, 230) with a (77, 77, 128) outline, two white flag poles with yellow flags at the
 //! helipad. Engine particles are not drawn (cosmetic; Gymnasium only makes them when rendering).
 
+use super::common::BodyState;
 use super::consts::*;
-use super::physics::BodyState;
 use crate::core::Frame;
 use crate::render::{rotate, Canvas, Rgb};
 

@@ -119,15 +119,21 @@
 //! ## Version notes
 //! v3 semantics (wind offsets re-drawn every reset; a fresh world every reset; v3 bounds).
 
+mod box2d23;
+#[cfg(feature = "box2d-rs")]
+mod box2d_rs;
+mod common;
 mod consts;
 mod draw;
-mod physics;
+mod world;
 
 pub use crate::np_random::NpRandom;
 pub use consts::{FPS, SCALE, VIEWPORT_H, VIEWPORT_W};
 
+use common::BodyState;
 use consts::*;
-use physics::{BodyState, Physics};
+pub use world::Engine;
+use world::World;
 
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};
 use crate::error::{EnvError, Result};
@@ -208,9 +214,10 @@ enum Event {
 
 /// One episode: the world plus the episode's bookkeeping.
 struct Episode {
-    physics: Physics,
+    physics: World,
     record: ResetRecord,
-    log: Vec<Event>,
+    /// What a replay needs, kept only for an engine whose world cannot be copied (box2d-rs).
+    log: Option<Vec<Event>>,
     prev_shaping: Option<f64>,
     wind_idx: i64,
     torque_idx: i64,
@@ -255,12 +262,13 @@ fn to_obs(s: &[f64; 8]) -> Obs {
 }
 
 impl Episode {
-    fn start(cfg: &LunarLanderConfig, record: ResetRecord) -> Self {
-        let physics = Physics::build(cfg.gravity, &record.heights, record.force);
+    fn start(cfg: &LunarLanderConfig, engine: Engine, record: ResetRecord) -> Self {
+        let physics = World::build(engine, cfg.gravity, &record.heights, record.force);
+        let log = physics.try_clone().is_none().then(Vec::new);
         Self {
             physics,
             record,
-            log: Vec::new(),
+            log,
             prev_shaping: None,
             wind_idx: record.wind_idx,
             torque_idx: record.torque_idx,
@@ -276,11 +284,13 @@ impl Episode {
         action: &Action,
         dispersion: [f64; 2],
     ) -> Outcome {
-        self.log.push(Event::Step {
-            action: *action,
-            dispersion,
-        });
-        let p = &self.physics;
+        if let Some(log) = &mut self.log {
+            log.push(Event::Step {
+                action: *action,
+                dispersion,
+            });
+        }
+        let p = &mut self.physics;
         let c = p.contacts();
         if cfg.enable_wind && !(c.legs[0] || c.legs[1]) {
             let wi = self.wind_idx as f64;
@@ -398,7 +408,9 @@ impl Episode {
     }
 
     fn set_state(&mut self, s: &[f64]) {
-        self.log.push(Event::SetState(s.to_vec()));
+        if let Some(log) = &mut self.log {
+            log.push(Event::SetState(s.to_vec()));
+        }
         let b = |k: usize| BodyState {
             x: s[6 * k],
             y: s[6 * k + 1],
@@ -454,6 +466,7 @@ pub struct ResetOptions {
 /// LunarLander-v3 (see the module docs). Build with [`LunarLander::new`].
 pub struct LunarLander {
     config: LunarLanderConfig,
+    engine: Engine,
     rng: NpRandom,
     ep: Option<Episode>,
 }
@@ -466,9 +479,15 @@ impl LunarLander {
     /// `gym.make("LunarLander-v3", **config)` without the time limit. Errors like Gymnasium's
     /// asserts ([`LunarLanderConfig::validate`]).
     pub fn new(config: LunarLanderConfig) -> Result<Self> {
+        Self::with_engine(config, Engine::default())
+    }
+
+    /// [`LunarLander::new`] on a chosen physics [`Engine`] (the default is Box2D 2.3, Gymnasium's).
+    pub fn with_engine(config: LunarLanderConfig, engine: Engine) -> Result<Self> {
         config.validate()?;
         Ok(Self {
             config,
+            engine,
             rng: NpRandom::new(0),
             ep: None,
         })
@@ -477,6 +496,11 @@ impl LunarLander {
     /// The options this env was built with.
     pub fn config(&self) -> &LunarLanderConfig {
         &self.config
+    }
+
+    /// The physics engine this env runs on.
+    pub fn engine(&self) -> Engine {
+        self.engine
     }
 
     /// `reset`, optionally with the terrain `heights` (12 raw values before flattening and
@@ -541,7 +565,7 @@ impl LunarLander {
             wind_idx,
             torque_idx,
         };
-        let mut ep = Episode::start(&self.config, record);
+        let mut ep = Episode::start(&self.config, self.engine, record);
         let noop = self.noop();
         let drawn_dispersion = self.draw_dispersion();
         ep.advance(
@@ -571,7 +595,7 @@ impl LunarLander {
 
     /// The smoothed terrain polyline `(x, y)` of this episode (11 points).
     pub fn terrain(&self) -> Option<&[[f64; 2]]> {
-        self.ep.as_ref().map(|e| e.physics.terrain.as_slice())
+        self.ep.as_ref().map(|e| e.physics.terrain())
     }
 
     fn noop(&self) -> Action {
@@ -620,11 +644,24 @@ impl LunarLander {
         }
     }
 
-    /// An exact copy by rebuilding the world and replaying the episode (see the module docs).
-    fn replay(&self) -> LunarLander {
+    /// An exact copy (see the module docs): the world copied where the engine can (Box2D 2.3),
+    /// else rebuilt and the episode replayed (box2d-rs).
+    fn snapshot(&self) -> LunarLander {
         let ep = self.ep.as_ref().map(|ep| {
-            let mut e = Episode::start(&self.config, ep.record);
-            for ev in &ep.log {
+            if let Some(physics) = ep.physics.try_clone() {
+                return Episode {
+                    physics,
+                    record: ep.record,
+                    log: None,
+                    prev_shaping: ep.prev_shaping,
+                    wind_idx: ep.wind_idx,
+                    torque_idx: ep.torque_idx,
+                    done: ep.done,
+                    obs: ep.obs,
+                };
+            }
+            let mut e = Episode::start(&self.config, self.engine, ep.record);
+            for ev in ep.log.iter().flatten() {
                 match ev {
                     Event::Step { action, dispersion } => {
                         e.advance(&self.config, action, *dispersion);
@@ -637,6 +674,7 @@ impl LunarLander {
         });
         LunarLander {
             config: self.config.clone(),
+            engine: self.engine,
             rng: self.rng.clone(),
             ep,
         }
@@ -722,7 +760,7 @@ impl Env for LunarLander {
     fn render(&self) -> Frame {
         match &self.ep {
             Some(ep) => draw::frame(
-                &ep.physics.terrain,
+                ep.physics.terrain(),
                 Some((ep.physics.lander(), ep.physics.legs())),
             ),
             None => draw::frame(&[], None),
@@ -730,7 +768,7 @@ impl Env for LunarLander {
     }
 
     fn boxed_clone(&self) -> Box<dyn Env> {
-        Box::new(self.replay())
+        Box::new(self.snapshot())
     }
 
     fn dt(&self) -> f64 {
@@ -739,9 +777,9 @@ impl Env for LunarLander {
 }
 
 impl Clone for LunarLander {
-    /// Same as [`Env::boxed_clone`]: an exact, independent copy (replayed).
+    /// Same as [`Env::boxed_clone`]: an exact, independent copy.
     fn clone(&self) -> Self {
-        self.replay()
+        self.snapshot()
     }
 }
 
@@ -838,7 +876,7 @@ mod tests {
     #[test]
     fn smoothing_wraps_like_python() {
         let raw: [f64; 12] = std::array::from_fn(|i| i as f64 * 0.5);
-        let t = physics::smooth_terrain(&raw);
+        let t = common::smooth_terrain(&raw);
         assert_eq!(t.len(), 11);
         // i = 0 uses height[-1] = height[11]
         assert_eq!(t[0][1], 0.33 * (5.5 + 0.0 + 0.5));

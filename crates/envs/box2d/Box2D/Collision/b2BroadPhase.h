@@ -107,6 +107,7 @@ public:
 private:
 
 	friend class b2DynamicTree;
+	friend class b2Snapshot; // gprl patch 2: the world copy (crates/envs/box2d/gprl_lunar.cpp)
 
 	void BufferMove(int32 proxyId);
 	void UnBufferMove(int32 proxyId);

@@ -124,6 +124,7 @@ public:
 	void ShiftOrigin(const b2Vec2& newOrigin);
 
 private:
+	friend class b2Snapshot; // gprl patch 2: the world copy (crates/envs/box2d/gprl_lunar.cpp)
 
 	int32 AllocateNode();
 	void FreeNode(int32 node);

@@ -21,6 +21,13 @@
 #include <cstdio>
 #include <cstdarg>
 
+// gprl patch 1: see b2Settings.h.
+void b2AssertFailed(const char* expr, const char* file, int line)
+{
+	fprintf(stderr, "Box2D assertion failed: %s (%s:%d)\n", expr, file, line);
+	abort();
+}
+
 b2Version b2_version = {2, 3, 0};
 
 // Memory allocators. Modify these to use your own allocator.

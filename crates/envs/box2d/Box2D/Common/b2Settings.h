@@ -23,15 +23,10 @@
 #include <cmath>
 
 #define B2_NOT_USED(x) ((void)(x))
-#define USE_EXCEPTIONS
-
-#ifdef USE_EXCEPTIONS
-#include <Python.h>
-class b2AssertException {};
-#define b2Assert(A) if (!(A)) { PyErr_SetString(PyExc_AssertionError, #A); throw b2AssertException(); }
-#else
-#define b2Assert(A) assert(A)
-#endif
+// gprl patch 1: pybox2d raises a Python AssertionError here (always checked, also in release
+// builds); without Python a failed check aborts the process through one handler.
+void b2AssertFailed(const char* expr, const char* file, int line);
+#define b2Assert(A) if (!(A)) { b2AssertFailed(#A, __FILE__, __LINE__); }
 
 typedef signed char	int8;
 typedef signed short int16;

@@ -387,6 +387,7 @@ private:
 
 	friend class b2World;
 	friend class b2Island;
+	friend class b2Snapshot; // gprl patch 2: the world copy (crates/envs/box2d/gprl_lunar.cpp)
 	friend class b2ContactManager;
 	friend class b2ContactSolver;
 	friend class b2Contact;

@@ -223,6 +223,7 @@ private:
 	friend class b2Fixture;
 	friend class b2ContactManager;
 	friend class b2Controller;
+	friend class b2Snapshot; // gprl patch 2: the world copy (crates/envs/box2d/gprl_lunar.cpp)
 
 	void Solve(const b2TimeStep& step);
 	void SolveTOI(const b2TimeStep& step);

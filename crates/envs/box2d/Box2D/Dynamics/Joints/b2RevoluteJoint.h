@@ -158,6 +158,7 @@ protected:
 	
 	friend class b2Joint;
 	friend class b2GearJoint;
+	friend class b2Snapshot; // gprl patch 2: the world copy (crates/envs/box2d/gprl_lunar.cpp)
 
 	b2RevoluteJoint(const b2RevoluteJointDef* def);
 

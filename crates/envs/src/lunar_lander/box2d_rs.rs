@@ -1,4 +1,5 @@
-//! The Box2D world of one LunarLander episode (box2d-rs 0.0.4, a port of Box2D 2.4.1, f32).
+//! The Box2D world of one LunarLander episode on box2d-rs 0.0.4 (a Rust port of Box2D 2.4.1,
+//! f32): the engine before Box2D 2.3 (feature `box2d-rs`, [`super::Engine::Box2dRs`]).
 //!
 //! Built exactly as Gymnasium's `LunarLander.reset` builds it (same bodies, fixtures, joints and
 //! creation order, so the broad-phase proxies and contact order match). All handles into the
@@ -19,6 +20,7 @@ use box2d_rs::joints::b2_revolute_joint::B2revoluteJointDef;
 use box2d_rs::shapes::b2_edge_shape::B2edgeShape;
 use box2d_rs::shapes::b2_polygon_shape::B2polygonShape;
 
+use super::common::{smooth_terrain, BodyState, Contacts};
 use super::consts::*;
 
 /// Motor-less copies of a leg joint present while its limit is active
@@ -40,15 +42,6 @@ impl UserDataType for Ud {
     type Fixture = u8;
     type Body = ();
     type Joint = ();
-}
-
-/// What Gymnasium's `ContactDetector` records.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(crate) struct Contacts {
-    /// The lander body touched the moon.
-    pub game_over: bool,
-    /// `legs[i].ground_contact`.
-    pub legs: [bool; 2],
 }
 
 struct Detector {
@@ -96,17 +89,6 @@ impl B2contactListener<Ud> for Detector {
     }
 }
 
-/// Position, angle and velocities of one body (world units, body origin).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct BodyState {
-    pub x: f64,
-    pub y: f64,
-    pub angle: f64,
-    pub vx: f64,
-    pub vy: f64,
-    pub omega: f64,
-}
-
 /// One episode's Box2D world.
 ///
 /// # Why `Send` is sound
@@ -137,20 +119,6 @@ unsafe impl Send for Physics {}
 
 fn v2(x: f64, y: f64) -> B2vec2 {
     B2vec2::new(x as f32, y as f32)
-}
-
-/// Gymnasium's terrain: 3-point smoothing of the drawn heights with the helipad chunks flattened.
-/// `height[-1]` in the `i = 0` term wraps to the last height, as in Python.
-pub(crate) fn smooth_terrain(raw: &[f64; CHUNKS + 1]) -> Vec<[f64; 2]> {
-    let mut h = *raw;
-    h[(CHUNKS / 2 - 2)..=(CHUNKS / 2 + 2)].fill(HELIPAD_Y);
-    (0..CHUNKS)
-        .map(|i| {
-            let prev = if i == 0 { h[CHUNKS] } else { h[i - 1] };
-            let x = W / (CHUNKS as f64 - 1.0) * i as f64;
-            [x, 0.33 * (prev + h[i] + h[i + 1])]
-        })
-        .collect()
 }
 
 impl Physics {
