@@ -1,21 +1,48 @@
-//! LunarLander-v3 against Gymnasium 1.x (Box2D 2.3.10). Fixtures written by
+//! LunarLander-v3 against Gymnasium 1.x (pybox2d 2.3.10, i.e. Box2D 2.3.0). Fixtures written by
 //! `tools/.venv/bin/python tools/lunar_fixtures.py` (tests/fixtures/lunar_steps.json,
 //! tests/fixtures/lunar_stats.json).
+//!
+//! On the default engine (Box2D 2.3.0, the source Gymnasium runs) every comparison is exact: the
+//! same observations, rewards and episode ends bit for bit. With the `box2d-rs` feature the same
+//! comparisons also run on box2d-rs (Box2D 2.4.1 ported to Rust) with its measured tolerances.
 
-use gprl_envs::lunar_lander::{heuristic, LunarLander, LunarLanderConfig, NpRandom, ResetOptions};
+use gprl_envs::lunar_lander::{
+    heuristic, Engine, LunarLander, LunarLanderConfig, NpRandom, ResetOptions,
+};
 use gprl_envs::{Action, Env, Vector};
 use serde_json::Value;
 
 const STEPS_FIXTURE: &str = include_str!("fixtures/lunar_steps.json");
 const STATS_FIXTURE: &str = include_str!("fixtures/lunar_stats.json");
-/// Steps compared (the issue asks for 20).
-const MATCHED_STEPS: usize = 20;
-/// Observation tolerance over those steps (measured: ≤ 8.7e-5 in all 7 runs).
-const OBS_TOL: f64 = 1e-3;
-/// Reward tolerance. The reward is a difference of shaping terms that are 100× observation-level
-/// quantities, so the ~3e-5 observation differences (Box2D 2.4.1 vs 2.3.10 solving reset's large
-/// leg-joint correction) show up ×100: measured ≤ 4.0e-3.
-const REWARD_TOL: f64 = 5e-3;
+
+/// How closely an engine must follow Gymnasium step by step.
+#[derive(Clone, Copy)]
+struct Tol {
+    /// Steps compared (the issue asks for 20; Box2D 2.3: every recorded step).
+    matched_steps: usize,
+    /// Observation tolerance over those steps.
+    obs: f64,
+    /// Reward tolerance.
+    reward: f64,
+}
+
+/// Box2D 2.3.0: Gymnasium's engine and source, so nothing may differ.
+const EXACT: Tol = Tol {
+    matched_steps: usize::MAX,
+    obs: 0.0,
+    reward: 0.0,
+};
+
+/// box2d-rs (Box2D 2.4.1): observations measured ≤ 8.7e-5 over the first 20 steps in all 7
+/// runs. The reward is a difference of shaping terms that are 100× observation-level quantities,
+/// so the ~3e-5 observation differences (2.4.1 vs 2.3 solving reset's large leg-joint
+/// correction) show up ×100: measured ≤ 4.0e-3.
+#[cfg(feature = "box2d-rs")]
+const BOX2D_RS: Tol = Tol {
+    matched_steps: 20,
+    obs: 1e-3,
+    reward: 5e-3,
+};
 
 fn f64s(v: &Value) -> Vec<f64> {
     v.as_array()
@@ -44,11 +71,18 @@ fn action(v: &Value, continuous: bool) -> Action {
 }
 
 fn make(continuous: bool, wind: bool) -> LunarLander {
-    LunarLander::new(LunarLanderConfig {
-        continuous,
-        enable_wind: wind,
-        ..Default::default()
-    })
+    make_on(Engine::default(), continuous, wind)
+}
+
+fn make_on(engine: Engine, continuous: bool, wind: bool) -> LunarLander {
+    LunarLander::with_engine(
+        LunarLanderConfig {
+            continuous,
+            enable_wind: wind,
+            ..Default::default()
+        },
+        engine,
+    )
     .unwrap()
 }
 
@@ -69,9 +103,10 @@ fn compare_run(
     run: &Value,
     reset_obs: &[f64],
     inject: bool,
+    tol: Tol,
 ) -> Vec<(f64, f64)> {
     let cont = run["continuous"].as_bool().unwrap();
-    assert_close("reset obs", reset_obs, &f64s(&run["reset_obs"]), 1e-3);
+    assert_close("reset obs", reset_obs, &f64s(&run["reset_obs"]), tol.obs);
     let disp: Vec<Vec<f64>> = run["dispersion"]
         .as_array()
         .unwrap()
@@ -97,11 +132,11 @@ fn compare_run(
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         errs.push((e, (s.reward - r).abs()));
-        if t < MATCHED_STEPS {
+        if t < tol.matched_steps {
             let what = format!("seed {} cont {cont} step {t}", run["seed"]);
-            assert_close(&format!("{what} obs"), &s.obs, &obs, OBS_TOL);
+            assert_close(&format!("{what} obs"), &s.obs, &obs, tol.obs);
             assert!(
-                (s.reward - r).abs() <= REWARD_TOL,
+                (s.reward - r).abs() <= tol.reward,
                 "{what} reward: ours {} vs {r}",
                 s.reward
             );
@@ -120,13 +155,23 @@ fn compare_run(
 
 #[test]
 fn first_steps_match_gymnasium_from_the_same_seed() {
+    first_steps_from_the_same_seed(Engine::default(), EXACT);
+}
+
+#[cfg(feature = "box2d-rs")]
+#[test]
+fn first_steps_match_gymnasium_from_the_same_seed_on_box2d_rs() {
+    first_steps_from_the_same_seed(Engine::Box2dRs, BOX2D_RS);
+}
+
+fn first_steps_from_the_same_seed(engine: Engine, tol: Tol) {
     let fx: Value = serde_json::from_str(STEPS_FIXTURE).unwrap();
     for run in fx["runs"].as_array().unwrap() {
         let (cont, wind) = (
             run["continuous"].as_bool().unwrap(),
             run["enable_wind"].as_bool().unwrap(),
         );
-        let mut env = make(cont, wind);
+        let mut env = make_on(engine, cont, wind);
         let obs = env.reset(Some(run["seed"].as_u64().unwrap())).unwrap();
         // NpRandom reproduces Gymnasium's generator: the same terrain and force, bit for bit.
         let (h, f) = env.episode_inputs().unwrap();
@@ -142,16 +187,17 @@ fn first_steps_match_gymnasium_from_the_same_seed() {
             "force, seed {}",
             run["seed"]
         );
-        let errs = compare_run(&mut env, run, &obs, false);
+        let errs = compare_run(&mut env, run, &obs, false, tol);
         let max = |v: &[(f64, f64)], k: usize| {
             v.iter()
                 .map(|e| if k == 0 { e.0 } else { e.1 })
                 .fold(0.0, f64::max)
         };
-        let first = &errs[..MATCHED_STEPS.min(errs.len())];
+        let first = &errs[..20.min(errs.len())];
         eprintln!(
-            "seed {} continuous {cont} wind {wind}: first {MATCHED_STEPS} steps max |obs diff| {:.1e}, |reward diff| {:.1e}; \
+            "{} seed {} continuous {cont} wind {wind}: first 20 steps max |obs diff| {:.1e}, |reward diff| {:.1e}; \
              all {} steps {:.1e}, {:.1e}",
+            engine.name(),
             run["seed"],
             max(first, 0),
             max(first, 1),
@@ -164,13 +210,23 @@ fn first_steps_match_gymnasium_from_the_same_seed() {
 
 #[test]
 fn first_steps_match_gymnasium_with_injected_draws() {
+    first_steps_with_injected_draws(Engine::default(), EXACT);
+}
+
+#[cfg(feature = "box2d-rs")]
+#[test]
+fn first_steps_match_gymnasium_with_injected_draws_on_box2d_rs() {
+    first_steps_with_injected_draws(Engine::Box2dRs, BOX2D_RS);
+}
+
+fn first_steps_with_injected_draws(engine: Engine, tol: Tol) {
     let fx: Value = serde_json::from_str(STEPS_FIXTURE).unwrap();
     for run in fx["runs"].as_array().unwrap() {
         let (cont, wind) = (
             run["continuous"].as_bool().unwrap(),
             run["enable_wind"].as_bool().unwrap(),
         );
-        let mut env = make(cont, wind);
+        let mut env = make_on(engine, cont, wind);
         let d0 = exact(&run["dispersion"][0]);
         let idx: Vec<i64> = run["wind_torque_idx"]
             .as_array()
@@ -186,12 +242,12 @@ fn first_steps_match_gymnasium_with_injected_draws() {
         };
         // A different seed: every random input comes from the fixture.
         let obs = env.reset_with_options(Some(987_654), &opts).unwrap();
-        compare_run(&mut env, run, &obs, true);
+        compare_run(&mut env, run, &obs, true, tol);
     }
     // The simple form: heights and force only.
     let run = &fx["runs"][0];
-    let mut a = make(false, false);
-    let mut b = make(false, false);
+    let mut a = make_on(engine, false, false);
+    let mut b = make_on(engine, false, false);
     let f: [f64; 2] = exact(&run["force"]).try_into().unwrap();
     let oa = a
         .reset_with(Some(0), Some(&exact(&run["heights"])), Some(f))
@@ -200,41 +256,53 @@ fn first_steps_match_gymnasium_with_injected_draws() {
     assert_eq!(oa, ob);
 }
 
-/// A controlled landing (fixture "drop"): the bodies' state set 5 cm above the pad, then no-ops.
-/// Touchdown and the bounce on the legs match Gymnasium to 1e-3 for the first `DROP_MATCHED`
-/// steps; then a leg hits its joint limit, where Box2D 2.4.1's sequential joint solve and
-/// 2.3.10's 3×3 block solve differ (emulated only approximately, see `physics.rs`): our lander
-/// comes to rest 4 steps later (72 vs 68).
+/// A controlled landing (fixture "drop"): the bodies' state set 5 cm above the pad, then no-ops
+/// until the lander falls asleep. On Box2D 2.3 touchdown, the bounce on the legs, the leg-limit
+/// hits and the settling match Gymnasium exactly, and the lander sleeps at the same step (68).
 #[test]
 fn controlled_landing_matches_gymnasium_until_the_leg_limits() {
-    const DROP_MATCHED: usize = 31;
+    controlled_landing(Engine::default(), usize::MAX, EXACT, 0);
+}
+
+/// On box2d-rs the landing matches to 1e-3 for the first 31 steps; then a leg hits its joint
+/// limit, where Box2D 2.4.1's sequential joint solve and 2.3's 3×3 block solve differ (emulated
+/// only approximately, see `box2d_rs.rs`): that lander comes to rest 4 steps later (72 vs 68).
+#[cfg(feature = "box2d-rs")]
+#[test]
+fn controlled_landing_matches_gymnasium_until_the_leg_limits_on_box2d_rs() {
+    // (rewards measured ≤ 2.2e-3)
+    controlled_landing(Engine::Box2dRs, 31, BOX2D_RS, 20);
+}
+
+/// `matched` steps compared within `tol`; the step the lander falls asleep within `-5 ..= slack`
+/// of Gymnasium's (exactly Gymnasium's for `slack` 0).
+fn controlled_landing(engine: Engine, matched: usize, tol: Tol, slack: usize) {
     let fx: Value = serde_json::from_str(STEPS_FIXTURE).unwrap();
     let d = &fx["drop"];
-    let mut env = make(false, false);
+    let mut env = make_on(engine, false, false);
     env.reset(Some(d["seed"].as_u64().unwrap())).unwrap();
     env.set_state(&exact(&d["state"])).unwrap();
     let n = d["obs"].as_array().unwrap().len();
     let mut ours_end = None;
-    for t in 0..DROP_MATCHED.max(n) + 40 {
+    for t in 0..n + 40 {
         let s = env.step(&Action::Discrete(0)).unwrap();
-        if t < DROP_MATCHED {
+        if t < matched.min(n) {
             assert_close(
                 &format!("drop step {t} obs"),
                 &s.obs,
                 &f64s(&d["obs"][t]),
-                1e-3,
+                tol.obs,
             );
             if t > 0 {
                 // (step 0's reward depends on the shaping baseline each side set)
                 let r = d["reward"][t].as_f64().unwrap();
-                // (measured ≤ 2.2e-3)
                 assert!(
-                    (s.reward - r).abs() < REWARD_TOL,
+                    (s.reward - r).abs() <= tol.reward,
                     "drop step {t} reward {} vs {r}",
                     s.reward
                 );
             }
-            assert!(!s.terminated);
+            assert_eq!(s.terminated, d["terminated"][t].as_bool().unwrap());
         }
         if s.terminated {
             assert_eq!(s.reward, 100.0, "the lander falls asleep: landed");
@@ -248,16 +316,28 @@ fn controlled_landing_matches_gymnasium_until_the_leg_limits() {
         .iter()
         .position(|x| x.as_bool().unwrap())
         .map(|t| t + 1);
-    eprintln!("controlled landing: asleep after {ours_end:?} steps (gymnasium {gym_end:?})");
-    let (o, g) = (ours_end.unwrap(), gym_end.unwrap());
-    assert!(
-        o + 5 >= g && o <= g + 20,
-        "settling time ours {o} vs gymnasium {g}"
+    eprintln!(
+        "{}: controlled landing asleep after {ours_end:?} steps (gymnasium {gym_end:?})",
+        engine.name()
     );
+    let (o, g) = (ours_end.unwrap(), gym_end.unwrap());
+    if slack == 0 {
+        assert_eq!(o, g, "settling time");
+    } else {
+        assert!(
+            o + 5 >= g && o <= g + slack,
+            "settling time ours {o} vs gymnasium {g}"
+        );
+    }
 }
 
-fn stats(cfg: LunarLanderConfig, policy: &str, episodes: u64) -> (Vec<f64>, Vec<f64>) {
-    let mut env = LunarLander::new(cfg.clone()).unwrap();
+fn stats(
+    engine: Engine,
+    cfg: LunarLanderConfig,
+    policy: &str,
+    episodes: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut env = LunarLander::with_engine(cfg.clone(), engine).unwrap();
     let (mut rets, mut lens) = (Vec::new(), Vec::new());
     for seed in 0..episodes {
         let mut obs = env.reset(Some(seed)).unwrap();
@@ -295,17 +375,25 @@ fn paired_se(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// Allowed relative gap of our mean from Gymnasium's (return, length): the issue's 5%.
-///
-/// Episodes are paired by seed (the same terrain, force and dispersion draws), so a gap is the
-/// physics engine, not sampling noise. Measured (the test prints them): discrete heuristic
-/// return +0.5% (paired se 2.6%), length +3.5% (se 6.0%); continuous heuristic +0.2%, +0.4%;
-/// random policy over 1000 episodes −3.5% (se 0.9%), +0.4%. Wind episodes (sd of the return
-/// ≈ 170; +14.6% ± 7.6%, +9.2% ± 5.0%) are reported, not asserted.
-const TOLERANCE: (f64, f64) = (0.05, 0.05);
-
+/// Box2D 2.3: every episode (heuristic discrete / continuous / with wind over 100 seeds, the
+/// random policy over 1000) has Gymnasium's return and length exactly, so the means agree too.
 #[test]
 fn episode_statistics_match_gymnasium() {
+    episode_statistics(Engine::default(), None);
+}
+
+/// box2d-rs: the relative gap of the mean from Gymnasium's (return, length) must stay within the
+/// issue's 5%. Episodes are paired by seed (the same terrain, force and dispersion draws), so a
+/// gap is the physics engine, not sampling noise (the test prints them; docs/design/lunar-engine.md
+/// has the measurements). Wind episodes (sd of the return ≈ 170) are reported, not asserted.
+#[cfg(feature = "box2d-rs")]
+#[test]
+fn episode_statistics_match_gymnasium_on_box2d_rs() {
+    episode_statistics(Engine::Box2dRs, Some((0.05, 0.05)));
+}
+
+/// `tolerance`: the allowed relative gap of the means; `None`: every episode exactly.
+fn episode_statistics(engine: Engine, tolerance: Option<(f64, f64)>) {
     let fx: Value = serde_json::from_str(STATS_FIXTURE).unwrap();
     let mut failures = Vec::new();
     for st in fx["stats"].as_array().unwrap() {
@@ -316,16 +404,24 @@ fn episode_statistics_match_gymnasium() {
             ..Default::default()
         };
         let n = st["episodes"].as_u64().unwrap();
-        let (rets, lens) = stats(cfg.clone(), policy, n);
+        let (rets, lens) = stats(engine, cfg.clone(), policy, n);
         let (g_rets, g_lens) = (f64s(&st["returns"]), f64s(&st["lengths"]));
         let (mr, ml) = (mean(&rets), mean(&lens));
         let (gr, gl) = (
             st["mean_return"].as_f64().unwrap(),
             st["mean_length"].as_f64().unwrap(),
         );
+        let differ = rets
+            .iter()
+            .zip(&g_rets)
+            .zip(lens.iter().zip(&g_lens))
+            .filter(|((r, gr), (l, gl))| r != gr || l != gl)
+            .count();
         let line = format!(
-            "{policy} continuous {} wind {} ({n} episodes): return ours {mr:.2} vs gymnasium {gr:.2} \
-             ({:+.1}%, paired se {:.2}), length ours {ml:.2} vs {gl:.2} ({:+.1}%, paired se {:.2})",
+            "{} {policy} continuous {} wind {} ({n} episodes): return ours {mr:.2} vs gymnasium {gr:.2} \
+             ({:+.1}%, paired se {:.2}), length ours {ml:.2} vs {gl:.2} ({:+.1}%, paired se {:.2}); \
+             {differ} episodes differ",
+            engine.name(),
             cfg.continuous,
             cfg.enable_wind,
             100.0 * (mr - gr) / gr.abs(),
@@ -334,12 +430,18 @@ fn episode_statistics_match_gymnasium() {
             paired_se(&lens, &g_lens)
         );
         eprintln!("{line}");
-        if cfg.enable_wind {
-            continue;
-        }
-        let (tr, tl) = TOLERANCE;
-        if (mr - gr).abs() > tr * gr.abs() || (ml - gl).abs() > tl * gl {
-            failures.push(line);
+        match tolerance {
+            None => {
+                if differ > 0 {
+                    failures.push(line);
+                }
+            }
+            Some(_) if cfg.enable_wind => {}
+            Some((tr, tl)) => {
+                if (mr - gr).abs() > tr * gr.abs() || (ml - gl).abs() > tl * gl {
+                    failures.push(line);
+                }
+            }
         }
     }
     assert!(failures.is_empty(), "outside tolerance: {failures:#?}");

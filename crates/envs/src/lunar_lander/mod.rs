@@ -785,20 +785,37 @@ impl Clone for LunarLander {
 
 /// Gymnasium's `heuristic(env, s)`: a PD controller on angle and hover height. `obs` is the
 /// 8-value observation (missing entries read as 0); `continuous` picks the action type.
+///
+/// The arithmetic is float32, as NumPy 2 evaluates Gymnasium's code on its float32 observation
+/// (Python float constants are weak scalars there: `s[0] * 0.5` stays float32, and `0.05` in a
+/// comparison becomes `float32(0.05)`), so the actions are Gymnasium's bit for bit; observation
+/// values that are not float32 numbers are rounded to float32 first.
 pub fn heuristic(obs: &[f64], continuous: bool) -> Action {
-    let s = |i: usize| obs.get(i).copied().unwrap_or(0.0);
-    let angle_targ = (s(0) * 0.5 + s(2) * 1.0).clamp(-0.4, 0.4);
+    let s = |i: usize| obs.get(i).copied().unwrap_or(0.0) as f32;
+    let mut angle_targ = s(0) * 0.5 + s(2) * 1.0;
+    if angle_targ > 0.4 {
+        angle_targ = 0.4;
+    }
+    if angle_targ < -0.4 {
+        angle_targ = -0.4;
+    }
     let hover_targ = 0.55 * s(0).abs();
     let mut angle_todo = (angle_targ - s(4)) * 0.5 - s(5) * 1.0;
     let mut hover_todo = (hover_targ - s(1)) * 0.5 - s(3) * 0.5;
-    if s(6) != 0.0 || s(7) != 0.0 {
+    let legs = s(6) != 0.0 || s(7) != 0.0;
+    if legs {
         angle_todo = 0.0;
         hover_todo = -s(3) * 0.5;
     }
     if continuous {
         let a0 = (hover_todo * 20.0 - 1.0).clamp(-1.0, 1.0);
-        let a1 = (-angle_todo * 20.0).clamp(-1.0, 1.0);
-        Action::Continuous(Vector::from([a0, a1]))
+        // With a leg down Gymnasium's `angle_todo` is the int 0, so `-angle_todo * 20` is +0.
+        let a1 = if legs {
+            0.0
+        } else {
+            (-angle_todo * 20.0).clamp(-1.0, 1.0)
+        };
+        Action::Continuous(Vector::from([a0 as f64, a1 as f64]))
     } else {
         let a = if hover_todo > angle_todo.abs() && hover_todo > 0.05 {
             2
