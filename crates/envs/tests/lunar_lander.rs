@@ -505,6 +505,102 @@ fn clone_is_an_independent_exact_copy() {
     assert_ne!(c2.state(), before);
 }
 
+/// A snapshot taken at any step — in flight, touching down, bouncing on the legs, resting, after a
+/// `set_state`, of a snapshot — evolves bit for bit like the original: on Box2D 2.3 the world is
+/// copied with its solver state (contacts' warm-start impulses, joint impulses and limit states,
+/// the broad-phase tree, sleep timers). Heuristic episodes land and fall asleep, random ones crash.
+#[test]
+fn snapshots_evolve_exactly_like_the_original() {
+    for (cont, wind, seed, policy) in [
+        (false, false, 0, "heuristic"),
+        (true, false, 3, "heuristic"),
+        (false, true, 5, "heuristic"),
+        (true, true, 6, "heuristic"),
+        (false, false, 1, "random"),
+        (true, false, 2, "random"),
+    ] {
+        let mut env = make(cont, wind);
+        let mut obs = env.reset(Some(seed)).unwrap();
+        let mut arng = NpRandom::new(seed);
+        let (mut actions, mut steps, mut snaps) = (Vec::new(), Vec::new(), Vec::new());
+        let mut teleport = Vec::new();
+        for t in 0..1000 {
+            if t == 40 {
+                // a teleport mid-flight (the earlier snapshots get it too when they reach it)
+                teleport = env.state();
+                teleport[1] -= 0.5;
+                env.set_state(&teleport).unwrap();
+            }
+            if t % 3 == 0 {
+                let snap = env.clone();
+                // a snapshot of a snapshot
+                let snap = if t % 2 == 0 { snap.clone() } else { snap };
+                snaps.push((t, snap));
+            }
+            let a = match policy {
+                "heuristic" => heuristic(&obs, cont),
+                _ if cont => Action::Continuous(Vector::from([
+                    2.0 * arng.random() - 1.0,
+                    2.0 * arng.random() - 1.0,
+                ])),
+                _ => Action::Discrete((arng.random() * 4.0) as usize),
+            };
+            let s = env.step(&a).unwrap();
+            obs = s.obs;
+            actions.push(a);
+            steps.push(s);
+            if s.terminated {
+                break;
+            }
+        }
+        let n = actions.len();
+        assert!(n > 40, "seed {seed}: {n} steps");
+        for (t0, mut snap) in snaps {
+            for t in t0..n {
+                if t == 40 && t0 < 40 {
+                    snap.set_state(&teleport).unwrap();
+                }
+                let s = snap.step(&actions[t]).unwrap();
+                assert_eq!(
+                    s, steps[t],
+                    "seed {seed} {policy}: snapshot of step {t0}, step {t}"
+                );
+            }
+            assert_eq!(snap.state(), env.state());
+        }
+    }
+}
+
+/// Worlds stepped on two threads at once (and an env built on one thread, stepped on another)
+/// give exactly the single-threaded episodes: Box2D shares no mutable state between worlds.
+#[test]
+fn worlds_on_two_threads_match_one_thread() {
+    let episode = |mut env: LunarLander, seed: u64| -> Vec<Vector> {
+        let mut obs = env.reset(Some(seed)).unwrap();
+        let mut out = vec![obs];
+        for _ in 0..400 {
+            let s = env.step(&heuristic(&obs, true)).unwrap();
+            obs = s.obs;
+            out.push(obs);
+            if s.terminated {
+                break;
+            }
+        }
+        out
+    };
+    let one: Vec<_> = (0..6).map(|s| episode(make(true, true), s)).collect();
+    let two: Vec<_> = std::thread::scope(|sc| {
+        let hs: Vec<_> = (0..6)
+            .map(|s| {
+                let env = make(true, true);
+                sc.spawn(move || episode(env, s))
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(one, two);
+}
+
 #[test]
 fn errors_and_spaces() {
     let mut env = make(false, false);
