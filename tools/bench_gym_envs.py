@@ -3,7 +3,7 @@
 gymnasium.make(name) (registered TimeLimit), env.action_space.sample() each step, reset on
 episode end. Median of 5 repeats; prints one JSON object {name: steps_per_second, ...}.
 
-Run: tools/.venv/bin/python tools/bench_gym_envs.py [--steps N]
+Run: tools/.venv/bin/python tools/bench_gym_envs.py [--steps N] [--only NAME,NAME]
 """
 
 import argparse
@@ -43,9 +43,11 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--only", default="", help="comma-separated env names (default: all)")
     args = ap.parse_args()
+    envs = [e for e in ENVS if not args.only or e in args.only.split(",")]
     out = {"gymnasium": gym.__version__, "steps": args.steps, "repeats": args.repeats, "steps_per_second": {}}
-    for name in ENVS:
+    for name in envs:
         n = args.steps // 4 if name.startswith("LunarLander") else args.steps
         runs = [steps_per_second(name, n) for _ in range(args.repeats)]
         out["steps_per_second"][name] = statistics.median(runs)

@@ -1,12 +1,17 @@
-//! One MPC planning step on Pendulum-v1 (K = 64, H = 30, true dynamics on env snapshots, one
-//! thread): MPPI with the independent prior (the pytorch-mppi comparison, see
-//! `tools/bench_pytorch_mppi.py`) and LBPS with the GP-SE prior (2 iterations per step).
+//! One MPC planning step (K = 64, H = 30, true dynamics on env snapshots, one thread):
+//! - Pendulum-v1: MPPI with the independent prior (the pytorch-mppi comparison, see
+//!   `tools/bench_pytorch_mppi.py`) and LBPS with the GP-SE prior (2 iterations per step);
+//! - LunarLanderContinuous-v3 (time limit 1000) from step 100 of seed 0's heuristic descent:
+//!   MPPI with the independent prior, per physics engine (box2d-rs only with
+//!   `--features gprl-envs/box2d-rs`): 64 snapshots and 1920 env steps per planning step.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gprl_control::dynamics::EnvDynamics;
 use gprl_control::mpc::{PlanConfig, Planner};
 use gprl_control::priors::PriorKind;
 use gprl_control::Method;
+use gprl_envs::lunar_lander::{heuristic, Engine, LunarLander, LunarLanderConfig};
+use gprl_envs::{Env, TimeLimit};
 
 fn planning_step(c: &mut Criterion) {
     for (m, p, name) in [
@@ -24,6 +29,34 @@ fn planning_step(c: &mut Criterion) {
             b.iter(|| planner.step(&model).unwrap());
         });
     }
+
+    let mut group = c.benchmark_group("planning_step/lunar_continuous");
+    group.sample_size(10);
+    for &engine in Engine::available() {
+        let cfg = LunarLanderConfig {
+            continuous: true,
+            ..Default::default()
+        };
+        let lander = LunarLander::with_engine(cfg, engine).unwrap();
+        let mut env = TimeLimit::new(lander, 1000).unwrap();
+        let mut obs = env.reset(Some(0)).unwrap();
+        for _ in 0..100 {
+            obs = env.step(&heuristic(&obs, true)).unwrap().obs;
+        }
+        let mut cfg = PlanConfig::new(
+            "LunarLanderContinuous-v3",
+            Method::Mppi,
+            PriorKind::Independent,
+        );
+        cfg.warmstart_iters = 2;
+        let model = EnvDynamics::new(&env).unwrap();
+        let mut planner = Planner::new(&cfg, &model, 0).unwrap();
+        planner.warm_start(&model).unwrap();
+        group.bench_function(format!("mppi_independent/{}", engine.name()), |b| {
+            b.iter(|| planner.step(&model).unwrap());
+        });
+    }
+    group.finish();
 }
 
 criterion_group!(benches, planning_step);

@@ -21,6 +21,18 @@ pub enum Engine {
 }
 
 impl Engine {
+    /// The engines compiled into this build (Box2D 2.3 first; box2d-rs with its feature).
+    pub fn available() -> &'static [Engine] {
+        #[cfg(feature = "box2d-rs")]
+        {
+            &[Engine::Box2d23, Engine::Box2dRs]
+        }
+        #[cfg(not(feature = "box2d-rs"))]
+        {
+            &[Engine::Box2d23]
+        }
+    }
+
     /// A short name: `box2d-2.3.0` or `box2d-rs-0.0.4`.
     pub fn name(self) -> &'static str {
         match self {

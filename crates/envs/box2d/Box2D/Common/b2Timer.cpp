@@ -18,7 +18,8 @@
 
 #include <Box2D/Common/b2Timer.h>
 
-#if defined(_WIN32)
+// gprl patch 4: see below; the clock is read only with GPRL_B2_TIMER_CLOCK.
+#if defined(GPRL_B2_TIMER_CLOCK) && defined(_WIN32)
 
 float64 b2Timer::s_invFrequency = 0.0f;
 
@@ -58,7 +59,10 @@ float32 b2Timer::GetMilliseconds() const
 	return ms;
 }
 
-#elif defined(__linux__) || defined (__APPLE__)
+#elif defined(GPRL_B2_TIMER_CLOCK) && (defined(__linux__) || defined (__APPLE__))
+// The timers only feed b2World's profile (b2Profile) and the TOI statistics, which
+// nothing here reads; without GPRL_B2_TIMER_CLOCK they read no clock (the #else branch below),
+// which saves ~4% of a LunarLander step (about 15 gettimeofday calls). Physics is unaffected.
 
 #include <sys/time.h>
 
