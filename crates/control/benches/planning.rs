@@ -3,7 +3,8 @@
 //!   `tools/bench_pytorch_mppi.py`) and LBPS with the GP-SE prior (2 iterations per step);
 //! - LunarLanderContinuous-v3 (time limit 1000) from step 100 of seed 0's heuristic descent:
 //!   MPPI with the independent prior, per physics engine (box2d-rs only with
-//!   `--features gprl-envs/box2d-rs`): 64 snapshots and 1920 env steps per planning step.
+//!   `--features gprl-envs/box2d-rs`) on one thread, and Box2D 2.3 on two rollout threads:
+//!   64 snapshots and 1920 env steps per planning step.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gprl_control::dynamics::EnvDynamics;
@@ -32,7 +33,11 @@ fn planning_step(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("planning_step/lunar_continuous");
     group.sample_size(10);
-    for &engine in Engine::available() {
+    let runs = Engine::available()
+        .iter()
+        .map(|&e| (e, 1))
+        .chain([(Engine::Box2d23, 2)]);
+    for (engine, threads) in runs {
         let cfg = LunarLanderConfig {
             continuous: true,
             ..Default::default()
@@ -49,10 +54,12 @@ fn planning_step(c: &mut Criterion) {
             PriorKind::Independent,
         );
         cfg.warmstart_iters = 2;
+        cfg.threads = threads;
         let model = EnvDynamics::new(&env).unwrap();
         let mut planner = Planner::new(&cfg, &model, 0).unwrap();
         planner.warm_start(&model).unwrap();
-        group.bench_function(format!("mppi_independent/{}", engine.name()), |b| {
+        let id = format!("mppi_independent/{}/threads{threads}", engine.name());
+        group.bench_function(id, |b| {
             b.iter(|| planner.step(&model).unwrap());
         });
     }
