@@ -9,7 +9,7 @@
 //!   `Pendulum-v1` (ported expression by expression, float32 where Gymnasium is float32, the
 //!   starting states of `reset(seed)` drawn from NumPy's PCG64 stream via [`np_random`]), and
 //!   `CartPoleSwingUp-v0` (continuous swing-up with dm_control's reward, for MPC).
-//! - [`lunar_lander`]: `LunarLander-v3` on box2d-rs.
+//! - [`lunar_lander`]: `LunarLander-v3` on Box2D 2.3.0 (the C++ source Gymnasium runs, vendored).
 //! - [`wrappers`]: time limit, SB3-style running observation normalisation, episode statistics.
 //! - [`render`]: the shared drawing canvas and the GIF writer; [`mod@rollout`] and [`mod@policy`]: seeded
 //!   rollouts with random or heuristic policies for the CLI.

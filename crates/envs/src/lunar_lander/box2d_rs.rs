@@ -1,5 +1,5 @@
 //! The Box2D world of one LunarLander episode on box2d-rs 0.0.4 (a Rust port of Box2D 2.4.1,
-//! f32): the engine before Box2D 2.3 (feature `box2d-rs`, [`super::Engine::Box2dRs`]).
+//! f32): the engine before Box2D 2.3 (feature `box2d-rs`, `Engine::Box2dRs`).
 //!
 //! Built exactly as Gymnasium's `LunarLander.reset` builds it (same bodies, fixtures, joints and
 //! creation order, so the broad-phase proxies and contact order match). All handles into the

@@ -1,5 +1,6 @@
-//! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto
-//! box2d-rs 0.0.4, with Gymnasium's `heuristic` controller.
+//! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto the
+//! C++ Box2D 2.3.0 source Gymnasium itself runs (through pybox2d 2.3.10), with Gymnasium's
+//! `heuristic` controller.
 //!
 //! ```
 //! use gprl_envs::lunar_lander::{heuristic, LunarLander, LunarLanderConfig};
@@ -72,49 +73,46 @@
 //! only when rendering, they draw no random numbers and do not collide with the lander.
 //!
 //! ## Physics engine
-//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). 2.4.1 rewrote
-//! the revolute-joint limit: speculative impulses that stop a leg *before* its limit, solved one
-//! constraint after the other, where 2.3 activates a limit only when the joint angle is at or
-//! past it and then solves the point and limit constraints as one exact 3×3 block. The env
-//! emulates 2.3 on box2d-rs's solver (`physics.rs`): each leg's limit is enabled exactly when 2.3
-//! would make it active, and while it is active three motor-less copies of the joint add
-//! Gauss–Seidel passes that approximate the block solve. The step keeps Gymnasium's
-//! `Step(1/50, 180, 60)`. Measured against Gymnasium (tests/lunar_lander.rs, fixtures from
-//! tools/lunar_fixtures.py):
-//! - the same seed gives the same terrain, force and dispersion bit for bit; observations agree
-//!   to ≤ 8.7e-5 over the first 20 steps (rewards, 100× shaping differences, to ≤ 4.0e-3), and in
-//!   5 of the 7 recorded runs over all 40 steps;
-//! - a controlled landing agrees to 1e-3 through touchdown and the bounce (31 steps) and comes to
-//!   rest 4 steps after Gymnasium's (72 vs 68);
-//! - over 100 paired seeds the heuristic's mean return / length are within +0.5% / +3.5%
-//!   (discrete) and +0.2% / +0.4% (continuous) of Gymnasium's; a uniformly random policy's within
-//!   −3.5% / +0.4% (1000 episodes). Without the emulation: +4.1% / +0.2%, −0.0% / +7.5% and
-//!   −5.0% / +0.5%.
+//! Gymnasium's `box2d` extra installs pybox2d 2.3.10, which compiles Box2D's C++ source at
+//! version 2.3.0 (`b2_version`). The crate vendors exactly that source (`crates/envs/box2d/`,
+//! zlib licence, four marked patches that change no physics) and compiles it with the `cc` crate
+//! (a C++11 compiler is needed; `-ffp-contract=off` keeps the float32 arithmetic IEEE as in
+//! pybox2d's build). A small C ABI (`box2d/gprl_lunar.cpp`) builds the world as Gymnasium's
+//! `reset` does — same bodies, fixtures, joints, creation order and float32 conversions, Gymnasium's
+//! `ContactDetector` — and the Rust side keeps Gymnasium's float64 arithmetic around it. Measured
+//! against Gymnasium (tests/lunar_lander.rs, fixtures from tools/lunar_fixtures.py) everything
+//! is bit for bit: every recorded observation, reward and termination of the 7 fixture runs and the
+//! controlled landing, and the return and length of each of the 1300 fixture episodes (heuristic
+//! discrete / continuous / with wind, uniformly random). This holds where the C library's
+//! `sinf` / `cosf` are the ones Gymnasium's process uses (glibc here).
 //!
-//! With 360 velocity iterations instead of the emulation, all those means also fall within 3%,
-//! but the contacts — not converged at 180 iterations in either engine — then part from
-//! Gymnasium's at the first touchdown step (8.7e-2 in the observation), so the iteration counts
-//! stay the source's.
+//! The previous engine, box2d-rs 0.0.4 (a Rust port of Box2D 2.4.1, whose revolute-joint limits
+//! differ from 2.3's and are emulated), is kept behind the `box2d-rs` feature as
+//! `Engine::Box2dRs` for comparison ([`LunarLander::with_engine`]); measurements and the
+//! decision: docs/design/lunar-engine.md.
 //!
 //! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
 //! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the
 //! smoothing wraps to the last height; the reward uses the float64 state, the observation is its
-//! float32 rounding.
+//! float32 rounding; the heuristic computes in float32 as NumPy 2 does.
 //!
 //! ## Snapshots
-//! [`Env::boxed_clone`] must copy the full state, but a Box2D world holds solver state (contact
-//! manifolds, warm-start impulses of contacts and joints, broad-phase tree, sleep timers) that
-//! box2d-rs does not expose. The env therefore records the episode's inputs — terrain heights,
-//! initial force, wind indices, each step's action and dispersion, and any `set_state` — and a
-//! clone rebuilds the world and replays them. Box2D is deterministic, so the clone is bit-for-bit
-//! the same state and evolves identically (tested). The cost is one replayed step per step since
-//! reset: 3–15 ms for a clone at step 150 on a shared 2-core machine, so planners that clone
-//! thousands of times per decision should clone early in an episode or batch their rollouts.
+//! [`Env::boxed_clone`] must copy the full state, including Box2D's solver state (contact
+//! manifolds and their warm-start impulses, joint impulses and limit states, the broad-phase tree
+//! and its proxy ids, sleep timers), which Box2D 2.3's `b2World` cannot copy by itself. The C++
+//! side therefore builds a fresh world from the same terrain (the same bodies, fixtures and
+//! joints in the same order) and copies every piece of mutable state onto it, contacts
+//! recreated in the same list orders (`b2Snapshot` in `box2d/gprl_lunar.cpp`). The copy evolves
+//! bit for bit like the original (tested at every third step of landing and crashing episodes)
+//! and costs about 8 µs, whatever the episode's length. (On box2d-rs, whose solver state is not
+//! reachable, a clone rebuilds the world and replays the episode's inputs: one replayed step per
+//! step since reset.)
 //!
 //! ## Thread safety
-//! box2d-rs is built on `Rc<RefCell<..>>`; the world lives in a private wrapper that owns every
-//! handle into it and is `Send` by a documented `unsafe impl` (see `physics.rs`): the `Rc` graph is
-//! self-contained and moves between threads as a whole. The env is `Send`, not `Sync`.
+//! The C++ world is owned by a private wrapper (`box2d23.rs`) and reachable only through it; Box2D
+//! keeps no shared mutable state between worlds (its lazily built tables are filled once before
+//! the first world, its solver statistics are per thread), so the wrapper is `Send` by a
+//! documented `unsafe impl`. The env is `Send`, not `Sync`.
 //!
 //! ## Version notes
 //! v3 semantics (wind offsets re-drawn every reset; a fresh world every reset; v3 bounds).
@@ -792,13 +790,7 @@ impl Clone for LunarLander {
 /// values that are not float32 numbers are rounded to float32 first.
 pub fn heuristic(obs: &[f64], continuous: bool) -> Action {
     let s = |i: usize| obs.get(i).copied().unwrap_or(0.0) as f32;
-    let mut angle_targ = s(0) * 0.5 + s(2) * 1.0;
-    if angle_targ > 0.4 {
-        angle_targ = 0.4;
-    }
-    if angle_targ < -0.4 {
-        angle_targ = -0.4;
-    }
+    let angle_targ = (s(0) * 0.5 + s(2) * 1.0).clamp(-0.4, 0.4);
     let hover_targ = 0.55 * s(0).abs();
     let mut angle_todo = (angle_targ - s(4)) * 0.5 - s(5) * 1.0;
     let mut hover_todo = (hover_targ - s(1)) * 0.5 - s(3) * 0.5;
