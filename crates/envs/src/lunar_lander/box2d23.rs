@@ -45,7 +45,7 @@ mod ffi {
 
     /// `GprlLunarState` of gprl_lunar.cpp.
     #[repr(C)]
-    #[derive(Default)]
+    #[derive(Clone, Copy, Default)]
     pub struct State {
         pub bodies: [[f64; 6]; 3],
         pub game_over: u8,
@@ -190,7 +190,9 @@ impl Physics {
 
     /// `world.Step(1/FPS, 6*30, 2*30)`.
     pub fn step(&mut self) {
-        // SAFETY: as above. Applying an impulse wakes the lander, which the state does not cache.
+        // SAFETY: as above. The cached state is refreshed after every step and teleport, the
+        // calls that move bodies or change the contact flags (forces and impulses also wake the
+        // lander, but `lander_awake` is read only after a step, as Gymnasium reads it).
         unsafe { ffi::gprl_lunar_step(self.raw.as_ptr(), 1.0 / FPS, 6 * 30, 2 * 30) };
         self.refresh();
     }
@@ -247,12 +249,7 @@ impl Clone for Physics {
         Self {
             raw: NonNull::new(raw).expect("gprl_lunar_clone never returns null"),
             terrain: self.terrain.clone(),
-            state: ffi::State {
-                bodies: self.state.bodies,
-                game_over: self.state.game_over,
-                legs: self.state.legs,
-                lander_awake: self.state.lander_awake,
-            },
+            state: self.state,
         }
     }
 }

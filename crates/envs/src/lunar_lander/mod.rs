@@ -262,7 +262,7 @@ fn to_obs(s: &[f64; 8]) -> Obs {
 impl Episode {
     fn start(cfg: &LunarLanderConfig, engine: Engine, record: ResetRecord) -> Self {
         let physics = World::build(engine, cfg.gravity, &record.heights, record.force);
-        let log = physics.try_clone().is_none().then(Vec::new);
+        let log = (!physics.copyable()).then(Vec::new);
         Self {
             physics,
             record,

@@ -65,6 +65,15 @@ impl World {
         }
     }
 
+    /// Whether [`World::try_clone`] copies (Box2D 2.3) rather than returning `None` (box2d-rs).
+    pub fn copyable(&self) -> bool {
+        match self {
+            World::B23(_) => true,
+            #[cfg(feature = "box2d-rs")]
+            World::Rs(_) => false,
+        }
+    }
+
     /// An exact copy, where the engine can copy its world (Box2D 2.3); `None` for box2d-rs, whose
     /// solver state is not reachable (the env replays the episode instead).
     pub fn try_clone(&self) -> Option<Self> {
