@@ -104,9 +104,9 @@
 //! joints in the same order) and copies every piece of mutable state onto it, contacts
 //! recreated in the same list orders (`b2Snapshot` in `box2d/gprl_lunar.cpp`). The copy evolves
 //! bit for bit like the original (tested at every third step of landing and crashing episodes)
-//! and costs about 8 µs, whatever the episode's length. (On box2d-rs, whose solver state is not
-//! reachable, a clone rebuilds the world and replays the episode's inputs: one replayed step per
-//! step since reset.)
+//! and costs 6–9 µs on a shared 2-core machine, whatever the episode's length. (On box2d-rs,
+//! whose solver state is not reachable, a clone rebuilds the world and replays the episode's
+//! inputs: one replayed step per step since reset.)
 //!
 //! ## Thread safety
 //! The C++ world is owned by a private wrapper (`box2d23.rs`) and reachable only through it; Box2D
