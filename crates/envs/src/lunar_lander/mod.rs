@@ -1,5 +1,6 @@
-//! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto
-//! box2d-rs 0.0.4, with Gymnasium's `heuristic` controller.
+//! LunarLander-v3 — a port of Gymnasium 1.x `gymnasium/envs/box2d/lunar_lander.py` onto the
+//! C++ Box2D 2.3.0 source Gymnasium itself runs (through pybox2d 2.3.10), with Gymnasium's
+//! `heuristic` controller.
 //!
 //! ```
 //! use gprl_envs::lunar_lander::{heuristic, LunarLander, LunarLanderConfig};
@@ -72,62 +73,65 @@
 //! only when rendering, they draw no random numbers and do not collide with the lander.
 //!
 //! ## Physics engine
-//! Gymnasium runs Box2D 2.3.10 (pybox2d); box2d-rs ports Box2D 2.4.1 (both f32). 2.4.1 rewrote
-//! the revolute-joint limit: speculative impulses that stop a leg *before* its limit, solved one
-//! constraint after the other, where 2.3 activates a limit only when the joint angle is at or
-//! past it and then solves the point and limit constraints as one exact 3×3 block. The env
-//! emulates 2.3 on box2d-rs's solver (`physics.rs`): each leg's limit is enabled exactly when 2.3
-//! would make it active, and while it is active three motor-less copies of the joint add
-//! Gauss–Seidel passes that approximate the block solve. The step keeps Gymnasium's
-//! `Step(1/50, 180, 60)`. Measured against Gymnasium (tests/lunar_lander.rs, fixtures from
-//! tools/lunar_fixtures.py):
-//! - the same seed gives the same terrain, force and dispersion bit for bit; observations agree
-//!   to ≤ 8.7e-5 over the first 20 steps (rewards, 100× shaping differences, to ≤ 4.0e-3), and in
-//!   5 of the 7 recorded runs over all 40 steps;
-//! - a controlled landing agrees to 1e-3 through touchdown and the bounce (31 steps) and comes to
-//!   rest 4 steps after Gymnasium's (72 vs 68);
-//! - over 100 paired seeds the heuristic's mean return / length are within +0.5% / +3.5%
-//!   (discrete) and +0.2% / +0.4% (continuous) of Gymnasium's; a uniformly random policy's within
-//!   −3.5% / +0.4% (1000 episodes). Without the emulation: +4.1% / +0.2%, −0.0% / +7.5% and
-//!   −5.0% / +0.5%.
+//! Gymnasium's `box2d` extra installs pybox2d 2.3.10, which compiles Box2D's C++ source at
+//! version 2.3.0 (`b2_version`). The crate vendors exactly that source (`crates/envs/box2d/`,
+//! zlib licence, four marked patches that change no physics) and compiles it with the `cc` crate
+//! (a C++11 compiler is needed; `-ffp-contract=off` keeps the float32 arithmetic IEEE as in
+//! pybox2d's build). A small C ABI (`box2d/gprl_lunar.cpp`) builds the world as Gymnasium's
+//! `reset` does — same bodies, fixtures, joints, creation order and float32 conversions, Gymnasium's
+//! `ContactDetector` — and the Rust side keeps Gymnasium's float64 arithmetic around it. Measured
+//! against Gymnasium (tests/lunar_lander.rs, fixtures from tools/lunar_fixtures.py) everything
+//! is bit for bit: every recorded observation, reward and termination of the 7 fixture runs and the
+//! controlled landing, and the return and length of each of the 1300 fixture episodes (heuristic
+//! discrete / continuous / with wind, uniformly random). This holds where the C library's
+//! `sinf` / `cosf` are the ones Gymnasium's process uses (glibc here).
 //!
-//! With 360 velocity iterations instead of the emulation, all those means also fall within 3%,
-//! but the contacts — not converged at 180 iterations in either engine — then part from
-//! Gymnasium's at the first touchdown step (8.7e-2 in the observation), so the iteration counts
-//! stay the source's.
+//! The previous engine, box2d-rs 0.0.4 (a Rust port of Box2D 2.4.1, whose revolute-joint limits
+//! differ from 2.3's and are emulated), is kept behind the `box2d-rs` feature as
+//! `Engine::Box2dRs` for comparison ([`LunarLander::with_engine`]); measurements and the
+//! decision: docs/design/lunar-engine.md.
 //!
 //! Port details that matter: pybox2d's `revoluteJointDef(bodyA=.., bodyB=..)` sets
 //! `referenceAngle = bodyB.angle − bodyA.angle` (±0.05 for the legs), not 0; `height[-1]` in the
 //! smoothing wraps to the last height; the reward uses the float64 state, the observation is its
-//! float32 rounding.
+//! float32 rounding; the heuristic computes in float32 as NumPy 2 does.
 //!
 //! ## Snapshots
-//! [`Env::boxed_clone`] must copy the full state, but a Box2D world holds solver state (contact
-//! manifolds, warm-start impulses of contacts and joints, broad-phase tree, sleep timers) that
-//! box2d-rs does not expose. The env therefore records the episode's inputs — terrain heights,
-//! initial force, wind indices, each step's action and dispersion, and any `set_state` — and a
-//! clone rebuilds the world and replays them. Box2D is deterministic, so the clone is bit-for-bit
-//! the same state and evolves identically (tested). The cost is one replayed step per step since
-//! reset: 3–15 ms for a clone at step 150 on a shared 2-core machine, so planners that clone
-//! thousands of times per decision should clone early in an episode or batch their rollouts.
+//! [`Env::boxed_clone`] must copy the full state, including Box2D's solver state (contact
+//! manifolds and their warm-start impulses, joint impulses and limit states, the broad-phase tree
+//! and its proxy ids, sleep timers), which Box2D 2.3's `b2World` cannot copy by itself. The C++
+//! side therefore builds a fresh world from the same terrain (the same bodies, fixtures and
+//! joints in the same order) and copies every piece of mutable state onto it, contacts
+//! recreated in the same list orders (`b2Snapshot` in `box2d/gprl_lunar.cpp`). The copy evolves
+//! bit for bit like the original (tested at every third step of landing and crashing episodes)
+//! and costs 6–9 µs on a shared 2-core machine, whatever the episode's length. (On box2d-rs,
+//! whose solver state is not reachable, a clone rebuilds the world and replays the episode's
+//! inputs: one replayed step per step since reset.)
 //!
 //! ## Thread safety
-//! box2d-rs is built on `Rc<RefCell<..>>`; the world lives in a private wrapper that owns every
-//! handle into it and is `Send` by a documented `unsafe impl` (see `physics.rs`): the `Rc` graph is
-//! self-contained and moves between threads as a whole. The env is `Send`, not `Sync`.
+//! The C++ world is owned by a private wrapper (`box2d23.rs`) and reachable only through it; Box2D
+//! keeps no shared mutable state between worlds (its lazily built tables are filled once before
+//! the first world, its solver statistics are per thread), so the wrapper is `Send` by a
+//! documented `unsafe impl`. The env is `Send`, not `Sync`.
 //!
 //! ## Version notes
 //! v3 semantics (wind offsets re-drawn every reset; a fresh world every reset; v3 bounds).
 
+mod box2d23;
+#[cfg(feature = "box2d-rs")]
+mod box2d_rs;
+mod common;
 mod consts;
 mod draw;
-mod physics;
+mod world;
 
 pub use crate::np_random::NpRandom;
 pub use consts::{FPS, SCALE, VIEWPORT_H, VIEWPORT_W};
 
+use common::BodyState;
 use consts::*;
-use physics::{BodyState, Physics};
+pub use world::Engine;
+use world::World;
 
 use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector};
 use crate::error::{EnvError, Result};
@@ -208,9 +212,10 @@ enum Event {
 
 /// One episode: the world plus the episode's bookkeeping.
 struct Episode {
-    physics: Physics,
+    physics: World,
     record: ResetRecord,
-    log: Vec<Event>,
+    /// What a replay needs, kept only for an engine whose world cannot be copied (box2d-rs).
+    log: Option<Vec<Event>>,
     prev_shaping: Option<f64>,
     wind_idx: i64,
     torque_idx: i64,
@@ -255,12 +260,13 @@ fn to_obs(s: &[f64; 8]) -> Obs {
 }
 
 impl Episode {
-    fn start(cfg: &LunarLanderConfig, record: ResetRecord) -> Self {
-        let physics = Physics::build(cfg.gravity, &record.heights, record.force);
+    fn start(cfg: &LunarLanderConfig, engine: Engine, record: ResetRecord) -> Self {
+        let physics = World::build(engine, cfg.gravity, &record.heights, record.force);
+        let log = (!physics.copyable()).then(Vec::new);
         Self {
             physics,
             record,
-            log: Vec::new(),
+            log,
             prev_shaping: None,
             wind_idx: record.wind_idx,
             torque_idx: record.torque_idx,
@@ -276,11 +282,13 @@ impl Episode {
         action: &Action,
         dispersion: [f64; 2],
     ) -> Outcome {
-        self.log.push(Event::Step {
-            action: *action,
-            dispersion,
-        });
-        let p = &self.physics;
+        if let Some(log) = &mut self.log {
+            log.push(Event::Step {
+                action: *action,
+                dispersion,
+            });
+        }
+        let p = &mut self.physics;
         let c = p.contacts();
         if cfg.enable_wind && !(c.legs[0] || c.legs[1]) {
             let wi = self.wind_idx as f64;
@@ -398,7 +406,9 @@ impl Episode {
     }
 
     fn set_state(&mut self, s: &[f64]) {
-        self.log.push(Event::SetState(s.to_vec()));
+        if let Some(log) = &mut self.log {
+            log.push(Event::SetState(s.to_vec()));
+        }
         let b = |k: usize| BodyState {
             x: s[6 * k],
             y: s[6 * k + 1],
@@ -454,6 +464,7 @@ pub struct ResetOptions {
 /// LunarLander-v3 (see the module docs). Build with [`LunarLander::new`].
 pub struct LunarLander {
     config: LunarLanderConfig,
+    engine: Engine,
     rng: NpRandom,
     ep: Option<Episode>,
 }
@@ -466,9 +477,15 @@ impl LunarLander {
     /// `gym.make("LunarLander-v3", **config)` without the time limit. Errors like Gymnasium's
     /// asserts ([`LunarLanderConfig::validate`]).
     pub fn new(config: LunarLanderConfig) -> Result<Self> {
+        Self::with_engine(config, Engine::default())
+    }
+
+    /// [`LunarLander::new`] on a chosen physics [`Engine`] (the default is Box2D 2.3, Gymnasium's).
+    pub fn with_engine(config: LunarLanderConfig, engine: Engine) -> Result<Self> {
         config.validate()?;
         Ok(Self {
             config,
+            engine,
             rng: NpRandom::new(0),
             ep: None,
         })
@@ -477,6 +494,11 @@ impl LunarLander {
     /// The options this env was built with.
     pub fn config(&self) -> &LunarLanderConfig {
         &self.config
+    }
+
+    /// The physics engine this env runs on.
+    pub fn engine(&self) -> Engine {
+        self.engine
     }
 
     /// `reset`, optionally with the terrain `heights` (12 raw values before flattening and
@@ -541,7 +563,7 @@ impl LunarLander {
             wind_idx,
             torque_idx,
         };
-        let mut ep = Episode::start(&self.config, record);
+        let mut ep = Episode::start(&self.config, self.engine, record);
         let noop = self.noop();
         let drawn_dispersion = self.draw_dispersion();
         ep.advance(
@@ -571,7 +593,7 @@ impl LunarLander {
 
     /// The smoothed terrain polyline `(x, y)` of this episode (11 points).
     pub fn terrain(&self) -> Option<&[[f64; 2]]> {
-        self.ep.as_ref().map(|e| e.physics.terrain.as_slice())
+        self.ep.as_ref().map(|e| e.physics.terrain())
     }
 
     fn noop(&self) -> Action {
@@ -620,11 +642,24 @@ impl LunarLander {
         }
     }
 
-    /// An exact copy by rebuilding the world and replaying the episode (see the module docs).
-    fn replay(&self) -> LunarLander {
+    /// An exact copy (see the module docs): the world copied where the engine can (Box2D 2.3),
+    /// else rebuilt and the episode replayed (box2d-rs).
+    fn snapshot(&self) -> LunarLander {
         let ep = self.ep.as_ref().map(|ep| {
-            let mut e = Episode::start(&self.config, ep.record);
-            for ev in &ep.log {
+            if let Some(physics) = ep.physics.try_clone() {
+                return Episode {
+                    physics,
+                    record: ep.record,
+                    log: None,
+                    prev_shaping: ep.prev_shaping,
+                    wind_idx: ep.wind_idx,
+                    torque_idx: ep.torque_idx,
+                    done: ep.done,
+                    obs: ep.obs,
+                };
+            }
+            let mut e = Episode::start(&self.config, self.engine, ep.record);
+            for ev in ep.log.iter().flatten() {
                 match ev {
                     Event::Step { action, dispersion } => {
                         e.advance(&self.config, action, *dispersion);
@@ -637,6 +672,7 @@ impl LunarLander {
         });
         LunarLander {
             config: self.config.clone(),
+            engine: self.engine,
             rng: self.rng.clone(),
             ep,
         }
@@ -722,7 +758,7 @@ impl Env for LunarLander {
     fn render(&self) -> Frame {
         match &self.ep {
             Some(ep) => draw::frame(
-                &ep.physics.terrain,
+                ep.physics.terrain(),
                 Some((ep.physics.lander(), ep.physics.legs())),
             ),
             None => draw::frame(&[], None),
@@ -730,7 +766,7 @@ impl Env for LunarLander {
     }
 
     fn boxed_clone(&self) -> Box<dyn Env> {
-        Box::new(self.replay())
+        Box::new(self.snapshot())
     }
 
     fn dt(&self) -> f64 {
@@ -739,28 +775,39 @@ impl Env for LunarLander {
 }
 
 impl Clone for LunarLander {
-    /// Same as [`Env::boxed_clone`]: an exact, independent copy (replayed).
+    /// Same as [`Env::boxed_clone`]: an exact, independent copy.
     fn clone(&self) -> Self {
-        self.replay()
+        self.snapshot()
     }
 }
 
 /// Gymnasium's `heuristic(env, s)`: a PD controller on angle and hover height. `obs` is the
 /// 8-value observation (missing entries read as 0); `continuous` picks the action type.
+///
+/// The arithmetic is float32, as NumPy 2 evaluates Gymnasium's code on its float32 observation
+/// (Python float constants are weak scalars there: `s[0] * 0.5` stays float32, and `0.05` in a
+/// comparison becomes `float32(0.05)`), so the actions are Gymnasium's bit for bit; observation
+/// values that are not float32 numbers are rounded to float32 first.
 pub fn heuristic(obs: &[f64], continuous: bool) -> Action {
-    let s = |i: usize| obs.get(i).copied().unwrap_or(0.0);
+    let s = |i: usize| obs.get(i).copied().unwrap_or(0.0) as f32;
     let angle_targ = (s(0) * 0.5 + s(2) * 1.0).clamp(-0.4, 0.4);
     let hover_targ = 0.55 * s(0).abs();
     let mut angle_todo = (angle_targ - s(4)) * 0.5 - s(5) * 1.0;
     let mut hover_todo = (hover_targ - s(1)) * 0.5 - s(3) * 0.5;
-    if s(6) != 0.0 || s(7) != 0.0 {
+    let legs = s(6) != 0.0 || s(7) != 0.0;
+    if legs {
         angle_todo = 0.0;
         hover_todo = -s(3) * 0.5;
     }
     if continuous {
         let a0 = (hover_todo * 20.0 - 1.0).clamp(-1.0, 1.0);
-        let a1 = (-angle_todo * 20.0).clamp(-1.0, 1.0);
-        Action::Continuous(Vector::from([a0, a1]))
+        // With a leg down Gymnasium's `angle_todo` is the int 0, so `-angle_todo * 20` is +0.
+        let a1 = if legs {
+            0.0
+        } else {
+            (-angle_todo * 20.0).clamp(-1.0, 1.0)
+        };
+        Action::Continuous(Vector::from([a0 as f64, a1 as f64]))
     } else {
         let a = if hover_todo > angle_todo.abs() && hover_todo > 0.05 {
             2
@@ -838,7 +885,7 @@ mod tests {
     #[test]
     fn smoothing_wraps_like_python() {
         let raw: [f64; 12] = std::array::from_fn(|i| i as f64 * 0.5);
-        let t = physics::smooth_terrain(&raw);
+        let t = common::smooth_terrain(&raw);
         assert_eq!(t.len(), 11);
         // i = 0 uses height[-1] = height[11]
         assert_eq!(t[0][1], 0.33 * (5.5 + 0.0 + 0.5));
