@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{GpError, Result};
+use crate::linalg::simd::{adam_block, adam_block_kl};
 
 /// A bijection from ℝ to (0, ∞).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -128,59 +129,169 @@ impl AdamConfig {
     }
 }
 
-/// Adam (Kingma & Ba 2015) with bias correction, exactly as PyTorch's `torch.optim.Adam`
-/// (no weight decay, no amsgrad): `m ← β₁m + (1−β₁)g`, `v ← β₂v + (1−β₂)g²`,
-/// `θ ← θ − lr/(1−β₁ᵗ) · m / (√v/√(1−β₂ᵗ) + ε)`. Minimises.
+/// Adam (Kingma & Ba 2015) with PyTorch's bias-corrected update (`torch.optim.Adam`, no weight
+/// decay, no amsgrad), minimising: per parameter `m ← β₁m + (1−β₁)g`, `v ← β₂v + (1−β₂)g²`,
+/// `θ ← θ − step · m / (√(v · inv_c2) + ε)` with `step = lr / (1 − β₁ᵗ)` and
+/// `inv_c2 = 1 / (1 − β₂ᵗ)` (PyTorch divides `√v` by `√(1 − β₂ᵗ)` instead; the two agree to
+/// rounding).
+///
+/// The one Adam of the crate: the exact GP's [`minimize_adam`] calls [`Adam::step`] on a flat
+/// vector, and the SVGP / deep GP update their parameter blocks (kernel, inducing inputs, `q(v)`
+/// columns, ...) in place, one block after another within a step, so that no flat copy of the
+/// `M²/2` variational parameters is made per step. Both go through the same SIMD-dispatched
+/// update (`linalg::simd::adam_block`), so a flat step and a block-wise step over the same
+/// numbers give the same bits.
+///
+/// ```
+/// use gprl_gp::optim::{Adam, AdamConfig};
+/// // torch.optim.Adam([x], lr=0.1) on f = (x − 3)² from x = 0: the first step is lr · sign(−g)
+/// let mut adam = Adam::new(1, AdamConfig { lr: 0.1, ..AdamConfig::default() })?;
+/// let mut x = [0.0];
+/// let g = [2.0 * (x[0] - 3.0)];
+/// adam.step(&mut x, &g)?;
+/// assert!((x[0] - 0.1).abs() < 1e-9);
+/// assert!(adam.set_lr(f64::NAN).is_err());
+/// # Ok::<(), gprl_gp::GpError>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Adam {
     cfg: AdamConfig,
     m: Vec<f64>,
     v: Vec<f64>,
     t: u64,
+    /// Next parameter of a block-wise step ([`Adam::begin`], then the `*_block` calls).
+    cursor: usize,
+    /// `1 − β₁ᵗ` and `1 − β₂ᵗ` of the current step.
+    c1: f64,
+    c2: f64,
+}
+
+/// The per-step constants of one block update (see [`Adam::next_block`]).
+struct BlockConsts {
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    step: f64,
+    inv_c2: f64,
 }
 
 impl Adam {
-    /// New optimiser state for `n` parameters.
-    pub fn new(n: usize, cfg: AdamConfig) -> Self {
-        Self {
+    /// New optimiser state (zero moments) for `n` parameters; `InvalidConfig` if `cfg` is not
+    /// valid ([`AdamConfig::validate`]).
+    pub fn new(n: usize, cfg: AdamConfig) -> Result<Self> {
+        cfg.validate()?;
+        Ok(Self {
             cfg,
             m: vec![0.0; n],
             v: vec![0.0; n],
             t: 0,
-        }
+            cursor: 0,
+            c1: 1.0,
+            c2: 1.0,
+        })
     }
+
     /// The configuration.
     pub fn config(&self) -> &AdamConfig {
         &self.cfg
     }
-    /// Changes the learning rate (e.g. a schedule) keeping the moments.
-    pub fn set_lr(&mut self, lr: f64) {
+
+    /// Changes the learning rate (e.g. a schedule) keeping the moments; `InvalidConfig` unless
+    /// `lr` is positive and finite.
+    pub fn set_lr(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
         self.cfg.lr = lr;
+        Ok(())
     }
+
+    /// Number of parameters.
+    pub fn len(&self) -> usize {
+        self.m.len()
+    }
+
+    /// Whether there are no parameters.
+    pub fn is_empty(&self) -> bool {
+        self.m.is_empty()
+    }
+
     /// Number of steps taken.
     pub fn steps(&self) -> u64 {
         self.t
     }
-    /// One update of `params` given the gradient `grad` of the loss (same length).
-    pub fn step(&mut self, params: &mut [f64], grad: &[f64]) {
+
+    /// One update of all `params` given the gradient `grad` of the minimised loss;
+    /// `ShapeMismatch` unless both have [`Adam::len`] entries.
+    pub fn step(&mut self, params: &mut [f64], grad: &[f64]) -> Result<()> {
+        crate::error::check_dim("Adam::step", "len(params)", self.len(), params.len())?;
+        crate::error::check_dim("Adam::step", "len(grad)", self.len(), grad.len())?;
+        self.begin();
+        self.update_block(params, grad);
+        Ok(())
+    }
+
+    /// Starts a block-wise step: increments the step count and rewinds the block cursor. The
+    /// blocks that follow must together cover the [`Adam::len`] parameters, in the same order
+    /// at every step.
+    pub(crate) fn begin(&mut self) {
         self.t += 1;
-        let AdamConfig {
-            lr,
-            beta1,
-            beta2,
-            eps,
-        } = self.cfg;
-        let t = self.t as i32;
-        let bc1 = 1.0 - beta1.powi(t);
-        let bc2_sqrt = (1.0 - beta2.powi(t)).sqrt();
-        let step = lr / bc1;
-        for i in 0..params.len() {
-            let g = grad[i];
-            self.m[i] = beta1 * self.m[i] + (1.0 - beta1) * g;
-            self.v[i] = beta2 * self.v[i] + (1.0 - beta2) * g * g;
-            let denom = self.v[i].sqrt() / bc2_sqrt + eps;
-            params[i] -= step * self.m[i] / denom;
-        }
+        self.cursor = 0;
+        self.c1 = 1.0 - self.cfg.beta1.powi(self.t as i32);
+        self.c2 = 1.0 - self.cfg.beta2.powi(self.t as i32);
+    }
+
+    /// The moments of the next `n` parameters (advancing the cursor past them) and this step's
+    /// constants: `step = lr / (1 − β₁ᵗ)`, `inv_c2 = 1 / (1 − β₂ᵗ)`.
+    fn next_block(&mut self, n: usize) -> (&mut [f64], &mut [f64], BlockConsts) {
+        let o = self.cursor;
+        self.cursor += n;
+        let b = BlockConsts {
+            beta1: self.cfg.beta1,
+            beta2: self.cfg.beta2,
+            eps: self.cfg.eps,
+            step: self.cfg.lr / self.c1,
+            inv_c2: 1.0 / self.c2,
+        };
+        (&mut self.m[o..o + n], &mut self.v[o..o + n], b)
+    }
+
+    /// Updates the next block `p` with its gradient `g` of the *minimised* objective.
+    pub(crate) fn update_block(&mut self, p: &mut [f64], g: &[f64]) {
+        let (m, v, b) = self.next_block(p.len());
+        adam_block(p, g, m, v, 1.0, b.beta1, b.beta2, b.step, b.inv_c2, b.eps);
+    }
+
+    /// Updates the next block `p` whose gradient `g` is that of a *maximised* objective (the
+    /// ELBO).
+    pub(crate) fn ascend_block(&mut self, p: &mut [f64], g: &[f64]) {
+        let (m, v, b) = self.next_block(p.len());
+        adam_block(p, g, m, v, -1.0, b.beta1, b.beta2, b.step, b.inv_c2, b.eps);
+    }
+
+    /// [`Adam::ascend_block`] for one column `p = S[j.., j]` of a variational square root, its
+    /// data gradient `g` and the KL term `kl_scale · ∂KL/∂S` added on the fly, exactly as
+    /// `SvgpUnit::kl_backward(kl_scale, ·)` followed by `ascend_block` would (same operations,
+    /// same bits): `g_i + kl_scale · p_i`, minus `kl_scale / p_0` on the diagonal `p_0`.
+    pub(crate) fn ascend_block_kl(&mut self, p: &mut [f64], g: &[f64], kl_scale: f64) {
+        let (m, v, b) = self.next_block(p.len());
+        adam_block_kl(
+            p, g, m, v, kl_scale, b.beta1, b.beta2, b.step, b.inv_c2, b.eps,
+        );
+    }
+
+    /// Skips a block of `n` parameters that is held fixed (its moments stay untouched).
+    pub(crate) fn skip_block(&mut self, n: usize) {
+        self.cursor += n;
+    }
+}
+
+/// `InvalidConfig` unless the learning rate `lr` is positive and finite.
+pub(crate) fn check_lr(lr: f64) -> Result<()> {
+    if lr.is_finite() && lr > 0.0 {
+        Ok(())
+    } else {
+        Err(GpError::InvalidConfig {
+            what: format!("lr must be positive and finite, got {lr}"),
+        })
     }
 }
 
@@ -227,11 +338,12 @@ where
 {
     cfg.validate()?;
     let mut x = x0.to_vec();
-    let mut adam = Adam::new(x.len(), cfg);
+    let mut adam = Adam::new(x.len(), cfg)?;
     let (mut fx, mut g) = f(&x)?;
     let mut trace = vec![fx];
     for _ in 0..iters {
-        adam.step(&mut x, &g);
+        crate::error::check_dim("minimize_adam", "len(gradient)", x.len(), g.len())?;
+        adam.step(&mut x, &g)?;
         let (fv, gv) = f(&x)?;
         fx = fv;
         g = gv;
@@ -646,18 +758,20 @@ mod tests {
                 lr: 0.1,
                 ..Default::default()
             },
-        );
+        )
+        .unwrap();
         let g0 = 2.0 * p[0];
-        adam.step(&mut p, &[g0]);
+        adam.step(&mut p, &[g0]).unwrap();
         assert!((p[0] - 0.9).abs() < 1e-7);
         let p1 = p[0];
         let g = 2.0 * p1;
-        adam.step(&mut p, &[g]);
+        adam.step(&mut p, &[g]).unwrap();
         // hand computation of PyTorch's formula
         let m = 0.9 * (0.1 * 2.0) + 0.1 * g;
         let v = 0.999 * (0.001 * 4.0) + 0.001 * g * g;
         let expect = p1 - 0.1 / (1.0 - 0.81) * m / (v.sqrt() / (1.0f64 - 0.998001).sqrt() + 1e-8);
         assert!((p[0] - expect).abs() < 1e-12);
+        assert_eq!(adam.steps(), 2);
         let r = minimize_adam(
             rosenbrock,
             &[0.0, 0.0],
@@ -675,6 +789,64 @@ mod tests {
         }
         .validate()
         .is_err());
+    }
+
+    #[test]
+    fn adam_refuses_bad_learning_rates_and_lengths() {
+        let mut adam = Adam::new(2, AdamConfig::default()).unwrap();
+        for lr in [f64::NAN, f64::INFINITY, 0.0, -1e-3] {
+            assert!(matches!(
+                adam.set_lr(lr),
+                Err(GpError::InvalidConfig { .. })
+            ));
+            assert!(Adam::new(2, AdamConfig { lr, ..AdamConfig::default() }).is_err());
+        }
+        assert_eq!(adam.config().lr, 1e-3);
+        adam.set_lr(0.5).unwrap();
+        assert_eq!(adam.config().lr, 0.5);
+        let mut p = [0.0; 3];
+        assert!(matches!(
+            adam.step(&mut p, &[1.0; 3]),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        let mut p = [0.0; 2];
+        assert!(matches!(
+            adam.step(&mut p, &[1.0]),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert_eq!(adam.steps(), 0);
+    }
+
+    /// A block-wise step (the SVGP's) is the flat step over the concatenated blocks, bit for bit,
+    /// and a skipped block keeps its parameters and moments.
+    #[test]
+    fn block_steps_equal_the_flat_step() {
+        let cfg = AdamConfig {
+            lr: 0.07,
+            ..AdamConfig::default()
+        };
+        let g: Vec<f64> = (0..7).map(|i| (i as f64 - 3.2) * 0.37).collect();
+        let mut flat = Adam::new(7, cfg).unwrap();
+        let mut blocks = flat.clone();
+        let mut pf: Vec<f64> = (0..7).map(|i| i as f64 * 0.1).collect();
+        let mut pb = pf.clone();
+        for _ in 0..5 {
+            flat.step(&mut pf, &g).unwrap();
+            blocks.begin();
+            let (a, rest) = pb.split_at_mut(3);
+            blocks.update_block(a, &g[..3]);
+            let neg: Vec<f64> = g[3..].iter().map(|v| -v).collect();
+            blocks.ascend_block(rest, &neg);
+        }
+        assert_eq!(pf, pb);
+        let mut skip = Adam::new(4, cfg).unwrap();
+        let mut p = [1.0, 2.0, 3.0, 4.0];
+        skip.begin();
+        skip.skip_block(2);
+        let (_, b) = p.split_at_mut(2);
+        skip.update_block(b, &[1.0, 1.0]);
+        assert_eq!(&p[..2], &[1.0, 2.0]);
+        assert!(p[2] < 3.0 && p[3] < 4.0);
     }
 
     #[test]

@@ -330,7 +330,7 @@ impl gprl_rl::gpq::QModel for Counting {
     fn sample_joint(&self, x: &[f64], rng: &mut dyn rand::RngCore) -> gprl_rl::Result<Vec<f64>> {
         self.inner.sample_joint(x, rng)
     }
-    fn set_lr(&mut self, lr: f64) {
+    fn set_lr(&mut self, lr: f64) -> gprl_rl::Result<()> {
         self.inner.set_lr(lr)
     }
     fn save(&self) -> gprl_rl::Result<serde_json::Value> {

@@ -8,7 +8,7 @@ use super::DeepGp;
 use crate::error::{check_dim, check_finite, GpError, Result};
 use crate::likelihood::Likelihood;
 use crate::model::GpModel;
-use crate::svgp::{AdamParams, AdamState};
+use crate::optim::{check_lr, Adam, AdamConfig};
 
 /// Summary of a [`DeepGp::fit`] run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,7 +41,13 @@ impl DeepGp {
         let n = self.n_params();
         let mut adam = match self.adam.take() {
             Some(a) if a.len() == n => a,
-            _ => AdamState::new(n, AdamParams::with_lr(self.config.lr)),
+            _ => Adam::new(
+                n,
+                AdamConfig {
+                    lr: self.config.lr,
+                    ..AdamConfig::default()
+                },
+            )?,
         };
         adam.begin();
         for (units, grads) in self.layers.iter_mut().zip(&self.grads) {
@@ -67,12 +73,15 @@ impl DeepGp {
         self.adam = None;
     }
 
-    /// Sets the learning rate (keeps the moments).
-    pub fn set_lr(&mut self, lr: f64) {
+    /// Sets the Adam learning rate (keeps the moments); `InvalidConfig` unless `lr` is positive
+    /// and finite (the model is then unchanged).
+    pub fn set_lr(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
         self.config.lr = lr;
         if let Some(a) = self.adam.as_mut() {
-            a.hp.lr = lr;
+            a.set_lr(lr)?;
         }
+        Ok(())
     }
 
     /// `config.iters` Adam steps (full batch, or shuffled minibatches of `config.batch_size`).

@@ -50,7 +50,8 @@ pub use predict::{LayerCurves, SampleMoments};
 
 use crate::error::Result;
 use crate::likelihood::Gaussian;
-use crate::svgp::{AdamState, SvgpUnit, UnitCache, UnitGrad};
+use crate::optim::Adam;
+use crate::svgp::{SvgpUnit, UnitCache, UnitGrad};
 
 /// Forward state of one training / prediction pass (buffers reused from call to call).
 #[derive(Debug, Clone, Default)]
@@ -81,7 +82,7 @@ pub struct DeepGp {
     layers: Vec<Vec<SvgpUnit>>,
     likelihood: Gaussian,
     config: DeepGpConfig,
-    adam: Option<AdamState>,
+    adam: Option<Adam>,
     grads: Vec<Vec<UnitGrad>>,
     pass: Pass,
     rng: StdRng,

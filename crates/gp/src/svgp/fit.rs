@@ -4,10 +4,11 @@
 use faer::MatRef;
 use serde::{Deserialize, Serialize};
 
-use super::{AdamParams, AdamState, Svgp};
+use super::Svgp;
 use crate::error::{check_finite, GpError, Result};
 use crate::likelihood::Likelihood;
 use crate::model::GpModel;
+use crate::optim::{check_lr, Adam, AdamConfig};
 
 /// Summary of a [`Svgp::fit`] run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,11 +41,16 @@ impl Svgp {
         }
         let n = self.n_params();
         let lr = self.config.lr;
-        let adam = match self.adam.take() {
+        let mut adam = match self.adam.take() {
             Some(a) if a.len() == n => a,
-            _ => AdamState::new(n, AdamParams::with_lr(lr)),
+            _ => Adam::new(
+                n,
+                AdamConfig {
+                    lr,
+                    ..AdamConfig::default()
+                },
+            )?,
         };
-        let mut adam = adam;
         adam.begin();
         let grad = self.grad.take().expect("computed above");
         let learn_inducing = self.learn_inducing;
@@ -83,12 +89,15 @@ impl Svgp {
         self.adam = None;
     }
 
-    /// Sets the Adam learning rate (keeps the moments).
-    pub fn set_lr(&mut self, lr: f64) {
+    /// Sets the Adam learning rate (keeps the moments); `InvalidConfig` unless `lr` is positive
+    /// and finite (the model is then unchanged).
+    pub fn set_lr(&mut self, lr: f64) -> Result<()> {
+        check_lr(lr)?;
         self.config.lr = lr;
         if let Some(a) = self.adam.as_mut() {
-            a.hp.lr = lr;
+            a.set_lr(lr)?;
         }
+        Ok(())
     }
 
     /// `config.iters` Adam steps on `(x, y)`: full batch when `config.batch_size` is 0 or ≥ N,

@@ -32,11 +32,10 @@
 //! its gradient in `objective.rs`; Adam ([`Svgp::step`], [`Svgp::fit`]) in `fit.rs`; the
 //! closed-form `q(u)` in `optimal.rs`; prediction and the [`GpModel`](crate::GpModel) implementation in
 //! `predict.rs`; JSON in `io.rs`. The building blocks, shared with the deep GP: one variational
-//! unit and its fused reverse pass ([`unit`](mod@unit)), its fast SE kernel ([`sekernel`]), the Adam state
-//! ([`adam`]) and the inducing-point initialisation ([`init`]). This file holds what the model
+//! unit and its fused reverse pass ([`unit`](mod@unit)), its fast SE kernel ([`sekernel`]) and the inducing-point
+//! initialisation ([`init`]); the optimiser is the crate's one Adam ([`crate::optim::Adam`]). This file holds what the model
 //! is: its parts, construction and accessors.
 
-pub mod adam;
 pub mod init;
 pub mod sekernel;
 pub mod unit;
@@ -52,7 +51,6 @@ use faer::{Mat, MatRef};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 
-pub use adam::{AdamParams, AdamState};
 pub use config::{MeanKind, SvgpConfig};
 pub use fit::FitReport;
 pub use init::{init_inducing, InducingInit};
@@ -80,7 +78,7 @@ pub struct Svgp {
     likelihood: Gaussian,
     learn_inducing: bool,
     config: SvgpConfig,
-    adam: Option<AdamState>,
+    adam: Option<crate::optim::Adam>,
     cache: UnitCache,
     grad: Option<SvgpGrad>,
     rng: StdRng,

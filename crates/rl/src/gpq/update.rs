@@ -124,7 +124,7 @@ impl GpqAgent {
             let x_all = self.data.inputs(mi);
             let y_all = self.data.targets(mi);
             self.models[mi].data_changed(&x_all, &y_all)?;
-            self.models[mi].set_lr(self.lr);
+            self.models[mi].set_lr(self.lr)?;
             let mut xb = Vec::new();
             let mut yb = Vec::new();
             for idx in plan {

@@ -117,9 +117,10 @@ impl QModel for DgpQModel {
             None => prior_draw(x.len() / self.dim, self.prior_var, rng),
         }
     }
-    fn set_lr(&mut self, lr: f64) {
-        if let Some(g) = self.inner.as_mut() {
-            g.set_lr(lr)
+    fn set_lr(&mut self, lr: f64) -> Result<()> {
+        match self.inner.as_mut() {
+            Some(g) => g.set_lr(lr).map_err(gp_err),
+            None => Ok(()),
         }
     }
     fn save(&self) -> Result<serde_json::Value> {

@@ -119,7 +119,9 @@ impl QModel for ExactRbf {
         let (m, c) = self.posterior(x)?;
         joint_draw(&m, &c, rng)
     }
-    fn set_lr(&mut self, _lr: f64) {}
+    fn set_lr(&mut self, _lr: f64) -> Result<()> {
+        Ok(())
+    }
     fn save(&self) -> Result<serde_json::Value> {
         Ok(serde_json::to_value(self)?)
     }

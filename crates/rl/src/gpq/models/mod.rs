@@ -39,8 +39,9 @@ pub trait QModel: Send {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)>;
     /// One draw from the joint posterior of the latent q at the rows of `x`.
     fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>>;
-    /// Set the optimiser's learning rate (lr decay).
-    fn set_lr(&mut self, lr: f64);
+    /// Set the optimiser's learning rate (lr decay); an error if the model refuses it (not
+    /// positive and finite).
+    fn set_lr(&mut self, lr: f64) -> Result<()>;
     /// Serialise.
     fn save(&self) -> Result<serde_json::Value>;
     /// Restore from [`QModel::save`].
