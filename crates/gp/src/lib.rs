@@ -7,10 +7,18 @@
 //!   hyperparameters *and* inputs) with squared exponential, Matérn, linear, periodic, constant
 //!   kernels and the `Scale` / `Sum` / `Product` combinators; [`KernelSpec`] is their serde form.
 //! - [`mean`], [`likelihood`]: mean functions and the Gaussian likelihood.
-//! - [`optim`]: softplus / exp parameter transforms, Adam and L-BFGS on flat parameter vectors.
-//! - [`model`]: the [`GpModel`] trait every model implements (prediction, joint samples).
-//! - [`exact`], [`svgp`], [`dgp`]: the models.
-//! - [`io`]: loading a saved model of any kind ([`load_model`]), above the models.
+//! - [`optim`]: softplus / exp parameter transforms, the one Adam and L-BFGS.
+//! - [`prediction`], [`model`]: what predictions return ([`Prediction`], [`FullCovPrediction`]),
+//!   the [`GpModel`] trait every model implements (prediction, joint samples, hyperparameters,
+//!   JSON save / load) and the one [`FitReport`] of every `fit`.
+//! - [`exact`], [`svgp`], [`dgp`]: the models, each built from a checked configuration
+//!   ([`ExactGpSpec`] + [`ExactGpConfig`], [`svgp::SvgpConfig`], [`dgp::DeepGpConfig`], each
+//!   with a `validate()`).
+//! - [`io`]: model files of any kind with their column names ([`load_model`],
+//!   [`io::save_model`]), above the models.
+//!
+//! Errors are [`GpError`] values; no function panics on user input (wrong widths and lengths
+//! are [`GpError::ShapeMismatch`], bad values `InvalidConfig` or `NonFinite`).
 //!
 //! Fit an exact GP by L-BFGS on the log marginal likelihood, then predict and draw joint samples:
 //!
@@ -29,21 +37,21 @@
 //! // scaled squared-exponential kernel (ARD), zero mean, learned Gaussian noise
 //! let mut gp = ExactGp::from_spec(x.as_ref(), &y, &ExactGpSpec::scaled_se(1, 0.1))?;
 //! let report = gp.fit(&ExactGpConfig::default())?;
-//! assert!(report.objective < report.objective_trace[0]); // NLL went down
+//! assert!(report.objective < report.initial_objective); // NLL went down
 //! println!("NLL {:.3} nats, noise {:.4}", report.objective, report.hyperparameters["likelihood.variance"]);
 //!
 //! let xs = Mat::from_fn(2, 1, |i, _| 1.0 + 2.0 * i as f64);
-//! let (mean, var) = gp.predict_y(xs.as_ref())?;
-//! assert!((mean[0] - 1f64.sin()).abs() < 0.1 && var[0] > 0.0);
+//! let p = gp.predict_y(xs.as_ref())?;
+//! assert!((p.mean[0] - 1f64.sin()).abs() < 0.1 && p.var[0] > 0.0);
 //!
 //! // joint posterior draws for Thompson sampling: [n_draws, n_points]
 //! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
 //! let draws = gp.sample_f(xs.as_ref(), 4, &mut rng)?;
 //! assert_eq!((draws.nrows(), draws.ncols()), (4, 2));
 //!
-//! // save / load through JSON
+//! // save / load through JSON: the same model, bit for bit
 //! let back = ExactGp::from_json(&gp.to_json()?)?;
-//! assert!((back.predict_y(xs.as_ref())?.0[1] - mean[1]).abs() < 1e-9);
+//! assert_eq!(back.predict_y(xs.as_ref())?, p);
 //! # Ok(())
 //! # }
 //! ```
@@ -59,14 +67,18 @@ pub mod linalg;
 pub mod mean;
 pub mod model;
 pub mod optim;
+pub mod prediction;
 pub mod svgp;
 
+pub use dgp::{DeepGp, DeepGpConfig};
 pub use error::{human_bytes, GpError, Result, MEMORY_LIMIT_BYTES};
-pub use exact::{ExactGp, ExactGpConfig, ExactGpSpec, FitReport};
-pub use io::{load_model, model_from_json, saved_model_kind};
+pub use exact::{ExactGp, ExactGpConfig, ExactGpSpec};
+pub use io::{load_model, model_from_json, saved_model_kind, ModelMetadata};
 pub use kernels::{Kernel, KernelSpec};
 pub use likelihood::{Gaussian, Likelihood, LikelihoodSpec};
 pub use linalg::Cholesky;
 pub use mean::{MeanFunction, MeanSpec};
-pub use model::GpModel;
-pub use optim::Transform;
+pub use model::{FitReport, GpModel, ObjectiveKind};
+pub use optim::{OptimizerKind, Transform};
+pub use prediction::{FullCovPrediction, Prediction};
+pub use svgp::{Svgp, SvgpConfig};

@@ -4,8 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{GpError, Result};
+use crate::error::{check_dim, check_finite, GpError, Result};
 use crate::optim::Transform;
+use crate::prediction::Prediction;
 
 /// Value and gradients of `Σ_i E_{q(f_i) = N(mean_i, var_i)}[log p(y_i | f_i)]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,29 +21,31 @@ pub struct VariationalExpectations {
     pub d_params: Vec<f64>,
 }
 
-/// An observation model `p(y | f)` with unconstrained parameters.
+/// An observation model `p(y | f)` with unconstrained parameters. Every method checks the
+/// lengths it is given and returns [`GpError::ShapeMismatch`] (never panics, never truncates).
 pub trait Likelihood: Send + Sync + std::fmt::Debug {
     /// Number of (trainable) unconstrained parameters.
     fn n_params(&self) -> usize;
     /// Unconstrained parameters.
     fn params(&self) -> Vec<f64>;
-    /// Sets the unconstrained parameters; `p.len() == n_params()`.
-    fn set_params(&mut self, p: &[f64]);
+    /// Sets the unconstrained parameters; `ShapeMismatch` unless `p.len() == n_params()`,
+    /// `NonFinite` if one is NaN or infinite (the likelihood is then unchanged).
+    fn set_params(&mut self, p: &[f64]) -> Result<()>;
     /// Parameter names, e.g. `"variance"`.
     fn param_names(&self) -> Vec<String>;
     /// Constrained values, same order.
     fn natural_params(&self) -> Vec<f64>;
     /// `log p(y_i | f_i)` per point.
-    fn log_prob(&self, f: &[f64], y: &[f64]) -> Vec<f64>;
+    fn log_prob(&self, f: &[f64], y: &[f64]) -> Result<Vec<f64>>;
     /// Predictive mean and variance of `y` given `f ~ N(mean, var)` per point.
-    fn predict_mean_var(&self, mean: &[f64], var: &[f64]) -> (Vec<f64>, Vec<f64>);
+    fn predict_mean_var(&self, f: Prediction) -> Result<Prediction>;
     /// `Σ_i E_{N(f_i; mean_i, var_i)}[log p(y_i | f_i)]` and its gradients (SVGP's ELBO data term).
     fn variational_expectations(
         &self,
         y: &[f64],
         mean: &[f64],
         var: &[f64],
-    ) -> VariationalExpectations;
+    ) -> Result<VariationalExpectations>;
     /// Serialisable description.
     fn spec(&self) -> LikelihoodSpec;
     /// Boxed clone.
@@ -173,6 +176,18 @@ impl Gaussian {
     pub fn set_trainable(&mut self, trainable: bool) {
         self.trainable = trainable;
     }
+
+    /// The unconstrained θ, trainable or not (saved so that a reload is bitwise).
+    pub(crate) fn raw_param(&self) -> f64 {
+        self.theta
+    }
+
+    /// Sets the unconstrained θ (`NonFinite` unless finite).
+    pub(crate) fn set_raw_param(&mut self, theta: f64) -> Result<()> {
+        check_finite("noise parameter", [theta])?;
+        self.theta = theta;
+        Ok(())
+    }
 }
 
 impl Likelihood for Gaussian {
@@ -186,10 +201,18 @@ impl Likelihood for Gaussian {
             Vec::new()
         }
     }
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_dim(
+            "Gaussian::set_params",
+            "number of parameters",
+            self.n_params(),
+            p.len(),
+        )?;
+        check_finite("Gaussian::set_params", p.iter().copied())?;
         if self.trainable {
             self.theta = p[0];
         }
+        Ok(())
     }
     fn param_names(&self) -> Vec<String> {
         if self.trainable {
@@ -205,16 +228,27 @@ impl Likelihood for Gaussian {
             Vec::new()
         }
     }
-    fn log_prob(&self, f: &[f64], y: &[f64]) -> Vec<f64> {
+    fn log_prob(&self, f: &[f64], y: &[f64]) -> Result<Vec<f64>> {
+        check_dim("Gaussian::log_prob", "len(y) vs len(f)", f.len(), y.len())?;
         let v = self.variance();
-        f.iter()
+        Ok(f.iter()
             .zip(y)
             .map(|(&fi, &yi)| gaussian_log_density(yi, fi, v))
-            .collect()
+            .collect())
     }
-    fn predict_mean_var(&self, mean: &[f64], var: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    fn predict_mean_var(&self, f: Prediction) -> Result<Prediction> {
+        check_dim(
+            "Gaussian::predict_mean_var",
+            "len(var) vs len(mean)",
+            f.mean.len(),
+            f.var.len(),
+        )?;
         let v = self.variance();
-        (mean.to_vec(), var.iter().map(|&s| s + v).collect())
+        let Prediction { mean, mut var } = f;
+        for s in &mut var {
+            *s += v;
+        }
+        Ok(Prediction { mean, var })
     }
     /// `Σ −½ log(2πσ²) − ½ ((y − m)² + v)/σ²` (GPflow `Gaussian.variational_expectations`).
     fn variational_expectations(
@@ -222,7 +256,10 @@ impl Likelihood for Gaussian {
         y: &[f64],
         mean: &[f64],
         var: &[f64],
-    ) -> VariationalExpectations {
+    ) -> Result<VariationalExpectations> {
+        let op = "Gaussian::variational_expectations";
+        check_dim(op, "len(mean) vs len(y)", y.len(), mean.len())?;
+        check_dim(op, "len(var) vs len(y)", y.len(), var.len())?;
         let s2 = self.variance();
         let n = y.len();
         let log2pis = (2.0 * std::f64::consts::PI * s2).ln();
@@ -243,12 +280,12 @@ impl Likelihood for Gaussian {
         } else {
             Vec::new()
         };
-        VariationalExpectations {
+        Ok(VariationalExpectations {
             value,
             d_mean: dm,
             d_var: dv,
             d_params,
-        }
+        })
     }
     fn spec(&self) -> LikelihoodSpec {
         LikelihoodSpec::Gaussian {
@@ -276,7 +313,7 @@ mod tests {
     fn variance_at_the_lower_bound_round_trips() {
         // An optimiser can drive softplus(θ) below the bound's ulp: lower + softplus(θ) == lower.
         let mut g = Gaussian::with_lower_bound(0.5, 1e-6).unwrap();
-        g.set_params(&[-200.0]);
+        g.set_params(&[-200.0]).unwrap();
         let v = g.variance();
         assert_eq!(v, 1e-6);
         let back =
@@ -296,9 +333,9 @@ mod tests {
         let y = [0.5, -1.0, 2.0];
         let m = [0.1, -0.7, 1.0];
         let v = [0.2, 0.05, 1.3];
-        let ve = g.variational_expectations(&y, &m, &v);
+        let ve = g.variational_expectations(&y, &m, &v).unwrap();
         // E[log N(y|f,s2)] equals log N(y|m,s2) − v/(2 s2)
-        let lp = g.log_prob(&m, &y);
+        let lp = g.log_prob(&m, &y).unwrap();
         let expect: f64 = lp.iter().zip(&v).map(|(l, vi)| l - 0.5 * vi / 0.3).sum();
         assert!((ve.value - expect).abs() < 1e-12);
         let h = 1e-6;
@@ -307,32 +344,65 @@ mod tests {
             mp[i] += h;
             let mut mm = m;
             mm[i] -= h;
-            let fd = (g.variational_expectations(&y, &mp, &v).value
-                - g.variational_expectations(&y, &mm, &v).value)
+            let fd = (g.variational_expectations(&y, &mp, &v).unwrap().value
+                - g.variational_expectations(&y, &mm, &v).unwrap().value)
                 / (2.0 * h);
             assert!((fd - ve.d_mean[i]).abs() < 1e-7);
             let mut vp = v;
             vp[i] += h;
             let mut vm = v;
             vm[i] -= h;
-            let fd = (g.variational_expectations(&y, &m, &vp).value
-                - g.variational_expectations(&y, &m, &vm).value)
+            let fd = (g.variational_expectations(&y, &m, &vp).unwrap().value
+                - g.variational_expectations(&y, &m, &vm).unwrap().value)
                 / (2.0 * h);
             assert!((fd - ve.d_var[i]).abs() < 1e-7);
         }
         let th = g.params()[0];
-        g.set_params(&[th + h]);
-        let fp = g.variational_expectations(&y, &m, &v).value;
-        g.set_params(&[th - h]);
-        let fm = g.variational_expectations(&y, &m, &v).value;
-        g.set_params(&[th]);
+        g.set_params(&[th + h]).unwrap();
+        let fp = g.variational_expectations(&y, &m, &v).unwrap().value;
+        g.set_params(&[th - h]).unwrap();
+        let fm = g.variational_expectations(&y, &m, &v).unwrap().value;
+        g.set_params(&[th]).unwrap();
         assert!(((fp - fm) / (2.0 * h) - ve.d_params[0]).abs() < 1e-6);
-        let (pm, pv) = g.predict_mean_var(&m, &v);
-        assert_eq!(pm, m.to_vec());
-        assert!((pv[0] - 0.5).abs() < 1e-14);
+        let py = g
+            .predict_mean_var(Prediction {
+                mean: m.to_vec(),
+                var: v.to_vec(),
+            })
+            .unwrap();
+        assert_eq!(py.mean, m.to_vec());
+        assert!((py.var[0] - 0.5).abs() < 1e-14);
+        // mismatched lengths are errors, not truncations or panics
+        assert!(matches!(
+            g.variational_expectations(&y, &m[..2], &v),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            g.log_prob(&m[..1], &y),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            g.predict_mean_var(Prediction {
+                mean: m.to_vec(),
+                var: vec![0.1]
+            }),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            g.set_params(&[f64::NAN]),
+            Err(GpError::NonFinite { .. })
+        ));
+        assert!(matches!(
+            g.set_params(&[0.1, 0.2]),
+            Err(GpError::ShapeMismatch { .. })
+        ));
         g.set_trainable(false);
         assert_eq!(g.n_params(), 0);
-        assert!(g.variational_expectations(&y, &m, &v).d_params.is_empty());
+        assert!(g
+            .variational_expectations(&y, &m, &v)
+            .unwrap()
+            .d_params
+            .is_empty());
         let spec: LikelihoodSpec =
             serde_json::from_str(r#"{"type":"Gaussian","variance":0.3}"#).unwrap();
         assert_eq!(spec.build().unwrap().n_params(), 1);

@@ -5,34 +5,73 @@
 use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{GpError, Result};
+use crate::error::{check_dim, check_finite, GpError, Result};
 
-/// A scalar mean function over inputs `x: [N, D]`.
+/// A scalar mean function over inputs `x: [N, D]`. As with [`crate::kernels::Kernel`], every
+/// method checks the shapes it is given and returns [`GpError::ShapeMismatch`] (never panics).
 pub trait MeanFunction: Send + Sync + std::fmt::Debug {
     /// Input dimension D (`None`: any).
     fn input_dim(&self) -> Option<usize>;
     /// `m(x_i)` for every row, length N.
-    fn eval(&self, x: MatRef<'_, f64>) -> Vec<f64>;
+    fn eval(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>>;
     /// Number of parameters.
     fn n_params(&self) -> usize;
     /// Parameters (unconstrained), in the order of [`MeanFunction::param_names`].
     fn params(&self) -> Vec<f64>;
-    /// Sets the parameters; `p.len() == n_params()`.
-    fn set_params(&mut self, p: &[f64]);
+    /// Sets the parameters; `ShapeMismatch` unless `p.len() == n_params()`, `NonFinite` if one
+    /// is NaN or infinite (the mean is then unchanged).
+    fn set_params(&mut self, p: &[f64]) -> Result<()>;
     /// Names, e.g. `"constant"`, `"weight[0]"`, `"bias"`.
     fn param_names(&self) -> Vec<String>;
-    /// Reverse mode: given `dm = dL/dm [N]`, adds `dL/dθ` into `grad` and `dL/dx` into `dx`.
+    /// Reverse mode: given `dm = dL/dm [N]`, adds `dL/dθ` into `grad` (len `n_params`) and
+    /// `dL/dx` into `dx` (`[N, D]`).
     fn backward(
         &self,
         x: MatRef<'_, f64>,
         dm: &[f64],
         grad: &mut [f64],
         dx: Option<MatMut<'_, f64>>,
-    );
+    ) -> Result<()>;
     /// Serialisable description.
     fn spec(&self) -> MeanSpec;
     /// Boxed clone.
     fn boxed_clone(&self) -> Box<dyn MeanFunction>;
+}
+
+/// The shape checks of [`MeanFunction::eval`] and [`MeanFunction::backward`].
+fn check_x(op: &'static str, dim: Option<usize>, x: MatRef<'_, f64>) -> Result<()> {
+    match dim {
+        Some(d) => check_dim(op, "input columns D", d, x.ncols()),
+        None => Ok(()),
+    }
+}
+
+fn check_backward(
+    op: &'static str,
+    m: &dyn MeanFunction,
+    x: MatRef<'_, f64>,
+    dm: &[f64],
+    grad: &[f64],
+    dx: Option<&MatMut<'_, f64>>,
+) -> Result<()> {
+    check_x(op, m.input_dim(), x)?;
+    check_dim(op, "len(dL/dm)", x.nrows(), dm.len())?;
+    check_dim(op, "len(grad)", m.n_params(), grad.len())?;
+    if let Some(d) = dx {
+        if d.nrows() != x.nrows() || d.ncols() != x.ncols() {
+            return Err(GpError::ShapeMismatch {
+                op,
+                expected: format!("dL/dx [{}, {}]", x.nrows(), x.ncols()),
+                got: format!("[{}, {}]", d.nrows(), d.ncols()),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_params(op: &'static str, n: usize, p: &[f64]) -> Result<()> {
+    check_dim(op, "number of parameters", n, p.len())?;
+    check_finite(op, p.iter().copied())
 }
 
 impl Clone for Box<dyn MeanFunction> {
@@ -92,8 +131,8 @@ impl MeanFunction for ZeroMean {
     fn input_dim(&self) -> Option<usize> {
         None
     }
-    fn eval(&self, x: MatRef<'_, f64>) -> Vec<f64> {
-        vec![0.0; x.nrows()]
+    fn eval(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        Ok(vec![0.0; x.nrows()])
     }
     fn n_params(&self) -> usize {
         0
@@ -101,17 +140,20 @@ impl MeanFunction for ZeroMean {
     fn params(&self) -> Vec<f64> {
         Vec::new()
     }
-    fn set_params(&mut self, _p: &[f64]) {}
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("ZeroMean::set_params", 0, p)
+    }
     fn param_names(&self) -> Vec<String> {
         Vec::new()
     }
     fn backward(
         &self,
-        _x: MatRef<'_, f64>,
-        _dm: &[f64],
-        _grad: &mut [f64],
-        _dx: Option<MatMut<'_, f64>>,
-    ) {
+        x: MatRef<'_, f64>,
+        dm: &[f64],
+        grad: &mut [f64],
+        dx: Option<MatMut<'_, f64>>,
+    ) -> Result<()> {
+        check_backward("ZeroMean::backward", self, x, dm, grad, dx.as_ref())
     }
     fn spec(&self) -> MeanSpec {
         MeanSpec::Zero
@@ -143,8 +185,8 @@ impl MeanFunction for ConstantMean {
     fn input_dim(&self) -> Option<usize> {
         None
     }
-    fn eval(&self, x: MatRef<'_, f64>) -> Vec<f64> {
-        vec![self.c; x.nrows()]
+    fn eval(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        Ok(vec![self.c; x.nrows()])
     }
     fn n_params(&self) -> usize {
         1
@@ -152,20 +194,24 @@ impl MeanFunction for ConstantMean {
     fn params(&self) -> Vec<f64> {
         vec![self.c]
     }
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("ConstantMean::set_params", 1, p)?;
         self.c = p[0];
+        Ok(())
     }
     fn param_names(&self) -> Vec<String> {
         vec!["constant".into()]
     }
     fn backward(
         &self,
-        _x: MatRef<'_, f64>,
+        x: MatRef<'_, f64>,
         dm: &[f64],
         grad: &mut [f64],
-        _dx: Option<MatMut<'_, f64>>,
-    ) {
+        dx: Option<MatMut<'_, f64>>,
+    ) -> Result<()> {
+        check_backward("ConstantMean::backward", self, x, dm, grad, dx.as_ref())?;
         grad[0] += dm.iter().sum::<f64>();
+        Ok(())
     }
     fn spec(&self) -> MeanSpec {
         MeanSpec::Constant { value: self.c }
@@ -213,7 +259,8 @@ impl MeanFunction for LinearMean {
     fn input_dim(&self) -> Option<usize> {
         Some(self.w.len())
     }
-    fn eval(&self, x: MatRef<'_, f64>) -> Vec<f64> {
+    fn eval(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        check_x("LinearMean::eval", self.input_dim(), x)?;
         let mut out = vec![self.b; x.nrows()];
         for (d, &w) in self.w.iter().enumerate() {
             let c = x.col(d);
@@ -221,7 +268,7 @@ impl MeanFunction for LinearMean {
                 *o += w * c[i];
             }
         }
-        out
+        Ok(out)
     }
     fn n_params(&self) -> usize {
         self.w.len() + 1
@@ -231,10 +278,12 @@ impl MeanFunction for LinearMean {
         p.push(self.b);
         p
     }
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("LinearMean::set_params", self.n_params(), p)?;
         let d = self.w.len();
         self.w.copy_from_slice(&p[..d]);
         self.b = p[d];
+        Ok(())
     }
     fn param_names(&self) -> Vec<String> {
         let mut n: Vec<String> = (0..self.w.len()).map(|d| format!("weight[{d}]")).collect();
@@ -247,7 +296,8 @@ impl MeanFunction for LinearMean {
         dm: &[f64],
         grad: &mut [f64],
         dx: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward("LinearMean::backward", self, x, dm, grad, dx.as_ref())?;
         let d = self.w.len();
         for (c, gc) in grad[..d].iter_mut().enumerate() {
             let col = x.col(c);
@@ -261,6 +311,7 @@ impl MeanFunction for LinearMean {
                 }
             }
         }
+        Ok(())
     }
     fn spec(&self) -> MeanSpec {
         MeanSpec::Linear {
@@ -284,6 +335,7 @@ mod tests {
         let dm = [0.3, -1.0, 0.5, 2.0];
         let loss = |m: &dyn MeanFunction, x: &Mat<f64>| {
             m.eval(x.as_ref())
+                .unwrap()
                 .iter()
                 .zip(&dm)
                 .map(|(a, b)| a * b)
@@ -300,18 +352,19 @@ mod tests {
             let mut m = spec.build().unwrap();
             let mut g = vec![0.0; m.n_params()];
             let mut dx = Mat::<f64>::zeros(4, 2);
-            m.backward(x.as_ref(), &dm, &mut g, Some(dx.as_mut()));
+            m.backward(x.as_ref(), &dm, &mut g, Some(dx.as_mut()))
+                .unwrap();
             let p = m.params();
             let h = 1e-6;
             for i in 0..p.len() {
                 let mut pp = p.clone();
                 pp[i] += h;
-                m.set_params(&pp);
+                m.set_params(&pp).unwrap();
                 let fp = loss(m.as_ref(), &x);
                 pp[i] -= 2.0 * h;
-                m.set_params(&pp);
+                m.set_params(&pp).unwrap();
                 let fm = loss(m.as_ref(), &x);
-                m.set_params(&p);
+                m.set_params(&p).unwrap();
                 assert!(((fp - fm) / (2.0 * h) - g[i]).abs() < 1e-7);
             }
             for i in 0..4 {
@@ -329,5 +382,43 @@ mod tests {
             assert_eq!(back, m.spec());
         }
         assert!(MeanSpec::Constant { value: f64::NAN }.build().is_err());
+    }
+
+    /// Wrong widths and lengths are typed errors, not panics (a linear mean indexes columns).
+    #[test]
+    fn bad_shapes_are_errors() {
+        let mut m = MeanSpec::Linear {
+            weights: vec![0.5, -1.5],
+            bias: 0.2,
+        }
+        .build()
+        .unwrap();
+        let x3 = Mat::<f64>::zeros(4, 3);
+        let x1 = Mat::<f64>::zeros(4, 1);
+        for x in [&x3, &x1] {
+            assert!(matches!(
+                m.eval(x.as_ref()),
+                Err(GpError::ShapeMismatch { .. })
+            ));
+        }
+        let x = Mat::<f64>::zeros(4, 2);
+        let mut g = vec![0.0; 3];
+        assert!(matches!(
+            m.backward(x.as_ref(), &[1.0; 3], &mut g, None),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            m.backward(x.as_ref(), &[1.0; 4], &mut g[..2], None),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            m.set_params(&[1.0]),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            m.set_params(&[1.0, f64::NAN, 0.0]),
+            Err(GpError::NonFinite { .. })
+        ));
+        assert_eq!(m.params(), [0.5, -1.5, 0.2]);
     }
 }

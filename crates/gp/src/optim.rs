@@ -86,6 +86,18 @@ pub fn sigmoid(x: f64) -> f64 {
     }
 }
 
+/// Which optimiser a fit used: [`lbfgs`] (the exact GP's default) or [`Adam`] (the exact GP's
+/// alternative, and the SVGP's and deep GP's only one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// L-BFGS with a strong Wolfe line search ([`lbfgs`]).
+    #[default]
+    Lbfgs,
+    /// Adam with PyTorch's defaults except the learning rate ([`Adam`]).
+    Adam,
+}
+
 /// Adam hyperparameters; defaults are PyTorch's `torch.optim.Adam`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]

@@ -2,6 +2,7 @@
 //! posterior, joint samples, save / load, errors on bad input, and a short fit.
 
 use faer::Mat;
+use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::LikelihoodSpec;
@@ -141,21 +142,21 @@ fn posterior_interpolates_with_tiny_noise_and_reverts_far_away() {
         ),
     )
     .unwrap();
-    let (m, v) = gp.predict_f(x.as_ref()).unwrap();
+    let Prediction { mean: m, var: v } = gp.predict_f(x.as_ref()).unwrap();
     for i in 0..15 {
         assert!((m[i] - y[i]).abs() < 1e-3, "mean {i}: {} vs {}", m[i], y[i]);
         assert!(v[i] < 1e-4, "var {i}: {}", v[i]);
     }
     // far away: prior mean and prior variance
     let far = Mat::from_fn(1, 2, |_, _| 50.0);
-    let (m, v) = gp.predict_f(far.as_ref()).unwrap();
+    let Prediction { mean: m, var: v } = gp.predict_f(far.as_ref()).unwrap();
     assert!((m[0] - 0.25).abs() < 1e-9 && (v[0] - 1.0).abs() < 1e-9);
-    let (_, vy) = gp.predict_y(far.as_ref()).unwrap();
+    let Prediction { var: vy, .. } = gp.predict_y(far.as_ref()).unwrap();
     assert!((vy[0] - v[0] - gp.likelihood().variance()).abs() < 1e-12);
     // full covariance agrees with the marginal variances
     let xs = Mat::from_fn(6, 2, |i, j| 0.3 * i as f64 - 0.2 * j as f64);
-    let (m1, v1) = gp.predict_f(xs.as_ref()).unwrap();
-    let (m2, c2) = gp.predict_f_full_cov(xs.as_ref()).unwrap();
+    let Prediction { mean: m1, var: v1 } = gp.predict_f(xs.as_ref()).unwrap();
+    let FullCovPrediction { mean: m2, cov: c2 } = gp.predict_f_full_cov(xs.as_ref()).unwrap();
     for i in 0..6 {
         assert!((m1[i] - m2[i]).abs() < 1e-12);
         assert!((v1[i] - c2[(i, i)]).abs() < 1e-9);
@@ -177,7 +178,7 @@ fn joint_samples_have_the_predictive_covariance() {
     )
     .unwrap();
     let xs = Mat::from_fn(5, 1, |i, _| -2.5 + 1.2 * i as f64);
-    let (mean, cov) = gp.predict_f_full_cov(xs.as_ref()).unwrap();
+    let FullCovPrediction { mean, cov } = gp.predict_f_full_cov(xs.as_ref()).unwrap();
     let n = 20000;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let s = gp.sample_f(xs.as_ref(), n, &mut rng).unwrap();
@@ -226,7 +227,7 @@ fn log_predictive_density_is_gaussian() {
     .unwrap();
     let xs = Mat::from_fn(3, 2, |i, j| (i + j) as f64 * 0.4);
     let ys = [0.1, -0.2, 0.4];
-    let (m, v) = gp.predict_y(xs.as_ref()).unwrap();
+    let Prediction { mean: m, var: v } = gp.predict_y(xs.as_ref()).unwrap();
     let expect: f64 = (0..3)
         .map(|i| {
             -0.5 * (2.0 * std::f64::consts::PI * v[i]).ln() - 0.5 * (ys[i] - m[i]).powi(2) / v[i]
@@ -301,7 +302,7 @@ fn fit_improves_and_save_load_round_trips() {
     assert_eq!(seen.len(), rep4.iters);
     assert_eq!(
         seen.last().map(|s| s.2),
-        rep4.objective_trace.last().copied()
+        rep4.trace.last().copied()
     );
     // fixed noise stays fixed
     let mut gp3 = ExactGp::from_spec(
@@ -319,24 +320,37 @@ fn fit_improves_and_save_load_round_trips() {
     .unwrap();
     assert_eq!(gp3.likelihood().variance(), s0);
     assert!(gp3.likelihood().trainable());
-    // save / load: same predictions
+    // save / load: the same parameters and predictions, bit for bit
     let json = gp.to_json().unwrap();
     let back = ExactGp::from_json(&json).unwrap();
+    assert_eq!(back.params(), gp.params());
     let xs = Mat::from_fn(4, 2, |i, j| 0.5 * i as f64 - j as f64);
-    let (m1, v1) = gp.predict_y(xs.as_ref()).unwrap();
-    let (m2, v2) = back.predict_y(xs.as_ref()).unwrap();
-    for i in 0..4 {
-        assert!((m1[i] - m2[i]).abs() < 1e-9 && (v1[i] - v2[i]).abs() < 1e-9);
-    }
+    assert_eq!(
+        gp.predict_y(xs.as_ref()).unwrap(),
+        back.predict_y(xs.as_ref()).unwrap()
+    );
+    assert_eq!(
+        gp.neg_log_marginal_likelihood().unwrap().to_bits(),
+        back.neg_log_marginal_likelihood().unwrap().to_bits()
+    );
+    // a fixed noise round-trips too
+    let mut fixed = gp.clone();
+    fixed.set_noise_trainable(false);
+    let fixed_back = ExactGp::from_json(&fixed.to_json().unwrap()).unwrap();
+    assert_eq!(
+        fixed_back.likelihood().variance().to_bits(),
+        fixed.likelihood().variance().to_bits()
+    );
+    assert!(!fixed_back.likelihood().trainable());
     let path = std::env::temp_dir().join(format!("gprl_exact_{}.json", std::process::id()));
     gp.save(&path).unwrap();
     let loaded = ExactGp::load(&path).unwrap();
     let _ = std::fs::remove_file(&path);
     assert_eq!(loaded.params(), back.params());
-    assert!(matches!(
-        ExactGp::load("/nonexistent/dir/model.json"),
-        Err(GpError::Io(_))
-    ));
+    match ExactGp::load("/nonexistent/dir/model.json".as_ref()) {
+        Err(GpError::Io(m)) => assert!(m.contains("/nonexistent/dir/model.json"), "{m}"),
+        other => panic!("expected an Io error naming the file, got {other:?}"),
+    }
     assert!(matches!(ExactGp::from_json("{"), Err(GpError::Serde(_))));
 }
 
@@ -374,11 +388,43 @@ fn bad_inputs_are_typed_errors() {
         gp.predict_f(nan.as_ref()),
         Err(GpError::NonFinite { .. })
     ));
+    // sample_f and log_predictive_density check widths and lengths too
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    assert!(matches!(
+        gp.sample_f(wrong.as_ref(), 2, &mut rng),
+        Err(GpError::ShapeMismatch { .. })
+    ));
+    assert!(matches!(
+        gp.log_predictive_density(x.as_ref(), &y[..3]),
+        Err(GpError::ShapeMismatch { .. })
+    ));
     let mut gp = gp;
     assert!(matches!(
         gp.set_params(&[1.0]),
         Err(GpError::ShapeMismatch { .. })
     ));
+    let mut p = gp.params();
+    let before = p.clone();
+    p[0] = f64::NAN;
+    assert!(matches!(gp.set_params(&p), Err(GpError::NonFinite { .. })));
+    assert_eq!(gp.params(), before, "a refused set_params leaves the model alone");
+    for bad in [f64::NAN, -1.0, 0.0] {
+        assert!(matches!(
+            gp.set_noise_variance(bad),
+            Err(GpError::InvalidConfig { .. })
+        ));
+    }
+    // the spec is checked on its own, and by from_spec
+    let bad_spec = ExactGpSpec {
+        kernel: KernelSpec::scaled_se(2, -1.0, 1.0),
+        ..ExactGpSpec::scaled_se(2, 0.1)
+    };
+    assert!(matches!(
+        bad_spec.validate(),
+        Err(GpError::InvalidConfig { .. })
+    ));
+    assert!(ExactGpSpec::scaled_se(2, 0.1).validate().is_ok());
+    assert!(ExactGp::from_spec(x.as_ref(), &y, &bad_spec).is_err());
     assert!(gp
         .fit(&ExactGpConfig {
             iters: 0,
@@ -413,11 +459,12 @@ fn generic_loader_dispatches_on_the_model_tag() {
     let any = gprl_gp::io::model_from_json(&json).unwrap();
     assert_eq!(any.input_dim(), 2);
     let xs = Mat::from_fn(3, 2, |i, j| (i * j) as f64 * 0.3);
-    let (m1, v1) = any.predict_y(xs.as_ref()).unwrap();
-    let (m2, v2) = gp.predict_y(xs.as_ref()).unwrap();
-    for i in 0..3 {
-        assert!((m1[i] - m2[i]).abs() < 1e-12 && (v1[i] - v2[i]).abs() < 1e-12);
-    }
+    assert_eq!(any.kind(), "exact");
+    assert_eq!(
+        any.predict_y(xs.as_ref()).unwrap(),
+        gp.predict_y(xs.as_ref()).unwrap()
+    );
+    assert_eq!(any.hyperparameters(), gp.hyperparameters());
     assert!(matches!(
         gprl_gp::io::model_from_json(r#"{"model":"nope"}"#),
         Err(GpError::Serde(_))

@@ -5,6 +5,7 @@
 //! model here is Scale(SquaredExponential ARD), zero mean, Gaussian noise.
 
 use faer::Mat;
+use gprl_gp::Prediction;
 use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::LikelihoodSpec;
@@ -122,7 +123,7 @@ fn predictions_equal_sklearn_at_its_hyperparameters() {
     )
     .unwrap();
     let xt = Mat::from_fn(f.x_test.len(), f.x_test[0].len(), |i, j| f.x_test[i][j]);
-    let (m, v) = gp.predict_y(xt.as_ref()).unwrap();
+    let Prediction { mean: m, var: v } = gp.predict_y(xt.as_ref()).unwrap();
     for i in 0..m.len() {
         assert!(
             (m[i] - f.pred_mean[i]).abs() < 1e-6 * (1.0 + f.pred_mean[i].abs()),

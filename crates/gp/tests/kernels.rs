@@ -24,8 +24,8 @@ fn weights(n: usize, m: usize) -> Mat<f64> {
 
 /// L(θ, x1, x2) = Σ W ∘ k(x1, x2) + Σ w ∘ k_diag(x1)
 fn loss(k: &dyn Kernel, x1: &Mat<f64>, x2: &Mat<f64>, w: &Mat<f64>, wd: &[f64]) -> f64 {
-    let kk = k.k(x1.as_ref(), x2.as_ref());
-    let kd = k.k_diag(x1.as_ref());
+    let kk = k.k(x1.as_ref(), x2.as_ref()).unwrap();
+    let kd = k.k_diag(x1.as_ref()).unwrap();
     let mut s = 0.0;
     for j in 0..kk.ncols() {
         for i in 0..kk.nrows() {
@@ -57,19 +57,21 @@ fn check_gradients(spec: &KernelSpec, d: usize) {
         &mut grad,
         Some(dx1.as_mut()),
         Some(dx2.as_mut()),
-    );
-    k.backward_diag(x1.as_ref(), &wd, &mut grad, Some(dx1.as_mut()));
+    )
+    .unwrap();
+    k.backward_diag(x1.as_ref(), &wd, &mut grad, Some(dx1.as_mut()))
+        .unwrap();
     let h = 1e-5;
     let names = k.param_names();
     for i in 0..p.len() {
         let mut pp = p.clone();
         pp[i] += h;
-        k.set_params(&pp);
+        k.set_params(&pp).unwrap();
         let fp = loss(k.as_ref(), &x1, &x2, &w, &wd);
         pp[i] -= 2.0 * h;
-        k.set_params(&pp);
+        k.set_params(&pp).unwrap();
         let fm = loss(k.as_ref(), &x1, &x2, &w, &wd);
-        k.set_params(&p);
+        k.set_params(&p).unwrap();
         let fd = (fp - fm) / (2.0 * h);
         assert!(
             rel_err(fd, grad[i]) < 1e-5,
@@ -110,8 +112,8 @@ fn check_gradients(spec: &KernelSpec, d: usize) {
 fn check_psd_and_diag(spec: &KernelSpec, d: usize) {
     let k = spec.build().unwrap();
     let x = inputs(12, d, 3);
-    let kxx = k.k(x.as_ref(), x.as_ref());
-    let diag = k.k_diag(x.as_ref());
+    let kxx = k.k(x.as_ref(), x.as_ref()).unwrap();
+    let diag = k.k_diag(x.as_ref()).unwrap();
     for i in 0..12 {
         assert!(
             (kxx[(i, i)] - diag[i]).abs() < 1e-12 * (1.0 + diag[i].abs()),
@@ -248,7 +250,7 @@ fn known_values() {
     }
     .build()
     .unwrap();
-    let v = se.k(x1.as_ref(), x2.as_ref())[(0, 0)];
+    let v = se.k(x1.as_ref(), x2.as_ref()).unwrap()[(0, 0)];
     assert!((v - 2.0 * (-0.5f64 * 2.0).exp()).abs() < 1e-14);
     let m32 = KernelSpec::Matern32 {
         lengthscales: vec![1.0, 2.0],
@@ -257,7 +259,7 @@ fn known_values() {
     .build()
     .unwrap();
     let r = 2f64.sqrt();
-    let v = m32.k(x1.as_ref(), x2.as_ref())[(0, 0)];
+    let v = m32.k(x1.as_ref(), x2.as_ref()).unwrap()[(0, 0)];
     assert!((v - (1.0 + 3f64.sqrt() * r) * (-(3f64.sqrt()) * r).exp()).abs() < 1e-14);
     let per = KernelSpec::Periodic {
         lengthscales: vec![1.0, 1.0],
@@ -267,7 +269,7 @@ fn known_values() {
     .build()
     .unwrap();
     // Δ = (1, 2), p = 2: sin²(π/2) + sin²(π) = 1
-    let v = per.k(x1.as_ref(), x2.as_ref())[(0, 0)];
+    let v = per.k(x1.as_ref(), x2.as_ref()).unwrap()[(0, 0)];
     assert!((v - (-0.5f64).exp()).abs() < 1e-14);
 }
 
@@ -313,7 +315,7 @@ fn backward_with_k_equals_backward() {
         let x1 = inputs(6, d, 4);
         let x2 = inputs(5, d, 5);
         let w = weights(6, 5);
-        let kk = k.k(x1.as_ref(), x2.as_ref());
+        let kk = k.k(x1.as_ref(), x2.as_ref()).unwrap();
         let mut g1 = vec![0.0; k.n_params()];
         let mut g2 = vec![0.0; k.n_params()];
         let (mut a1, mut b1) = (Mat::<f64>::zeros(6, d), Mat::<f64>::zeros(5, d));
@@ -325,7 +327,8 @@ fn backward_with_k_equals_backward() {
             &mut g1,
             Some(a1.as_mut()),
             Some(b1.as_mut()),
-        );
+        )
+        .unwrap();
         k.backward_with_k(
             x1.as_ref(),
             x2.as_ref(),
@@ -334,7 +337,8 @@ fn backward_with_k_equals_backward() {
             &mut g2,
             Some(a2.as_mut()),
             Some(b2.as_mut()),
-        );
+        )
+        .unwrap();
         for (p, q) in g1.iter().zip(&g2) {
             assert!(
                 (p - q).abs() < 1e-10 * (1.0 + p.abs()),
@@ -394,4 +398,69 @@ fn parse_kernel_expressions() {
     assert!(KernelSpec::parse("sqexp", 2).is_err());
     assert!(KernelSpec::parse("se+", 2).is_err());
     assert!(KernelSpec::parse("{not json", 2).is_err());
+}
+
+/// Inputs of the wrong width, mismatched gradient buffers and parameter vectors of the wrong
+/// length are `ShapeMismatch` errors from every kernel (the combinators included), not panics;
+/// non-finite parameters are `NonFinite`, and the kernel is left unchanged.
+#[test]
+fn bad_shapes_are_typed_errors_not_panics() {
+    use gprl_gp::GpError;
+    let d = 2;
+    for spec in specs(d) {
+        let mut k = spec.build().unwrap();
+        let x = inputs(4, d, 1);
+        let wide = inputs(4, d + 1, 2);
+        let narrow = inputs(4, 1, 3);
+        let shape = |r: gprl_gp::Result<()>| matches!(r, Err(GpError::ShapeMismatch { .. }));
+        // x1 and x2 of different widths: an error for every kernel
+        assert!(shape(k.k(x.as_ref(), wide.as_ref()).map(|_| ())), "{spec:?}");
+        if k.input_dim().is_some() {
+            for bad in [&wide, &narrow] {
+                assert!(shape(k.k(bad.as_ref(), bad.as_ref()).map(|_| ())), "{spec:?}");
+                assert!(shape(k.k_diag(bad.as_ref()).map(|_| ())), "{spec:?}");
+                let mut g = vec![0.0; k.n_params()];
+                let dk = weights(4, 4);
+                assert!(shape(k.backward(bad.as_ref(), bad.as_ref(), dk.as_ref(), &mut g, None, None)));
+                assert!(shape(k.backward_diag(bad.as_ref(), &[1.0; 4], &mut g, None)));
+            }
+        }
+        let mut g = vec![0.0; k.n_params()];
+        let dk_bad = weights(3, 4);
+        assert!(shape(k.backward(x.as_ref(), x.as_ref(), dk_bad.as_ref(), &mut g, None, None)));
+        let dk = weights(4, 4);
+        let kk = k.k(x.as_ref(), x.as_ref()).unwrap();
+        assert!(shape(k.backward_with_k(
+            x.as_ref(),
+            x.as_ref(),
+            kk.subrows(0, 3),
+            dk.as_ref(),
+            &mut g,
+            None,
+            None
+        )));
+        let mut short = vec![0.0; k.n_params().saturating_sub(1)];
+        if k.n_params() > 0 {
+            assert!(shape(k.backward(x.as_ref(), x.as_ref(), dk.as_ref(), &mut short, None, None)));
+            assert!(shape(k.backward_diag(x.as_ref(), &[1.0; 4], &mut short, None)));
+        }
+        let mut dx_bad = Mat::<f64>::zeros(3, d);
+        assert!(shape(k.backward(
+            x.as_ref(),
+            x.as_ref(),
+            dk.as_ref(),
+            &mut g,
+            Some(dx_bad.as_mut()),
+            None
+        )));
+        assert!(shape(k.backward_diag(x.as_ref(), &[1.0; 3], &mut g, None)));
+        let p = k.params();
+        assert!(shape(k.set_params(&vec![0.5; p.len() + 1])));
+        let mut nan = p.clone();
+        if let Some(v) = nan.first_mut() {
+            *v = f64::NAN;
+            assert!(matches!(k.set_params(&nan), Err(GpError::NonFinite { .. })));
+        }
+        assert_eq!(k.params(), p, "{spec:?} changed by a refused set_params");
+    }
 }

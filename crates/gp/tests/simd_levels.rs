@@ -3,6 +3,7 @@
 //! scalar path at `Scalar` and `Avx`, and within 1e-9 relative at `Avx2Fma` (whose `exp` fuses
 //! multiply-adds).
 
+use gprl_gp::Prediction;
 use gprl_gp::linalg::dispatch::{supported_isas as levels, with_isa, Isa};
 use gprl_gp::svgp::{InducingInit, Svgp, SvgpConfig};
 use gprl_gp::GpModel;
@@ -44,7 +45,7 @@ fn fused_svgp_kernels_at_every_level() {
         let g = g.clone();
         let mut out = vec![e];
         out.extend(s.flat_grad(&g));
-        let (m, v) = s.predict_f(x.subrows(0, 9)).unwrap();
+        let Prediction { mean: m, var: v } = s.predict_f(x.subrows(0, 9)).unwrap();
         out.extend(m);
         out.extend(v);
         out

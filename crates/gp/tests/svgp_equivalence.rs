@@ -4,6 +4,7 @@
 //! likelihood and the predictive mean / variance equal the exact posterior's, to 1e-6.
 
 use faer::Mat;
+use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::exact::ExactGp;
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::Gaussian;
@@ -63,14 +64,12 @@ fn svgp_with_z_eq_x_and_optimal_q_is_the_exact_gp() {
 
     // any other q(u) gives a smaller ELBO (it is a lower bound)
     let mut worse = gp.clone();
-    let m: Vec<f64> = gp.unit().q_mu.iter().map(|v| v + 0.05).collect();
-    worse
-        .set_variational(&m, gp.unit().q_sqrt.as_ref())
-        .unwrap();
+    let m: Vec<f64> = gp.unit().q_mu().iter().map(|v| v + 0.05).collect();
+    worse.set_variational(&m, gp.unit().q_sqrt()).unwrap();
     assert!(worse.elbo(x.as_ref(), &y, n).unwrap() < elbo);
 
-    let (ms, vs) = gp.predict_f(xt.as_ref()).unwrap();
-    let (me, ve) = exact.predict_f(xt.as_ref()).unwrap();
+    let Prediction { mean: ms, var: vs } = gp.predict_f(xt.as_ref()).unwrap();
+    let Prediction { mean: me, var: ve } = exact.predict_f(xt.as_ref()).unwrap();
     for i in 0..xt.nrows() {
         assert!(
             (ms[i] - me[i]).abs() < 1e-6,
@@ -85,8 +84,8 @@ fn svgp_with_z_eq_x_and_optimal_q_is_the_exact_gp() {
             ve[i]
         );
     }
-    let (_, cs) = gp.predict_f_full_cov(xt.as_ref()).unwrap();
-    let (_, ce) = exact.predict_f_full_cov(xt.as_ref()).unwrap();
+    let FullCovPrediction { cov: cs, .. } = gp.predict_f_full_cov(xt.as_ref()).unwrap();
+    let FullCovPrediction { cov: ce, .. } = exact.predict_f_full_cov(xt.as_ref()).unwrap();
     for j in 0..xt.nrows() {
         for i in 0..xt.nrows() {
             assert!((cs[(i, j)] - ce[(i, j)]).abs() < 1e-6, "cov[{i},{j}]");

@@ -5,6 +5,7 @@
 //! GPyTorch's `VariationalELBO` is the ELBO divided by `num_data`; the fixture records both.
 
 use faer::Mat;
+use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::mean::MeanSpec;
 use gprl_gp::svgp::{Svgp, SvgpConfig};
@@ -83,8 +84,8 @@ fn svgp_matches_gpytorch_at_fixed_parameters() {
         fx["elbo_batch_sum"].as_f64().unwrap(),
     );
 
-    let (m, v) = gp.predict_f(xt.as_ref()).unwrap();
-    let (_, vy) = gp.predict_y(xt.as_ref()).unwrap();
+    let Prediction { mean: m, var: v } = gp.predict_f(xt.as_ref()).unwrap();
+    let Prediction { var: vy, .. } = gp.predict_y(xt.as_ref()).unwrap();
     let (rm, rv, rvy) = (
         vecf(&fx["pred_f_mean"]),
         vecf(&fx["pred_f_var"]),
@@ -96,7 +97,7 @@ fn svgp_matches_gpytorch_at_fixed_parameters() {
         close(&format!("var_y[{i}]"), vy[i], rvy[i]);
     }
     // full covariance diagonal agrees with the marginal variances
-    let (mf, cov) = gp.predict_f_full_cov(xt.as_ref()).unwrap();
+    let FullCovPrediction { mean: mf, cov } = gp.predict_f_full_cov(xt.as_ref()).unwrap();
     for i in 0..xt.nrows() {
         close(&format!("full-cov mean[{i}]"), mf[i], rm[i]);
         close(&format!("full-cov diag[{i}]"), cov[(i, i)], rv[i]);

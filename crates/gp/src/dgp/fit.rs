@@ -2,26 +2,12 @@
 //! ([`DeepGp::step`]) or a whole run ([`DeepGp::fit`]).
 
 use faer::MatRef;
-use serde::{Deserialize, Serialize};
 
 use super::DeepGp;
 use crate::error::{check_dim, check_finite, GpError, Result};
 use crate::likelihood::Likelihood;
-use crate::model::GpModel;
-use crate::optim::{check_lr, Adam, AdamConfig};
-
-/// Summary of a [`DeepGp::fit`] run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DgpFitReport {
-    /// Adam steps taken.
-    pub iters: usize,
-    /// Monte Carlo ELBO estimate on the full data before training (nats).
-    pub initial_elbo: f64,
-    /// The same after training.
-    pub final_elbo: f64,
-    /// Minibatch ELBO estimate at every step.
-    pub trace: Vec<f64>,
-}
+use crate::model::{FitReport, GpModel, ObjectiveKind};
+use crate::optim::{check_lr, Adam, AdamConfig, OptimizerKind};
 
 impl DeepGp {
     /// One Adam step on the negative Monte Carlo ELBO of a minibatch out of `n_total` points
@@ -50,16 +36,16 @@ impl DeepGp {
             )?,
         };
         adam.begin();
+        self.version += 1;
         for (units, grads) in self.layers.iter_mut().zip(&self.grads) {
             for (u, g) in units.iter_mut().zip(grads) {
-                u.visit_params(g, &mut |p, gr| adam.ascend_block(p, gr));
+                u.visit_params(g, &mut |p, gr| adam.ascend_block(p, gr))?;
             }
         }
         let mut lp = self.likelihood.params();
         adam.ascend_block(&mut lp, &lik);
-        self.likelihood.set_params(&lp);
+        self.likelihood.set_params(&lp)?;
         self.adam = Some(adam);
-        self.version += 1;
         Ok(elbo)
     }
 
@@ -85,11 +71,23 @@ impl DeepGp {
     }
 
     /// `config.iters` Adam steps (full batch, or shuffled minibatches of `config.batch_size`).
-    pub fn fit(&mut self, x: MatRef<'_, f64>, y: &[f64]) -> Result<DgpFitReport> {
+    /// The report's objective is the Monte Carlo negative ELBO on the full data (nats), drawn
+    /// with the model's RNG; its trace holds the minibatch estimates.
+    pub fn fit(&mut self, x: MatRef<'_, f64>, y: &[f64]) -> Result<FitReport> {
+        check_dim(
+            "DeepGp::fit",
+            "columns of x",
+            self.input_dim(),
+            x.ncols(),
+        )?;
         check_dim("DeepGp::fit", "len(y) vs rows of x", x.nrows(), y.len())?;
+        check_finite(
+            "training inputs",
+            (0..x.ncols()).flat_map(|d| (0..x.nrows()).map(move |i| x[(i, d)])),
+        )?;
         check_finite("training targets", y.iter().copied())?;
         let n = x.nrows();
-        let initial_elbo = self.elbo(x, y, n)?;
+        let initial_elbo = self.elbo_model_rng(x, y, n)?;
         let mut batches = crate::optim::Minibatches::new(n, x.ncols(), self.config.batch_size);
         let mut trace = Vec::with_capacity(self.config.iters);
         for _ in 0..self.config.iters {
@@ -99,14 +97,23 @@ impl DeepGp {
                 let (xb, yb) = batches.next_batch(x, y, &mut self.rng);
                 self.step(xb, yb, n)?
             };
-            trace.push(e);
+            trace.push(-e);
         }
-        let final_elbo = self.elbo(x, y, n)?;
-        Ok(DgpFitReport {
-            iters: self.config.iters,
-            initial_elbo,
-            final_elbo,
+        let final_elbo = self.elbo_model_rng(x, y, n)?;
+        let iters = self.config.iters;
+        Ok(FitReport {
+            objective_kind: ObjectiveKind::NegElbo,
+            optimizer: OptimizerKind::Adam,
+            initial_objective: -initial_elbo,
+            objective: -final_elbo,
             trace,
+            run_objectives: vec![-final_elbo],
+            iters,
+            n_evals: iters + 2,
+            converged: false,
+            message: format!("ran {iters} Adam steps"),
+            hyperparameters: self.hyperparameters(),
+            n_data: n,
         })
     }
 }

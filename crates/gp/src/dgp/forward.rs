@@ -68,7 +68,7 @@ impl DeepGp {
                 let input: MatRef<'_, f64> = if l == 0 { x } else { prev[l - 1].as_ref() };
                 for (u, c) in units.iter().zip(pass.caches[l].iter_mut()) {
                     match kzz {
-                        Kzz::Cached => u.forward_with_factor(input, c),
+                        Kzz::Cached => u.forward_with_factor(input, c)?,
                         Kzz::Factor => u.forward(input, c)?,
                     }
                 }

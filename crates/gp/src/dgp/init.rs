@@ -72,35 +72,31 @@ impl DeepGp {
             let kernel = KernelSpec::scaled_se(d_in, config.lengthscale, variance).build()?;
             let mut units = Vec::with_capacity(d_out);
             if last {
-                let unit = SvgpUnit {
+                let unit = SvgpUnit::new(
                     kernel,
-                    z: z.clone(),
-                    q_mu: vec![0.0; m],
-                    q_sqrt: Mat::identity(m, m),
-                    mean: MeanSpec::Constant { value: ybar }.build()?,
-                    jitter: config.jitter,
-                };
-                unit.validate()?;
+                    z.clone(),
+                    MeanSpec::Constant { value: ybar }.build()?,
+                    config.jitter,
+                )?;
                 units.push(unit);
             } else {
                 let w = projection(xl.as_ref(), d_out)?;
                 for j in 0..d_out {
                     let weights: Vec<f64> = (0..d_in).map(|i| w[(i, j)]).collect();
-                    let unit = SvgpUnit {
-                        kernel: kernel.clone(),
-                        z: z.clone(),
-                        q_mu: vec![0.0; m],
-                        q_sqrt: Mat::from_fn(m, m, |i, k| {
-                            if i == k {
-                                config.hidden_q_sqrt_init
-                            } else {
-                                0.0
-                            }
-                        }),
-                        mean: MeanSpec::Linear { weights, bias: 0.0 }.build()?,
-                        jitter: config.jitter,
-                    };
-                    unit.validate()?;
+                    let q_sqrt = Mat::from_fn(m, m, |i, k| {
+                        if i == k {
+                            config.hidden_q_sqrt_init
+                        } else {
+                            0.0
+                        }
+                    });
+                    let unit = SvgpUnit::new(
+                        kernel.clone(),
+                        z.clone(),
+                        MeanSpec::Linear { weights, bias: 0.0 }.build()?,
+                        config.jitter,
+                    )?
+                    .with_variational(&vec![0.0; m], q_sqrt.as_ref())?;
                     units.push(unit);
                 }
                 xl = crate::linalg::mm(xl.as_ref(), w.as_ref());
@@ -113,8 +109,9 @@ impl DeepGp {
         Self::from_layers(config, layers, likelihood)
     }
 
-    /// A deep GP from explicit units (layer by layer; the last layer must have one unit and
-    /// each layer's input dimension must equal the previous layer's unit count).
+    /// A deep GP from explicit units ([`SvgpUnit::new`], layer by layer; the last layer must
+    /// have one unit and each layer's input dimension must equal the previous layer's unit
+    /// count); `config` is checked by [`DeepGpConfig::validate`].
     pub fn from_layers(
         config: &DeepGpConfig,
         layers: Vec<Vec<SvgpUnit>>,

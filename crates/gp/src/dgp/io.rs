@@ -1,17 +1,20 @@
-//! Saving and loading: the serialisable [`DeepGpState`] and its JSON text.
+//! Saving and loading ([`crate::GpModel::to_json`] / [`crate::GpModel::from_json`]): the
+//! serialisable state of a deep GP, its units in the SVGP's unit format.
 
 use serde::{Deserialize, Serialize};
 
 use super::{DeepGp, DeepGpConfig};
-use crate::error::Result;
+use crate::error::{GpError, Result};
 use crate::likelihood::Gaussian;
-use crate::svgp::UnitState;
+use crate::svgp::io::UnitState;
+
+/// The `"model"` tag of a deep GP's JSON.
+pub(crate) const MODEL_TAG: &str = "dgp";
 
 impl DeepGp {
-    /// The serialisable state.
-    pub fn to_state(&self) -> DeepGpState {
+    fn to_state(&self) -> DeepGpState {
         DeepGpState {
-            model: "dgp".into(),
+            model: MODEL_TAG.into(),
             config: self.config.clone(),
             layers: self
                 .layers
@@ -19,11 +22,18 @@ impl DeepGp {
                 .map(|units| units.iter().map(UnitState::from_unit_ref).collect())
                 .collect(),
             noise: self.noise(),
+            noise_param: Some(self.likelihood.raw_param()),
+            metadata: None,
         }
     }
 
-    /// Rebuilds a model from its state.
-    pub fn from_state(st: &DeepGpState) -> Result<Self> {
+    fn from_state(st: &DeepGpState) -> Result<Self> {
+        if st.model != MODEL_TAG {
+            return Err(GpError::Serde(format!(
+                "expected \"model\": {MODEL_TAG:?}, got {:?}",
+                st.model
+            )));
+        }
         let layers = st
             .layers
             .iter()
@@ -36,41 +46,38 @@ impl DeepGp {
             .collect::<Result<Vec<_>>>()?;
         let mut lik = Gaussian::new(st.noise)?;
         lik.set_trainable(st.config.learn_noise);
+        if let Some(t) = st.noise_param {
+            lik.set_raw_param(t)?;
+        }
         Self::from_layers(&st.config, layers, lik)
     }
 
-    /// JSON of [`DeepGp::to_state`].
-    pub fn to_json(&self) -> Result<String> {
+    pub(super) fn to_json_impl(&self) -> Result<String> {
         Ok(serde_json::to_string(&self.to_state())?)
     }
 
-    /// Model from [`DeepGp::to_json`] text.
-    pub fn from_json(s: &str) -> Result<Self> {
+    pub(super) fn from_json_impl(s: &str) -> Result<Self> {
         let st: DeepGpState = serde_json::from_str(s)?;
         Self::from_state(&st)
-    }
-
-    /// Writes the JSON state to `path`.
-    pub fn save(&self, path: impl AsRef<std::path::Path>) -> Result<()> {
-        std::fs::write(path, self.to_json()?)?;
-        Ok(())
-    }
-
-    /// Reads a model written by [`DeepGp::save`].
-    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
-        Self::from_json(&std::fs::read_to_string(path)?)
     }
 }
 
 /// Serialisable state of a [`DeepGp`] (`"model": "dgp"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DeepGpState {
+struct DeepGpState {
     /// Always `"dgp"`.
-    pub model: String,
+    model: String,
     /// Configuration.
-    pub config: DeepGpConfig,
+    config: DeepGpConfig,
     /// Units, layer by layer.
-    pub layers: Vec<Vec<UnitState>>,
+    layers: Vec<Vec<UnitState>>,
     /// Likelihood noise variance.
-    pub noise: f64,
+    noise: f64,
+    /// The noise's unconstrained parameter, which overrides `noise` when present (so a reload
+    /// is bitwise; absent in files written before it was saved).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    noise_param: Option<f64>,
+    /// Column names written by [`crate::io::save_model`] (ignored here).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    metadata: Option<serde_json::Value>,
 }

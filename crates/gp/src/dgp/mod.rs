@@ -20,6 +20,37 @@
 //! Prediction: the `S`-component Gaussian mixture of the final layer (its mean and variance).
 //! Joint draws for Thompson sampling propagate one *joint* sample per layer over all query points.
 //!
+//! ```
+//! use gprl_gp::dgp::{DeepGp, DeepGpConfig};
+//! use gprl_gp::GpModel;
+//! let x = faer::Mat::from_fn(30, 1, |i, _| i as f64 / 30.0);
+//! let y: Vec<f64> = (0..30).map(|i| if i < 15 { 1.0 } else { -1.0 }).collect();
+//! // two layers (one hidden layer of 2 units), checked by DeepGpConfig::validate in DeepGp::new
+//! let cfg = DeepGpConfig {
+//!     num_layers: 2,
+//!     hidden_units: 2,
+//!     num_inducing: 8,
+//!     num_samples: 3,
+//!     iters: 60,
+//!     lr: 0.05,
+//!     ..DeepGpConfig::default()
+//! };
+//! let mut gp = DeepGp::new(&cfg, x.as_ref(), &y)?;
+//! let report = gp.fit(x.as_ref(), &y)?; // Monte Carlo negative ELBO, nats
+//! assert!(report.objective < report.initial_objective);
+//! let p = gp.predict_f(x.as_ref())?; // moments of the S-sample mixture (repeatable)
+//! assert_eq!(p.mean.len(), 30);
+//! assert!(p.var.iter().all(|&v| v >= 0.0));
+//! // save / load: the same model, bit for bit
+//! let back = DeepGp::from_json(&gp.to_json()?)?;
+//! assert_eq!(back.params(), gp.params());
+//! assert_eq!(back.predict_f(x.as_ref())?, p);
+//! // a wrong width is a typed error
+//! let bad = faer::Mat::<f64>::zeros(2, 4);
+//! assert!(matches!(gp.predict_f(bad.as_ref()), Err(gprl_gp::GpError::ShapeMismatch { .. })));
+//! # Ok::<(), gprl_gp::GpError>(())
+//! ```
+//!
 //! Layout, one file per verb (as [`crate::exact`]): [`DeepGpConfig`] in `config.rs`;
 //! construction ([`DeepGp::new`], [`DeepGp::from_layers`]) in `init.rs`; the sampled forward pass
 //! in `forward.rs`; the ELBO and its reverse pass in `objective.rs`; Adam ([`DeepGp::step`],
@@ -39,14 +70,13 @@ mod sample;
 #[cfg(test)]
 mod tests;
 
+use std::collections::BTreeMap;
+
 use faer::Mat;
 use rand::rngs::StdRng;
 
 pub use config::{DeepGpConfig, DgpPrediction};
 pub use factor::DgpFactors;
-pub use fit::DgpFitReport;
-pub use io::DeepGpState;
-pub use predict::{LayerCurves, SampleMoments};
 
 use crate::error::Result;
 use crate::likelihood::Gaussian;
@@ -91,16 +121,9 @@ pub struct DeepGp {
 }
 
 impl DeepGp {
-    /// The layers of units.
+    /// The layers of units, read-only.
     pub fn layers(&self) -> &[Vec<SvgpUnit>] {
         &self.layers
-    }
-
-    /// Mutable layers (resets the optimiser).
-    pub fn layers_mut(&mut self) -> &mut [Vec<SvgpUnit>] {
-        self.adam = None;
-        self.version += 1;
-        &mut self.layers
     }
 
     /// The configuration.
@@ -113,9 +136,12 @@ impl DeepGp {
         self.likelihood.variance()
     }
 
-    /// Sets the noise variance.
+    /// Sets the noise variance (> 1e-6, the likelihood's lower bound; `InvalidConfig`
+    /// otherwise, the model unchanged).
     pub fn set_noise(&mut self, v: f64) -> Result<()> {
-        self.likelihood.set_variance(v)
+        self.likelihood.set_variance(v)?;
+        self.version += 1;
+        Ok(())
     }
 
     /// Fixes or frees the noise (resets Adam when it changes the parameter count).
@@ -128,15 +154,15 @@ impl DeepGp {
     }
 
     /// Hyperparameters of every unit in natural units (`"layer{l}.unit{j}.kernel.variance"`,
-    /// ...) and `likelihood.variance`.
-    pub fn hyperparameters(&self) -> Vec<(String, f64)> {
-        let mut out = Vec::new();
+    /// ...) and `likelihood.variance` (see [`GpModel::hyperparameters`](crate::GpModel)).
+    pub(crate) fn hyperparameter_map(&self) -> BTreeMap<String, f64> {
+        let mut out = BTreeMap::new();
         for (l, units) in self.layers.iter().enumerate() {
             for (j, u) in units.iter().enumerate() {
-                out.extend(u.hyperparameters(&format!("layer{l}.unit{j}.")));
+                u.hyperparameters_into(&format!("layer{l}.unit{j}."), &mut out);
             }
         }
-        out.push(("likelihood.variance".into(), self.noise()));
+        out.insert("likelihood.variance".into(), self.noise());
         out
     }
 

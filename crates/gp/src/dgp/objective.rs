@@ -3,23 +3,28 @@
 
 use faer::{Mat, MatRef};
 use rand::rngs::StdRng;
-use rand::SeedableRng;
+use rand::{RngCore, SeedableRng};
 
 use super::forward::{Hidden, Kzz};
 use super::{ensure, DeepGp, Pass};
 use crate::error::{check_dim, GpError, Result};
-use crate::likelihood::Likelihood;
+use crate::likelihood::{Likelihood, VariationalExpectations};
 use crate::model::GpModel;
 
+/// Added to the model's seed for the `ε` of [`DeepGp::elbo`].
+const ELBO_SEED: u64 = 0xe1b0;
+
 impl DeepGp {
-    /// Monte Carlo ELBO on a batch out of `n_total` points, its gradient in the internal buffers.
-    pub(super) fn elbo_grad_inner(
-        &mut self,
+    /// The Monte Carlo ELBO on a batch out of `n_total` points with `ε` from `rng`, the forward
+    /// intermediates in `pass`: `(elbo, expectations, N/(B·reps))`.
+    fn forward_elbo(
+        &self,
         x: MatRef<'_, f64>,
         y: &[f64],
         n_total: usize,
-        with_grad: bool,
-    ) -> Result<(f64, Vec<f64>)> {
+        pass: &mut Pass,
+        rng: &mut dyn RngCore,
+    ) -> Result<(f64, VariationalExpectations, f64)> {
         check_dim("DeepGp", "len(y) vs rows of x", x.nrows(), y.len())?;
         if x.nrows() == 0 {
             return Err(GpError::InvalidConfig {
@@ -29,14 +34,7 @@ impl DeepGp {
         let s = self.config.elbo_samples();
         let b = x.nrows();
         let nl = self.layers.len();
-        let mut pass = std::mem::take(&mut self.pass);
-        let mut rng = self.rng.clone();
-        let r = self.forward(x, s, &mut pass, &mut rng, Kzz::Factor, Hidden::Sample);
-        self.rng = rng;
-        if let Err(e) = r {
-            self.pass = pass;
-            return Err(e);
-        }
+        self.forward(x, s, pass, rng, Kzz::Factor, Hidden::Sample)?;
         let rows = if nl == 1 { b } else { b * s };
         let reps = rows / b;
         pass.yrep.clear();
@@ -44,9 +42,35 @@ impl DeepGp {
         let fc = &pass.caches[nl - 1][0];
         let ve = self
             .likelihood
-            .variational_expectations(&pass.yrep, &fc.mean, &fc.var);
+            .variational_expectations(&pass.yrep, &fc.mean, &fc.var)?;
         let scale = n_total as f64 / (b * reps) as f64;
         let elbo = scale * ve.value - self.kl();
+        Ok((elbo, ve, scale))
+    }
+
+    /// Monte Carlo ELBO on a batch out of `n_total` points with `ε` from the model's RNG (which
+    /// advances), its gradient in the internal buffers.
+    pub(super) fn elbo_grad_inner(
+        &mut self,
+        x: MatRef<'_, f64>,
+        y: &[f64],
+        n_total: usize,
+        with_grad: bool,
+    ) -> Result<(f64, Vec<f64>)> {
+        let s = self.config.elbo_samples();
+        let b = x.nrows();
+        let nl = self.layers.len();
+        let mut pass = std::mem::take(&mut self.pass);
+        let mut rng = self.rng.clone();
+        let r = self.forward_elbo(x, y, n_total, &mut pass, &mut rng);
+        self.rng = rng;
+        let (elbo, ve, scale) = match r {
+            Ok(v) => v,
+            Err(e) => {
+                self.pass = pass;
+                return Err(e);
+            }
+        };
         if !with_grad {
             self.pass = pass;
             return Ok((elbo, Vec::new()));
@@ -84,7 +108,7 @@ impl DeepGp {
                 None
             };
             if l + 1 == nl {
-                units[0].backward(
+                let r = units[0].backward(
                     input,
                     &mut caches[l][0],
                     dmu,
@@ -92,6 +116,10 @@ impl DeepGp {
                     &mut self.grads[l][0],
                     dx.as_mut().map(|m| m.as_mut()),
                 );
+                if let Err(e) = r {
+                    self.pass = pass;
+                    return Err(e);
+                }
             } else {
                 let df = &above[0];
                 for (j, u) in units.iter().enumerate() {
@@ -110,7 +138,7 @@ impl DeepGp {
                             dvar[src] += dfc[r] * ec[r] * 0.5 / sd;
                         }
                     }
-                    u.backward(
+                    let r = u.backward(
                         input,
                         c,
                         dmu,
@@ -118,6 +146,10 @@ impl DeepGp {
                         &mut self.grads[l][j],
                         dx.as_mut().map(|m| m.as_mut()),
                     );
+                    if let Err(e) = r {
+                        self.pass = pass;
+                        return Err(e);
+                    }
                 }
             }
         }
@@ -130,9 +162,21 @@ impl DeepGp {
         Ok((elbo, lik_grad))
     }
 
-    /// Monte Carlo ELBO estimate (nats) on a batch out of `n_total` points; draws fresh `ε`
-    /// from the model's RNG.
-    pub fn elbo(&mut self, x: MatRef<'_, f64>, y: &[f64], n_total: usize) -> Result<f64> {
+    /// Monte Carlo ELBO estimate (nats) on a batch out of `n_total` points, with `ε` from a
+    /// fixed seed derived from the model's (so repeated calls agree; see
+    /// [`DeepGp::elbo_seeded`] for other draws). The model is not changed.
+    pub fn elbo(&self, x: MatRef<'_, f64>, y: &[f64], n_total: usize) -> Result<f64> {
+        self.elbo_seeded(x, y, n_total, self.config.seed.wrapping_add(ELBO_SEED))
+    }
+
+    /// The Monte Carlo ELBO with `ε` from the model's own RNG, which advances (what
+    /// [`DeepGp::fit`] reports before and after its steps).
+    pub(super) fn elbo_model_rng(
+        &mut self,
+        x: MatRef<'_, f64>,
+        y: &[f64],
+        n_total: usize,
+    ) -> Result<f64> {
         Ok(self.elbo_grad_inner(x, y, n_total, false)?.0)
     }
 
@@ -151,18 +195,17 @@ impl DeepGp {
         r
     }
 
-    /// Monte Carlo ELBO with `ε` from a fresh RNG seeded by `seed`.
+    /// Monte Carlo ELBO with `ε` from a fresh RNG seeded by `seed` (the model is not changed).
     pub fn elbo_seeded(
-        &mut self,
+        &self,
         x: MatRef<'_, f64>,
         y: &[f64],
         n_total: usize,
         seed: u64,
     ) -> Result<f64> {
-        let saved = std::mem::replace(&mut self.rng, StdRng::seed_from_u64(seed));
-        let r = self.elbo(x, y, n_total);
-        self.rng = saved;
-        r
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut pass = Pass::default();
+        Ok(self.forward_elbo(x, y, n_total, &mut pass, &mut rng)?.0)
     }
 
     pub(super) fn elbo_and_flat_grad(

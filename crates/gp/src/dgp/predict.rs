@@ -2,6 +2,8 @@
 //! 2017, eq. 9) or mean propagation ([`super::DgpPrediction`]), per-layer curves, and the
 //! [`GpModel`] implementation.
 
+use std::collections::BTreeMap;
+
 use faer::{Mat, MatRef};
 use rand::rngs::StdRng;
 use rand::{RngCore, SeedableRng};
@@ -10,19 +12,19 @@ use super::forward::{Hidden, Kzz};
 use super::{DeepGp, DgpFactors, DgpPrediction};
 use crate::error::{check_dim, Result};
 use crate::likelihood::{gaussian_log_density, Likelihood};
-use crate::model::GpModel;
+use crate::model::{FullCovPrediction, GpModel, Prediction};
 use crate::svgp::UnitCache;
 
-/// Per-sample final-layer `(means [S][N], variances [S][N])`.
-pub type SampleMoments = (Vec<Vec<f64>>, Vec<Vec<f64>>);
-
-/// Per layer, per unit `(mean [N], variance [N])`.
-pub type LayerCurves = Vec<Vec<(Vec<f64>, Vec<f64>)>>;
-
 impl DeepGp {
-    /// Per-sample final-layer means and variances `[S][N]` at `x` (marginal propagation with
-    /// a fixed-seed RNG, so predictions are repeatable).
-    pub fn predict_samples(&self, x: MatRef<'_, f64>) -> Result<SampleMoments> {
+    fn check_x(&self, op: &'static str, x: MatRef<'_, f64>) -> Result<()> {
+        check_dim(op, "columns of x", self.input_dim(), x.ncols())
+    }
+
+    /// The final layer's Gaussian at `x` for each of the `S` Monte Carlo draws through the
+    /// hidden layers (marginal propagation with a fixed-seed RNG, so predictions are
+    /// repeatable): one [`Prediction`] per draw.
+    pub fn predict_samples(&self, x: MatRef<'_, f64>) -> Result<Vec<Prediction>> {
+        self.check_x("DeepGp::predict_samples", x)?;
         let mut f = self.factor()?;
         self.predict_samples_with(&mut f, x)
     }
@@ -32,7 +34,8 @@ impl DeepGp {
         &self,
         factors: &mut DgpFactors,
         x: MatRef<'_, f64>,
-    ) -> Result<SampleMoments> {
+    ) -> Result<Vec<Prediction>> {
+        self.check_x("DeepGp::predict_samples_with", x)?;
         self.check_factors(factors)?;
         let (s, hidden) = match self.config.prediction {
             DgpPrediction::MonteCarlo => (self.config.num_samples, Hidden::Sample),
@@ -61,7 +64,11 @@ impl DeepGp {
             }
             start = end;
         }
-        Ok((means, vars))
+        Ok(means
+            .into_iter()
+            .zip(vars)
+            .map(|(mean, var)| Prediction { mean, var })
+            .collect())
     }
 
     /// Mean and variance of the `S`-sample Gaussian mixture ([`GpModel::predict_f`]) with
@@ -70,21 +77,15 @@ impl DeepGp {
         &self,
         factors: &mut DgpFactors,
         x: MatRef<'_, f64>,
-    ) -> Result<(Vec<f64>, Vec<f64>)> {
-        let (means, vars) = self.predict_samples_with(factors, x)?;
-        Ok(mixture_moments(&means, &vars, x.nrows()))
+    ) -> Result<Prediction> {
+        let samples = self.predict_samples_with(factors, x)?;
+        Ok(mixture_moments(&samples, x.nrows()))
     }
 
-    /// Per-layer predictive (mean, variance) of every unit at `x`, each layer fed with its
-    /// predecessor's *mean* (for plots of the layers, e.g. the thesis' figure B.7):
-    /// `[layer][unit] -> (mean [N], var [N])`.
-    pub fn predict_layers(&self, x: MatRef<'_, f64>) -> Result<LayerCurves> {
-        check_dim(
-            "DeepGp::predict_layers",
-            "columns of x",
-            self.layers[0][0].input_dim(),
-            x.ncols(),
-        )?;
+    /// Per-layer predictive of every unit at `x`, each layer fed with its predecessor's *mean*
+    /// (for plots of the layers, e.g. the thesis' figure B.7): `[layer][unit]`.
+    pub fn predict_layers(&self, x: MatRef<'_, f64>) -> Result<Vec<Vec<Prediction>>> {
+        self.check_x("DeepGp::predict_layers", x)?;
         let mut input = x.to_owned();
         let mut out = Vec::with_capacity(self.layers.len());
         for units in &self.layers {
@@ -96,7 +97,10 @@ impl DeepGp {
                 for (i, &m) in c.mean.iter().enumerate() {
                     next[(i, j)] = m;
                 }
-                layer.push((c.mean.clone(), c.var.iter().map(|v| v.max(0.0)).collect()));
+                layer.push(Prediction {
+                    mean: c.mean.clone(),
+                    var: c.var.iter().map(|v| v.max(0.0)).collect(),
+                });
             }
             out.push(layer);
             input = next;
@@ -105,12 +109,13 @@ impl DeepGp {
     }
 }
 
-/// Mean and variance of the equal-weight mixture of `N(means[s][i], vars[s][i])`.
-fn mixture_moments(means: &[Vec<f64>], vars: &[Vec<f64>], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let s = means.len() as f64;
+/// Mean and variance of the equal-weight mixture of `N(mean_s[i], var_s[i])`.
+fn mixture_moments(samples: &[Prediction], n: usize) -> Prediction {
+    let s = samples.len() as f64;
     let mut mean = vec![0.0; n];
     let mut second = vec![0.0; n];
-    for (m, v) in means.iter().zip(vars) {
+    for p in samples {
+        let (m, v) = (&p.mean, &p.var);
         for i in 0..n {
             mean[i] += m[i] / s;
             second[i] += (v[i] + m[i] * m[i]) / s;
@@ -119,27 +124,32 @@ fn mixture_moments(means: &[Vec<f64>], vars: &[Vec<f64>], n: usize) -> (Vec<f64>
     let var = (0..n)
         .map(|i| (second[i] - mean[i] * mean[i]).max(0.0))
         .collect();
-    (mean, var)
+    Prediction { mean, var }
 }
 
 impl GpModel for DeepGp {
+    fn kind(&self) -> &'static str {
+        super::io::MODEL_TAG
+    }
+
     fn input_dim(&self) -> usize {
         self.layers[0][0].input_dim()
     }
 
     /// Mean and variance of the `S`-sample Gaussian mixture.
-    fn predict_f(&self, x: MatRef<'_, f64>) -> Result<(Vec<f64>, Vec<f64>)> {
-        let (means, vars) = self.predict_samples(x)?;
-        Ok(mixture_moments(&means, &vars, x.nrows()))
+    fn predict_f(&self, x: MatRef<'_, f64>) -> Result<Prediction> {
+        let samples = self.predict_samples(x)?;
+        Ok(mixture_moments(&samples, x.nrows()))
     }
 
-    fn predict_y(&self, x: MatRef<'_, f64>) -> Result<(Vec<f64>, Vec<f64>)> {
-        let (m, v) = self.predict_f(x)?;
-        Ok(self.likelihood.predict_mean_var(&m, &v))
+    fn predict_y(&self, x: MatRef<'_, f64>) -> Result<Prediction> {
+        let f = self.predict_f(x)?;
+        self.likelihood.predict_mean_var(f)
     }
 
     /// Moments of the mixture of `S` joint Gaussians (hidden layers sampled jointly).
-    fn predict_f_full_cov(&self, x: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>)> {
+    fn predict_f_full_cov(&self, x: MatRef<'_, f64>) -> Result<FullCovPrediction> {
+        self.check_x("DeepGp::predict_f_full_cov", x)?;
         let n = x.nrows();
         let s = self.config.num_samples;
         let mut rng = StdRng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
@@ -147,7 +157,8 @@ impl GpModel for DeepGp {
         let mut second = Mat::<f64>::zeros(n, n);
         let mut factors = self.factor()?;
         for _ in 0..s {
-            let (m, c) = self.joint_final_gaussian(&mut factors, x, &mut rng)?;
+            let FullCovPrediction { mean: m, cov: c } =
+                self.joint_final_gaussian(&mut factors, x, &mut rng)?;
             for j in 0..n {
                 mean[j] += m[j] / s as f64;
                 for i in 0..n {
@@ -156,11 +167,12 @@ impl GpModel for DeepGp {
             }
         }
         let cov = Mat::from_fn(n, n, |i, j| second[(i, j)] - mean[i] * mean[j]);
-        Ok((mean, cov))
+        Ok(FullCovPrediction { mean, cov })
     }
 
     /// `n` joint draws `[n, N]`, each propagated jointly through the layers.
     fn sample_f(&self, x: MatRef<'_, f64>, n: usize, rng: &mut dyn RngCore) -> Result<Mat<f64>> {
+        self.check_x("DeepGp::sample_f", x)?;
         let mut out = Mat::<f64>::zeros(n, x.nrows());
         let mut factors = self.factor()?;
         for k in 0..n {
@@ -180,18 +192,23 @@ impl GpModel for DeepGp {
             x.nrows(),
             y.len(),
         )?;
-        let (means, vars) = self.predict_samples(x)?;
+        let samples = self.predict_samples(x)?;
         let noise = self.noise();
-        let s = means.len();
+        let s = samples.len();
         let mut total = 0.0;
         for i in 0..y.len() {
-            let lps: Vec<f64> = (0..s)
-                .map(|k| gaussian_log_density(y[i], means[k][i], vars[k][i] + noise))
+            let lps: Vec<f64> = samples
+                .iter()
+                .map(|p| gaussian_log_density(y[i], p.mean[i], p.var[i] + noise))
                 .collect();
             let mx = lps.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             total += mx + (lps.iter().map(|v| (v - mx).exp()).sum::<f64>() / s as f64).ln();
         }
         Ok(total)
+    }
+
+    fn hyperparameters(&self) -> BTreeMap<String, f64> {
+        self.hyperparameter_map()
     }
 
     fn n_params(&self) -> usize {
@@ -219,13 +236,13 @@ impl GpModel for DeepGp {
             self.n_params(),
             p.len(),
         )?;
+        crate::error::check_finite("DeepGp::set_params", p.iter().copied())?;
         self.version += 1;
         let mut o = 0;
         for u in self.layers.iter_mut().flatten() {
-            o += u.set_params_from(&p[o..]);
+            o += u.set_params_from(&p[o..])?;
         }
-        self.likelihood.set_params(&p[o..]);
-        Ok(())
+        self.likelihood.set_params(&p[o..])
     }
 
     fn param_names(&self) -> Vec<String> {
@@ -242,5 +259,13 @@ impl GpModel for DeepGp {
                 .map(|s| format!("likelihood.{s}")),
         );
         n
+    }
+
+    fn to_json(&self) -> Result<String> {
+        self.to_json_impl()
+    }
+
+    fn from_json(json: &str) -> Result<Self> {
+        Self::from_json_impl(json)
     }
 }

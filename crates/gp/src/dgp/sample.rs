@@ -6,7 +6,7 @@ use rand::RngCore;
 
 use super::{DeepGp, DgpFactors};
 use crate::error::{check_dim, Result};
-use crate::model::sample_mvn;
+use crate::model::{sample_mvn, FullCovPrediction};
 
 impl DeepGp {
     /// One joint draw of the deep GP's output at the rows of `x`: each layer's units are sampled
@@ -25,7 +25,7 @@ impl DeepGp {
         x: MatRef<'_, f64>,
         rng: &mut dyn RngCore,
     ) -> Result<Vec<f64>> {
-        let (mean, cov) = self.joint_final_gaussian(factors, x, rng)?;
+        let FullCovPrediction { mean, cov } = self.joint_final_gaussian(factors, x, rng)?;
         let d = sample_mvn(&mean, cov.as_ref(), 1, rng)?;
         Ok((0..mean.len()).map(|i| d[(0, i)]).collect())
     }
@@ -36,7 +36,7 @@ impl DeepGp {
         factors: &mut DgpFactors,
         x: MatRef<'_, f64>,
         rng: &mut dyn RngCore,
-    ) -> Result<(Vec<f64>, Mat<f64>)> {
+    ) -> Result<FullCovPrediction> {
         check_dim(
             "DeepGp",
             "columns of x",
@@ -51,8 +51,8 @@ impl DeepGp {
         for (units, cs) in self.layers[..nl - 1].iter().zip(caches.iter_mut()) {
             let mut next = Mat::<f64>::zeros(n, units.len());
             for (j, (u, c)) in units.iter().zip(cs.iter_mut()).enumerate() {
-                u.forward_with_factor(input.as_ref(), c);
-                let cov = u.full_cov(input.as_ref(), c);
+                u.forward_with_factor(input.as_ref(), c)?;
+                let cov = u.full_cov(input.as_ref(), c)?;
                 let d = sample_mvn(&c.mean, cov.as_ref(), 1, rng)?;
                 for i in 0..n {
                     next[(i, j)] = d[(0, i)];
@@ -62,8 +62,11 @@ impl DeepGp {
         }
         let u = &self.layers[nl - 1][0];
         let c = &mut caches[nl - 1][0];
-        u.forward_with_factor(input.as_ref(), c);
-        let cov = u.full_cov(input.as_ref(), c);
-        Ok((c.mean.clone(), cov))
+        u.forward_with_factor(input.as_ref(), c)?;
+        let cov = u.full_cov(input.as_ref(), c)?;
+        Ok(FullCovPrediction {
+            mean: c.mean.clone(),
+            cov,
+        })
     }
 }

@@ -36,7 +36,7 @@ fn factored_paths_equal_fresh_factorisations() {
     let (mut gp, x, y) = toy(3, None);
     gp.step(x.as_ref(), &y, 40).unwrap();
     let mut f = gp.factor().unwrap();
-    let (means, vars) = gp.predict_samples_with(&mut f, x.as_ref()).unwrap();
+    let samples = gp.predict_samples_with(&mut f, x.as_ref()).unwrap();
     let mut pass = Pass::default();
     let mut rng = StdRng::seed_from_u64(gp.config.seed.wrapping_add(0x9e37));
     gp.forward(
@@ -51,8 +51,8 @@ fn factored_paths_equal_fresh_factorisations() {
     let fc = &pass.caches[2][0];
     for k in 0..3 {
         for r in 0..40 {
-            assert_eq!(means[k][r], fc.mean[k * 40 + r]);
-            assert_eq!(vars[k][r], fc.var[k * 40 + r].max(0.0));
+            assert_eq!(samples[k].mean[r], fc.mean[k * 40 + r]);
+            assert_eq!(samples[k].var[r], fc.var[k * 40 + r].max(0.0));
         }
     }
     // joint draw: fresh unit forwards, full covariances and draws layer by layer
@@ -66,7 +66,7 @@ fn factored_paths_equal_fresh_factorisations() {
         for (j, u) in units.iter().enumerate() {
             let mut c = UnitCache::default();
             u.forward(input.as_ref(), &mut c).unwrap();
-            let cov = u.full_cov(input.as_ref(), &c);
+            let cov = u.full_cov(input.as_ref(), &c).unwrap();
             let d = sample_mvn(&c.mean, cov.as_ref(), 1, &mut r2).unwrap();
             for i in 0..4 {
                 next[(i, j)] = d[(0, i)];
@@ -77,7 +77,7 @@ fn factored_paths_equal_fresh_factorisations() {
     let u = &gp.layers()[2][0];
     let mut c = UnitCache::default();
     u.forward(input.as_ref(), &mut c).unwrap();
-    let cov = u.full_cov(input.as_ref(), &c);
+    let cov = u.full_cov(input.as_ref(), &c).unwrap();
     let d = sample_mvn(&c.mean, cov.as_ref(), 1, &mut r2).unwrap();
     for i in 0..4 {
         assert_eq!(got[i], d[(0, i)]);
@@ -99,13 +99,13 @@ fn mean_propagation_feeds_the_hidden_means() {
     for _ in 0..5 {
         gp.step(x.as_ref(), &y, 40).unwrap();
     }
-    let (mc_mean, _) = gp.predict_f(x.as_ref()).unwrap();
+    let mc_mean = gp.predict_f(x.as_ref()).unwrap().mean;
     let mut r1 = StdRng::seed_from_u64(3);
     let draw_mc = gp.sample_joint_once(x.subrows(0, 3), &mut r1).unwrap();
     gp.config.prediction = DgpPrediction::MeanPropagation;
-    let (mean, var) = gp.predict_f(x.as_ref()).unwrap();
+    let crate::model::Prediction { mean, var } = gp.predict_f(x.as_ref()).unwrap();
     let layers = gp.predict_layers(x.as_ref()).unwrap();
-    let (lm, lv) = &layers[2][0];
+    let (lm, lv) = (&layers[2][0].mean, &layers[2][0].var);
     for i in 0..40 {
         assert!(
             (mean[i] - lm[i]).abs() <= 1e-12 * (1.0 + lm[i].abs()),
@@ -115,7 +115,7 @@ fn mean_propagation_feeds_the_hidden_means() {
     }
     // not the Monte Carlo mixture (the hidden layers are not deterministic here)
     assert!(mean.iter().zip(&mc_mean).any(|(a, b)| (a - b).abs() > 1e-6));
-    assert_eq!(gp.predict_f(x.as_ref()).unwrap().0, mean);
+    assert_eq!(gp.predict_f(x.as_ref()).unwrap().mean, mean);
     let mut r2 = StdRng::seed_from_u64(3);
     assert_eq!(
         gp.sample_joint_once(x.subrows(0, 3), &mut r2).unwrap(),
@@ -126,13 +126,13 @@ fn mean_propagation_feeds_the_hidden_means() {
 /// `train_samples` sets the ELBO's S (and only it); 0 is refused.
 #[test]
 fn train_samples_sets_the_elbo_sample_count() {
-    let (mut a, x, y) = toy(5, Some(1));
-    let (mut b, _, _) = toy(1, None);
+    let (a, x, y) = toy(5, Some(1));
+    let (b, _, _) = toy(1, None);
     assert_eq!(
         a.elbo_seeded(x.as_ref(), &y, 40, 7).unwrap(),
         b.elbo_seeded(x.as_ref(), &y, 40, 7).unwrap()
     );
-    let (pa, _) = a.predict_samples(x.as_ref()).unwrap();
+    let pa = a.predict_samples(x.as_ref()).unwrap();
     assert_eq!(pa.len(), 5);
     let bad = DeepGpConfig {
         train_samples: Some(0),
@@ -146,4 +146,23 @@ fn train_samples_sets_the_elbo_sample_count() {
         };
         assert!(matches!(bad.validate(), Err(GpError::InvalidConfig { .. })));
     }
+}
+
+/// `elbo(&self)` is repeatable and leaves the model (its RNG included) alone, so training after
+/// it takes the same steps as training without it.
+#[test]
+fn elbo_is_a_pure_function_of_the_model() {
+    let (mut a, x, y) = toy(3, None);
+    let (mut b, _, _) = toy(3, None);
+    let e1 = a.elbo(x.as_ref(), &y, 40).unwrap();
+    assert_eq!(e1, a.elbo(x.as_ref(), &y, 40).unwrap());
+    for _ in 0..3 {
+        a.step(x.as_ref(), &y, 40).unwrap();
+        b.step(x.as_ref(), &y, 40).unwrap();
+    }
+    assert_eq!(a.params(), b.params());
+    assert!(matches!(
+        a.elbo(x.as_ref(), &y[..5], 40),
+        Err(GpError::ShapeMismatch { .. })
+    ));
 }

@@ -1,7 +1,5 @@
 //! Hyperparameter fitting by maximising the log marginal likelihood.
 
-use std::collections::BTreeMap;
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -9,19 +7,10 @@ use serde::{Deserialize, Serialize};
 
 use super::ExactGp;
 use crate::error::{GpError, Result};
-use crate::model::GpModel;
-use crate::optim::{lbfgs_with, minimize_adam_with, AdamConfig, LbfgsConfig, OptimResult};
-
-/// Which optimiser [`ExactGp::fit`] uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum OptimizerKind {
-    /// L-BFGS with a strong Wolfe line search ([`crate::optim::lbfgs`]); the default.
-    #[default]
-    Lbfgs,
-    /// Adam with PyTorch defaults except the learning rate ([`crate::optim::Adam`]).
-    Adam,
-}
+use crate::model::{FitReport, GpModel, ObjectiveKind};
+use crate::optim::{
+    lbfgs_with, minimize_adam_with, AdamConfig, LbfgsConfig, OptimResult, OptimizerKind,
+};
 
 /// Settings of [`ExactGp::fit`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -85,34 +74,10 @@ impl ExactGpConfig {
     }
 }
 
-/// What [`ExactGp::fit`] did; serialisable for the CLI's `--json` line.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FitReport {
-    /// `"lbfgs"` or `"adam"`.
-    pub optimizer: OptimizerKind,
-    /// Final negative log marginal likelihood, nats summed over the data.
-    pub objective: f64,
-    /// Objective after every iteration of the winning run (first: its start).
-    pub objective_trace: Vec<f64>,
-    /// Final objective of every run (the first from the given start, then the restarts).
-    pub run_objectives: Vec<f64>,
-    /// Iterations of the winning run.
-    pub iters: usize,
-    /// Objective evaluations over all runs.
-    pub n_evals: usize,
-    /// Whether the winning run met a convergence test (always false for Adam).
-    pub converged: bool,
-    /// Why the winning run stopped.
-    pub message: String,
-    /// Fitted hyperparameters by name, constrained values (see [`ExactGp::hyperparameters`]).
-    pub hyperparameters: BTreeMap<String, f64>,
-    /// Number of training points.
-    pub n_data: usize,
-}
-
 impl ExactGp {
     /// Fits the hyperparameters by minimising [`ExactGp::objective`] from the current values,
-    /// leaving the model at the best parameters found. Deterministic for a given `cfg.seed`.
+    /// leaving the model at the best parameters found; `cfg` is checked first
+    /// ([`ExactGpConfig::validate`]). Deterministic for a given `cfg.seed`.
     pub fn fit(&mut self, cfg: &ExactGpConfig) -> Result<FitReport> {
         self.fit_with_progress(cfg, &mut |_, _, _| {})
     }
@@ -149,6 +114,7 @@ impl ExactGp {
             }
         })?;
         let mut best: Option<OptimResult> = None;
+        let mut initial_objective = f64::NAN;
         let mut run_objectives = Vec::new();
         let mut n_evals = 0;
         let mut first_err = None;
@@ -182,6 +148,9 @@ impl ExactGp {
             };
             match res {
                 Ok(r) => {
+                    if run == 0 {
+                        initial_objective = r.trace.first().copied().unwrap_or(f64::NAN);
+                    }
                     n_evals += r.n_evals;
                     run_objectives.push(r.f);
                     if best.as_ref().is_none_or(|b| r.f < b.f) {
@@ -203,16 +172,25 @@ impl ExactGp {
         };
         self.set_params(&best.x)?;
         let objective = self.neg_log_marginal_likelihood()?;
+        if initial_objective.is_nan() {
+            // the run from the given start failed: its objective, if it can be evaluated
+            let mut start = self.clone();
+            initial_objective = start
+                .objective_at(&p0)
+                .map_or(f64::NAN, |(v, _)| v);
+        }
         Ok(FitReport {
+            objective_kind: ObjectiveKind::NegLogMarginalLikelihood,
             optimizer: cfg.optimizer,
+            initial_objective,
             objective,
-            objective_trace: best.trace,
+            trace: best.trace,
             run_objectives,
             iters: best.iters,
             n_evals,
             converged: best.converged,
             message: best.message,
-            hyperparameters: self.hyperparameters().into_iter().collect(),
+            hyperparameters: self.hyperparameters(),
             n_data: self.n_data(),
         })
     }

@@ -5,28 +5,60 @@
 //! - [`ExactGp`]: kernel + mean + [`Gaussian`] noise on training data `X [N, D]`, `y [N]`.
 //! - objective ([`ExactGp::objective`]): the negative log marginal likelihood in nats summed over
 //!   the data, with its analytic gradient `∂/∂K = ½ (K⁻¹ − α αᵀ)` reusing one Cholesky factor.
-//! - fit ([`ExactGp::fit`] with an [`ExactGpConfig`]): L-BFGS or Adam, optional seeded restarts,
-//!   returning a serialisable [`FitReport`].
+//! - parts: an [`ExactGpSpec`] (kernel, mean, likelihood with their values; checked by
+//!   [`ExactGpSpec::validate`]) or the parts themselves ([`ExactGp::new`]).
+//! - fit ([`ExactGp::fit`] with an [`ExactGpConfig`], checked by [`ExactGpConfig::validate`]):
+//!   L-BFGS or Adam, optional seeded restarts, returning the crate's [`FitReport`].
 //! - posterior: [`crate::GpModel`] (`predict_f`, `predict_y`, `predict_f_full_cov`, `sample_f`,
 //!   `log_predictive_density`), cached Cholesky of the training covariance.
-//! - persistence: [`ExactGp::save`] / [`ExactGp::load`] (JSON, [`SavedExactGp`]).
+//! - persistence: [`GpModel::to_json`] / [`GpModel::from_json`], [`GpModel::save`] /
+//!   [`GpModel::load`] (JSON: the spec, the unconstrained parameters and the training data).
+//!
+//! ```
+//! use faer::Mat;
+//! use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec};
+//! use gprl_gp::GpModel;
+//!
+//! # fn main() -> gprl_gp::Result<()> {
+//! let x = Mat::from_fn(20, 1, |i, _| i as f64 * 0.3);
+//! let y: Vec<f64> = (0..20).map(|i| (i as f64 * 0.3).sin()).collect();
+//! let mut gp = ExactGp::from_spec(x.as_ref(), &y, &ExactGpSpec::scaled_se(1, 0.1))?;
+//! let report = gp.fit(&ExactGpConfig::default())?;
+//! assert!(report.objective < report.initial_objective);
+//! let xs = Mat::from_fn(3, 1, |i, _| 0.5 + i as f64);
+//! let p = gp.predict_f(xs.as_ref())?;
+//! assert!((p.mean[0] - 0.5f64.sin()).abs() < 0.05 && p.var[0] > 0.0);
+//! // a reloaded model is the same model, bit for bit
+//! let back = ExactGp::from_json(&gp.to_json()?)?;
+//! assert_eq!(back.params(), gp.params());
+//! assert_eq!(back.predict_f(xs.as_ref())?, p);
+//! // inputs of the wrong width are a typed error
+//! let bad = Mat::<f64>::zeros(2, 3);
+//! assert!(matches!(gp.predict_f(bad.as_ref()), Err(gprl_gp::GpError::ShapeMismatch { .. })));
+//! # Ok(())
+//! # }
+//! ```
 
 mod fit;
 mod objective;
 mod posterior;
 
+use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
 
-pub use fit::{ExactGpConfig, FitReport, OptimizerKind};
+pub use fit::ExactGpConfig;
+pub use crate::optim::OptimizerKind;
 
-use crate::error::{check_dim, GpError, Result};
+use crate::error::{check_dim, check_finite, GpError, Result};
 use crate::kernels::{Kernel, KernelSpec};
 use crate::likelihood::{Gaussian, Likelihood, LikelihoodSpec};
 use crate::linalg::Cholesky;
 use crate::mean::{MeanFunction, MeanSpec};
+#[allow(unused_imports)] // for the doc links
+use crate::model::GpModel;
 
 /// Serialisable description of an exact GP's parts (hyperparameters included, data excluded).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,6 +73,27 @@ pub struct ExactGpSpec {
 }
 
 impl ExactGpSpec {
+    /// Checks that the parts build (positive, finite values; a Gaussian likelihood whose
+    /// variance is above its lower bound); `InvalidConfig` / `NonFinite` name the first bad one.
+    /// The input dimension is checked against the data by [`ExactGp::from_spec`].
+    pub fn validate(&self) -> Result<()> {
+        self.kernel.build()?;
+        self.mean.build()?;
+        self.build_likelihood()?;
+        Ok(())
+    }
+
+    fn build_likelihood(&self) -> Result<Gaussian> {
+        let LikelihoodSpec::Gaussian {
+            variance,
+            lower_bound,
+            trainable,
+        } = self.likelihood;
+        let mut lik = Gaussian::with_lower_bound(variance, lower_bound)?;
+        lik.set_trainable(trainable);
+        Ok(lik)
+    }
+
     /// Scaled squared exponential with ARD lengthscales (all `1`), kernel variance 1, zero mean,
     /// learned Gaussian noise with variance `noise`.
     pub fn scaled_se(input_dim: usize, noise: f64) -> Self {
@@ -96,18 +149,29 @@ impl ExactGpSpec {
     }
 }
 
-/// The JSON file written by [`ExactGp::save`]: parts, hyperparameters and the training data.
+/// The JSON of an exact GP ([`GpModel::to_json`]): parts, hyperparameters and the training data.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SavedExactGp {
+struct SavedExactGp {
     /// Always `"exact"` (the tag [`crate::io::model_from_json`] dispatches on; the SVGP and
     /// deep GP files carry `"svgp"` / `"dgp"`).
-    pub model: String,
-    /// Model parts with fitted hyperparameters.
-    pub spec: ExactGpSpec,
+    model: String,
+    /// Model parts with fitted hyperparameters (natural units).
+    spec: ExactGpSpec,
+    /// The unconstrained parameters ([`GpModel::params`]), which override the natural values of
+    /// `spec` when present, so a reloaded model is bitwise the saved one (absent in files
+    /// written before they were saved).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    params: Option<Vec<f64>>,
+    /// The unconstrained noise parameter when the noise is fixed (and so not in `params`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    noise_param: Option<f64>,
     /// Training inputs, one row per point.
-    pub x: Vec<Vec<f64>>,
+    x: Vec<Vec<f64>>,
     /// Training targets.
-    pub y: Vec<f64>,
+    y: Vec<f64>,
+    /// Column names written by [`crate::io::save_model`] (ignored here).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    metadata: Option<serde_json::Value>,
 }
 
 const MODEL_TAG: &str = "exact";
@@ -210,13 +274,7 @@ impl ExactGp {
 
     /// New model from a spec (see [`ExactGpSpec::scaled_se`], [`ExactGpSpec::default_for_data`]).
     pub fn from_spec(x: MatRef<'_, f64>, y: &[f64], spec: &ExactGpSpec) -> Result<Self> {
-        let LikelihoodSpec::Gaussian {
-            variance,
-            lower_bound,
-            trainable,
-        } = spec.likelihood;
-        let mut lik = Gaussian::with_lower_bound(variance, lower_bound)?;
-        lik.set_trainable(trainable);
+        let lik = spec.build_likelihood()?;
         Self::new(x, y, spec.kernel.build()?, spec.mean.build()?, lik)
     }
 
@@ -264,10 +322,61 @@ impl ExactGp {
         Ok(())
     }
 
-    /// Constrained hyperparameters by name (`kernel.*`, `mean.*`, `likelihood.variance`);
-    /// a fixed noise is listed too. Mean parameters are unconstrained and reported as is.
-    pub fn hyperparameters(&self) -> Vec<(String, f64)> {
-        let mut out: Vec<(String, f64)> = self
+    fn params_vec(&self) -> Vec<f64> {
+        let mut p = self.kernel.params();
+        p.extend(self.mean.params());
+        p.extend(self.likelihood.params());
+        p
+    }
+
+    /// Sets the flat parameters after checking their number and finiteness (so that no part is
+    /// changed when one would refuse its values).
+    fn set_params_checked(&mut self, op: &'static str, p: &[f64]) -> Result<()> {
+        check_dim(op, "number of parameters", self.params_vec().len(), p.len())?;
+        check_finite(op, p.iter().copied())?;
+        let nk = self.kernel.n_params();
+        let nm = self.mean.n_params();
+        self.cache = OnceLock::new();
+        self.kernel.set_params(&p[..nk])?;
+        self.mean.set_params(&p[nk..nk + nm])?;
+        self.likelihood.set_params(&p[nk + nm..])
+    }
+
+    /// The cached posterior factorisation (computed on first use after a parameter change).
+    pub(crate) fn posterior(&self) -> Result<&Posterior> {
+        self.cache
+            .get_or_init(|| self.compute_posterior())
+            .as_ref()
+            .map_err(|e| e.clone())
+    }
+
+    fn compute_posterior(&self) -> Result<Posterior> {
+        let k = self.train_cov()?;
+        let chol = Cholesky::factor(k.as_ref())?;
+        let r = self.residual()?;
+        let alpha = chol.solve_vec(&r);
+        Ok(Posterior { chol, alpha })
+    }
+
+    /// `K_XX + σ²_n I`.
+    pub(crate) fn train_cov(&self) -> Result<Mat<f64>> {
+        let mut k = self.kernel.k(self.x.as_ref(), self.x.as_ref())?;
+        let s2 = self.likelihood.variance();
+        for i in 0..k.nrows() {
+            k[(i, i)] += s2;
+        }
+        Ok(k)
+    }
+
+    /// `y − m(X)`.
+    pub(crate) fn residual(&self) -> Result<Vec<f64>> {
+        let m = self.mean.eval(self.x.as_ref())?;
+        Ok(self.y.iter().zip(m).map(|(y, m)| y - m).collect())
+    }
+
+    /// Hyperparameters in natural units (see [`GpModel::hyperparameters`]).
+    pub(crate) fn hyperparameter_map(&self) -> BTreeMap<String, f64> {
+        let mut out: BTreeMap<String, f64> = self
             .kernel
             .param_names()
             .into_iter()
@@ -281,72 +390,27 @@ impl ExactGp {
                 .zip(self.mean.params())
                 .map(|(n, v)| (format!("mean.{n}"), v)),
         );
-        out.push(("likelihood.variance".into(), self.likelihood.variance()));
+        out.insert("likelihood.variance".into(), self.likelihood.variance());
         out
     }
 
-    fn params_vec(&self) -> Vec<f64> {
-        let mut p = self.kernel.params();
-        p.extend(self.mean.params());
-        p.extend(self.likelihood.params());
-        p
-    }
-
-    fn set_params_unchecked(&mut self, p: &[f64]) {
-        let nk = self.kernel.n_params();
-        let nm = self.mean.n_params();
-        self.kernel.set_params(&p[..nk]);
-        self.mean.set_params(&p[nk..nk + nm]);
-        self.likelihood.set_params(&p[nk + nm..]);
-        self.cache = OnceLock::new();
-    }
-
-    /// The cached posterior factorisation (computed on first use after a parameter change).
-    pub(crate) fn posterior(&self) -> Result<&Posterior> {
-        self.cache
-            .get_or_init(|| self.compute_posterior())
-            .as_ref()
-            .map_err(|e| e.clone())
-    }
-
-    fn compute_posterior(&self) -> Result<Posterior> {
-        let k = self.train_cov();
-        let chol = Cholesky::factor(k.as_ref())?;
-        let r = self.residual();
-        let alpha = chol.solve_vec(&r);
-        Ok(Posterior { chol, alpha })
-    }
-
-    /// `K_XX + σ²_n I`.
-    pub(crate) fn train_cov(&self) -> Mat<f64> {
-        let mut k = self.kernel.k(self.x.as_ref(), self.x.as_ref());
-        let s2 = self.likelihood.variance();
-        for i in 0..k.nrows() {
-            k[(i, i)] += s2;
-        }
-        k
-    }
-
-    /// `y − m(X)`.
-    pub(crate) fn residual(&self) -> Vec<f64> {
-        let m = self.mean.eval(self.x.as_ref());
-        self.y.iter().zip(m).map(|(y, m)| y - m).collect()
-    }
-
-    /// JSON form (spec with hyperparameters + training data).
-    pub fn to_saved(&self) -> SavedExactGp {
+    /// The JSON form (spec with hyperparameters, parameters, training data).
+    fn to_saved(&self) -> SavedExactGp {
         SavedExactGp {
             model: MODEL_TAG.into(),
             spec: self.spec(),
+            params: Some(self.params_vec()),
+            noise_param: (!self.likelihood.trainable()).then(|| self.likelihood.raw_param()),
             x: (0..self.x.nrows())
                 .map(|i| (0..self.x.ncols()).map(|j| self.x[(i, j)]).collect())
                 .collect(),
             y: self.y.clone(),
+            metadata: None,
         }
     }
 
     /// Rebuilds a model from its JSON form (validating everything [`ExactGp::new`] does).
-    pub fn from_saved(s: &SavedExactGp) -> Result<Self> {
+    fn from_saved(s: &SavedExactGp) -> Result<Self> {
         if s.model != MODEL_TAG {
             return Err(GpError::Serde(format!(
                 "expected \"model\": {MODEL_TAG:?}, got {:?}",
@@ -362,28 +426,23 @@ impl ExactGp {
             });
         }
         let x = Mat::from_fn(s.x.len(), d, |i, j| s.x[i][j]);
-        Self::from_spec(x.as_ref(), &s.y, &s.spec)
+        let mut gp = Self::from_spec(x.as_ref(), &s.y, &s.spec)?;
+        if let Some(p) = &s.params {
+            gp.set_params_checked("ExactGp::from_json (params)", p)
+                .map_err(|e| GpError::Serde(format!("params: {e}")))?;
+        }
+        if let Some(t) = s.noise_param {
+            gp.likelihood.set_raw_param(t)?;
+        }
+        Ok(gp)
     }
 
-    /// Serialises to a JSON string.
-    pub fn to_json(&self) -> Result<String> {
+    pub(crate) fn to_json_impl(&self) -> Result<String> {
         Ok(serde_json::to_string(&self.to_saved())?)
     }
 
-    /// Parses a JSON string written by [`ExactGp::to_json`].
-    pub fn from_json(s: &str) -> Result<Self> {
+    pub(crate) fn from_json_impl(s: &str) -> Result<Self> {
         let saved: SavedExactGp = serde_json::from_str(s)?;
         Self::from_saved(&saved)
-    }
-
-    /// Writes the model to `path` as JSON.
-    pub fn save(&self, path: impl AsRef<std::path::Path>) -> Result<()> {
-        std::fs::write(path, self.to_json()?)?;
-        Ok(())
-    }
-
-    /// Reads a model written by [`ExactGp::save`].
-    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
-        Self::from_json(&std::fs::read_to_string(path)?)
     }
 }

@@ -3,7 +3,7 @@
 use faer::Mat;
 
 use super::{ExactGp, Posterior};
-use crate::error::{check_dim, Result};
+use crate::error::Result;
 use crate::likelihood::Likelihood;
 use crate::linalg::Cholesky;
 
@@ -15,7 +15,7 @@ impl ExactGp {
     /// `r = y − m(X)` (R&W eq. 2.30).
     pub fn neg_log_marginal_likelihood(&self) -> Result<f64> {
         let p = self.posterior()?;
-        Ok(nll_from(p, &self.residual()))
+        Ok(nll_from(p, &self.residual()?))
     }
 
     /// Log marginal likelihood (`−` [`ExactGp::neg_log_marginal_likelihood`]).
@@ -29,7 +29,7 @@ impl ExactGp {
     /// `∂NLL/∂σ²_n = tr(∂NLL/∂K)`, `∂NLL/∂m(X) = −α`. Also refreshes the posterior cache.
     pub fn objective(&self) -> Result<(f64, Vec<f64>)> {
         let s2 = self.likelihood.variance();
-        let mut k = self.kernel.k(self.x.as_ref(), self.x.as_ref());
+        let mut k = self.kernel.k(self.x.as_ref(), self.x.as_ref())?;
         for i in 0..k.nrows() {
             k[(i, i)] += s2;
         }
@@ -38,7 +38,7 @@ impl ExactGp {
         for i in 0..k.nrows() {
             k[(i, i)] -= s2;
         }
-        let r = self.residual();
+        let r = self.residual()?;
         let alpha = chol.solve_vec(&r);
         let n = r.len();
         let post = Posterior { chol, alpha };
@@ -66,10 +66,10 @@ impl ExactGp {
             &mut grad[..nk],
             None,
             None,
-        );
+        )?;
         let dm: Vec<f64> = a.iter().map(|v| -v).collect();
         self.mean
-            .backward(self.x.as_ref(), &dm, &mut grad[nk..nk + nm], None);
+            .backward(self.x.as_ref(), &dm, &mut grad[nk..nk + nm], None)?;
         if self.likelihood.trainable() {
             grad[nk + nm] = trace * self.likelihood.dvariance_dtheta();
         }
@@ -77,15 +77,10 @@ impl ExactGp {
         Ok((nll, grad))
     }
 
-    /// Sets the unconstrained parameters to `p`, then returns [`ExactGp::objective`].
+    /// Sets the unconstrained parameters to `p` (`ShapeMismatch` / `NonFinite` as
+    /// [`crate::GpModel::set_params`]), then returns [`ExactGp::objective`].
     pub fn objective_at(&mut self, p: &[f64]) -> Result<(f64, Vec<f64>)> {
-        check_dim(
-            "ExactGp::objective_at",
-            "number of parameters",
-            self.params_vec().len(),
-            p.len(),
-        )?;
-        self.set_params_unchecked(p);
+        self.set_params_checked("ExactGp::objective_at", p)?;
         self.objective()
     }
 }

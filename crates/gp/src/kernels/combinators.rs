@@ -7,7 +7,10 @@
 use faer::{Mat, MatMut, MatRef};
 
 use super::stationary::check_positive;
-use super::{Kernel, KernelSpec};
+use super::{
+    check_backward, check_backward_diag, check_input, check_inputs, check_params, check_same_shape,
+    Kernel, KernelSpec,
+};
 use crate::error::Result;
 use crate::optim::Transform;
 
@@ -55,19 +58,19 @@ impl Kernel for Scale {
     fn input_dim(&self) -> Option<usize> {
         self.inner.input_dim()
     }
-    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
+    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Result<Mat<f64>> {
         let v = self.variance();
-        let mut k = self.inner.k(x1, x2);
+        let mut k = self.inner.k(x1, x2)?;
         for j in 0..k.ncols() {
             for e in k.col_as_slice_mut(j) {
                 *e *= v;
             }
         }
-        k
+        Ok(k)
     }
-    fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
+    fn k_diag(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
         let v = self.variance();
-        self.inner.k_diag(x).into_iter().map(|e| e * v).collect()
+        Ok(self.inner.k_diag(x)?.into_iter().map(|e| e * v).collect())
     }
     fn n_params(&self) -> usize {
         1 + self.inner.n_params()
@@ -77,9 +80,11 @@ impl Kernel for Scale {
         p.extend(self.inner.params());
         p
     }
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("Scale::set_params", self.n_params(), p)?;
+        self.inner.set_params(&p[1..])?;
         self.theta_var = p[0];
-        self.inner.set_params(&p[1..]);
+        Ok(())
     }
     fn param_names(&self) -> Vec<String> {
         let mut n = vec!["variance".to_string()];
@@ -104,9 +109,20 @@ impl Kernel for Scale {
         grad: &mut [f64],
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Scale::backward",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
         let v = self.variance();
-        let ki = self.inner.k(x1, x2);
+        let ki = self.inner.k(x1, x2)?;
         let mut gv = 0.0;
         let mut scaled = Mat::<f64>::zeros(dk.nrows(), dk.ncols());
         for j in 0..dk.ncols() {
@@ -119,7 +135,7 @@ impl Kernel for Scale {
         }
         grad[0] += gv * T.derivative(self.theta_var);
         self.inner
-            .backward(x1, x2, scaled.as_ref(), &mut grad[1..], dx1, dx2);
+            .backward(x1, x2, scaled.as_ref(), &mut grad[1..], dx1, dx2)
     }
     fn backward_with_k(
         &self,
@@ -130,7 +146,19 @@ impl Kernel for Scale {
         grad: &mut [f64],
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Scale::backward_with_k",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
+        check_same_shape("Scale::backward_with_k", "k", k, dk)?;
         // K = σ² K_inner: recover K_inner instead of recomputing it
         let v = self.variance();
         let inv = 1.0 / v;
@@ -158,7 +186,7 @@ impl Kernel for Scale {
             &mut grad[1..],
             dx1,
             dx2,
-        );
+        )
     }
     fn backward_diag(
         &self,
@@ -166,13 +194,22 @@ impl Kernel for Scale {
         dkdiag: &[f64],
         grad: &mut [f64],
         dx: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward_diag(
+            "Scale::backward_diag",
+            self.input_dim(),
+            self.n_params(),
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         let v = self.variance();
-        let kd = self.inner.k_diag(x);
+        let kd = self.inner.k_diag(x)?;
         let gv: f64 = kd.iter().zip(dkdiag).map(|(a, b)| a * b).sum();
         grad[0] += gv * T.derivative(self.theta_var);
         let scaled: Vec<f64> = dkdiag.iter().map(|g| g * v).collect();
-        self.inner.backward_diag(x, &scaled, &mut grad[1..], dx);
+        self.inner.backward_diag(x, &scaled, &mut grad[1..], dx)
     }
     fn spec(&self) -> KernelSpec {
         KernelSpec::Scale {
@@ -208,11 +245,13 @@ macro_rules! params_impl {
         fn params(&self) -> Vec<f64> {
             self.children.iter().flat_map(|c| c.params()).collect()
         }
-        fn set_params(&mut self, p: &[f64]) {
+        fn set_params(&mut self, p: &[f64]) -> Result<()> {
+            check_params("Sum / Product::set_params", self.n_params(), p)?;
             let o = offsets(&self.children);
             for (i, c) in self.children.iter_mut().enumerate() {
-                c.set_params(&p[o[i]..o[i + 1]]);
+                c.set_params(&p[o[i]..o[i + 1]])?;
             }
+            Ok(())
         }
         fn param_names(&self) -> Vec<String> {
             self.children
@@ -275,21 +314,23 @@ impl Product {
 
 impl Kernel for Sum {
     params_impl!();
-    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
+    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        check_inputs("Sum::k", self.input_dim(), x1, x2)?;
         let mut k = Mat::<f64>::zeros(x1.nrows(), x2.nrows());
         for c in &self.children {
-            k += c.k(x1, x2);
+            k += c.k(x1, x2)?;
         }
-        k
+        Ok(k)
     }
-    fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
+    fn k_diag(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        check_input("Sum::k_diag", self.input_dim(), x)?;
         let mut d = vec![0.0; x.nrows()];
         for c in &self.children {
-            for (a, b) in d.iter_mut().zip(c.k_diag(x)) {
+            for (a, b) in d.iter_mut().zip(c.k_diag(x)?) {
                 *a += b;
             }
         }
-        d
+        Ok(d)
     }
     fn backward(
         &self,
@@ -299,7 +340,18 @@ impl Kernel for Sum {
         grad: &mut [f64],
         mut dx1: Option<MatMut<'_, f64>>,
         mut dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Sum::backward",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
         let o = offsets(&self.children);
         for (i, c) in self.children.iter().enumerate() {
             c.backward(
@@ -309,8 +361,9 @@ impl Kernel for Sum {
                 &mut grad[o[i]..o[i + 1]],
                 dx1.as_mut().map(|m| m.as_mut()),
                 dx2.as_mut().map(|m| m.as_mut()),
-            );
+            )?;
         }
+        Ok(())
     }
     fn backward_diag(
         &self,
@@ -318,7 +371,16 @@ impl Kernel for Sum {
         dkdiag: &[f64],
         grad: &mut [f64],
         mut dx: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward_diag(
+            "Sum::backward_diag",
+            self.input_dim(),
+            self.n_params(),
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         let o = offsets(&self.children);
         for (i, c) in self.children.iter().enumerate() {
             c.backward_diag(
@@ -326,8 +388,9 @@ impl Kernel for Sum {
                 dkdiag,
                 &mut grad[o[i]..o[i + 1]],
                 dx.as_mut().map(|m| m.as_mut()),
-            );
+            )?;
         }
+        Ok(())
     }
     fn spec(&self) -> KernelSpec {
         KernelSpec::Sum {
@@ -338,26 +401,28 @@ impl Kernel for Sum {
 
 impl Kernel for Product {
     params_impl!();
-    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
+    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        check_inputs("Product::k", self.input_dim(), x1, x2)?;
         let mut k = Mat::<f64>::from_fn(x1.nrows(), x2.nrows(), |_, _| 1.0);
         for c in &self.children {
-            let kc = c.k(x1, x2);
+            let kc = c.k(x1, x2)?;
             for j in 0..k.ncols() {
                 for (a, b) in k.col_as_slice_mut(j).iter_mut().zip(kc.col_as_slice(j)) {
                     *a *= b;
                 }
             }
         }
-        k
+        Ok(k)
     }
-    fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
+    fn k_diag(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        check_input("Product::k_diag", self.input_dim(), x)?;
         let mut d = vec![1.0; x.nrows()];
         for c in &self.children {
-            for (a, b) in d.iter_mut().zip(c.k_diag(x)) {
+            for (a, b) in d.iter_mut().zip(c.k_diag(x)?) {
                 *a *= b;
             }
         }
-        d
+        Ok(d)
     }
     fn backward(
         &self,
@@ -367,9 +432,24 @@ impl Kernel for Product {
         grad: &mut [f64],
         mut dx1: Option<MatMut<'_, f64>>,
         mut dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Product::backward",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
         let o = offsets(&self.children);
-        let ks: Vec<Mat<f64>> = self.children.iter().map(|c| c.k(x1, x2)).collect();
+        let ks = self
+            .children
+            .iter()
+            .map(|c| c.k(x1, x2))
+            .collect::<Result<Vec<Mat<f64>>>>()?;
         for (i, c) in self.children.iter().enumerate() {
             // dL/dK_i = dL/dK ∘ Π_{j≠i} K_j (no division, so zeros in other factors are safe)
             let mut g = dk.to_owned();
@@ -389,8 +469,9 @@ impl Kernel for Product {
                 &mut grad[o[i]..o[i + 1]],
                 dx1.as_mut().map(|m| m.as_mut()),
                 dx2.as_mut().map(|m| m.as_mut()),
-            );
+            )?;
         }
+        Ok(())
     }
     fn backward_diag(
         &self,
@@ -398,9 +479,22 @@ impl Kernel for Product {
         dkdiag: &[f64],
         grad: &mut [f64],
         mut dx: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward_diag(
+            "Product::backward_diag",
+            self.input_dim(),
+            self.n_params(),
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         let o = offsets(&self.children);
-        let ks: Vec<Vec<f64>> = self.children.iter().map(|c| c.k_diag(x)).collect();
+        let ks = self
+            .children
+            .iter()
+            .map(|c| c.k_diag(x))
+            .collect::<Result<Vec<Vec<f64>>>>()?;
         for (i, c) in self.children.iter().enumerate() {
             let mut g = dkdiag.to_vec();
             for (j, kj) in ks.iter().enumerate() {
@@ -415,8 +509,9 @@ impl Kernel for Product {
                 &g,
                 &mut grad[o[i]..o[i + 1]],
                 dx.as_mut().map(|m| m.as_mut()),
-            );
+            )?;
         }
+        Ok(())
     }
     fn spec(&self) -> KernelSpec {
         KernelSpec::Product {

@@ -4,7 +4,7 @@
 use faer::{Accum, Mat, MatMut, MatRef};
 
 use super::stationary::check_positive;
-use super::{Kernel, KernelSpec};
+use super::{check_backward, check_backward_diag, check_inputs, check_params, Kernel, KernelSpec};
 use crate::error::Result;
 use crate::linalg::matmul;
 use crate::optim::Transform;
@@ -35,7 +35,8 @@ impl Kernel for Linear {
     fn input_dim(&self) -> Option<usize> {
         None
     }
-    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
+    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        check_inputs("Linear::k", None, x1, x2)?;
         let mut k = Mat::zeros(x1.nrows(), x2.nrows());
         matmul(
             k.as_mut(),
@@ -44,13 +45,13 @@ impl Kernel for Linear {
             x2.transpose(),
             self.variance(),
         );
-        k
+        Ok(k)
     }
-    fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
+    fn k_diag(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
         let v = self.variance();
-        (0..x.nrows())
+        Ok((0..x.nrows())
             .map(|i| v * (0..x.ncols()).map(|d| x[(i, d)] * x[(i, d)]).sum::<f64>())
-            .collect()
+            .collect())
     }
     fn n_params(&self) -> usize {
         1
@@ -58,8 +59,10 @@ impl Kernel for Linear {
     fn params(&self) -> Vec<f64> {
         vec![self.theta_var]
     }
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("Linear::set_params", 1, p)?;
         self.theta_var = p[0];
+        Ok(())
     }
     fn param_names(&self) -> Vec<String> {
         vec!["variance".into()]
@@ -75,7 +78,18 @@ impl Kernel for Linear {
         grad: &mut [f64],
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Linear::backward",
+            None,
+            1,
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
         let v = self.variance();
         // Σ G ∘ (X1 X2ᵀ) = Σ_{i,d} (G X2)_{id} X1_{id}
         let mut gx2 = Mat::<f64>::zeros(x1.nrows(), x1.ncols());
@@ -97,6 +111,7 @@ impl Kernel for Linear {
         if let Some(dx2) = dx2 {
             matmul(dx2, Accum::Add, dk.transpose(), x1, v);
         }
+        Ok(())
     }
     fn backward_diag(
         &self,
@@ -104,7 +119,8 @@ impl Kernel for Linear {
         dkdiag: &[f64],
         grad: &mut [f64],
         dx: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward_diag("Linear::backward_diag", None, 1, x, dkdiag, grad, dx.as_ref())?;
         let v = self.variance();
         let mut s = 0.0;
         for i in 0..x.nrows() {
@@ -118,6 +134,7 @@ impl Kernel for Linear {
                 }
             }
         }
+        Ok(())
     }
     fn spec(&self) -> KernelSpec {
         KernelSpec::Linear {

@@ -11,7 +11,9 @@ use std::f64::consts::PI;
 use faer::{Mat, MatMut, MatRef};
 
 use super::stationary::check_positive;
-use super::{Kernel, KernelSpec};
+use super::{
+    check_backward, check_backward_diag, check_input, check_inputs, check_params, Kernel, KernelSpec,
+};
 use crate::error::Result;
 use crate::optim::Transform;
 
@@ -82,7 +84,8 @@ impl Kernel for Periodic {
     fn input_dim(&self) -> Option<usize> {
         Some(self.theta_ls.len())
     }
-    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
+    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        check_inputs("Periodic::k", self.input_dim(), x1, x2)?;
         let ls = self.lengthscales();
         let (v, p) = (self.variance(), self.period());
         let (s1, c1) = sincos(x1, p);
@@ -104,10 +107,11 @@ impl Kernel for Periodic {
                 *e = v * (-0.5 * *e).exp();
             }
         }
-        k
+        Ok(k)
     }
-    fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
-        vec![self.variance(); x.nrows()]
+    fn k_diag(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        check_input("Periodic::k_diag", self.input_dim(), x)?;
+        Ok(vec![self.variance(); x.nrows()])
     }
     fn n_params(&self) -> usize {
         self.idx_period() + 1
@@ -118,13 +122,15 @@ impl Kernel for Periodic {
         p.push(self.theta_period);
         p
     }
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("Periodic::set_params", self.n_params(), p)?;
         let d = self.theta_ls.len();
         self.theta_ls.copy_from_slice(&p[..d]);
         if let Some(v) = self.theta_var.as_mut() {
             *v = p[d];
         }
         self.theta_period = p[self.idx_period()];
+        Ok(())
     }
     fn param_names(&self) -> Vec<String> {
         let mut n: Vec<String> = (0..self.theta_ls.len())
@@ -152,7 +158,18 @@ impl Kernel for Periodic {
         grad: &mut [f64],
         mut dx1: Option<MatMut<'_, f64>>,
         mut dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Periodic::backward",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
         let ls = self.lengthscales();
         let dim = ls.len();
         let (v, p) = (self.variance(), self.period());
@@ -214,17 +231,28 @@ impl Kernel for Periodic {
             grad[dim] += gvar * T.derivative(tv);
         }
         grad[self.idx_period()] += gp * T.derivative(self.theta_period);
+        Ok(())
     }
     fn backward_diag(
         &self,
-        _x: MatRef<'_, f64>,
+        x: MatRef<'_, f64>,
         dkdiag: &[f64],
         grad: &mut [f64],
-        _dx: Option<MatMut<'_, f64>>,
-    ) {
+        dx: Option<MatMut<'_, f64>>,
+    ) -> Result<()> {
+        check_backward_diag(
+            "Periodic::backward_diag",
+            self.input_dim(),
+            self.n_params(),
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         if let Some(tv) = self.theta_var {
             grad[self.theta_ls.len()] += dkdiag.iter().sum::<f64>() * T.derivative(tv);
         }
+        Ok(())
     }
     fn spec(&self) -> KernelSpec {
         KernelSpec::Periodic {

@@ -15,7 +15,10 @@ use std::marker::PhantomData;
 
 use faer::{Accum, Mat, MatMut, MatRef};
 
-use super::{Kernel, KernelSpec};
+use super::{
+    check_backward, check_backward_diag, check_inputs, check_params, check_same_shape, Kernel,
+    KernelSpec,
+};
 use crate::error::{GpError, Result};
 use crate::linalg::matmul;
 use crate::optim::Transform;
@@ -227,7 +230,8 @@ impl<P: Profile> Kernel for Stationary<P> {
         Some(self.theta_ls.len())
     }
 
-    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Mat<f64> {
+    fn k(&self, x1: MatRef<'_, f64>, x2: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        check_inputs("Stationary::k", self.input_dim(), x1, x2)?;
         let ls = self.lengthscales();
         let var = self.variance();
         let a = self.scaled(x1, &ls);
@@ -238,11 +242,12 @@ impl<P: Profile> Kernel for Stationary<P> {
                 *v = var * P::eval(*v).0;
             }
         }
-        s
+        Ok(s)
     }
 
-    fn k_diag(&self, x: MatRef<'_, f64>) -> Vec<f64> {
-        vec![self.variance(); x.nrows()]
+    fn k_diag(&self, x: MatRef<'_, f64>) -> Result<Vec<f64>> {
+        super::check_input("Stationary::k_diag", self.input_dim(), x)?;
+        Ok(vec![self.variance(); x.nrows()])
     }
 
     fn n_params(&self) -> usize {
@@ -255,12 +260,14 @@ impl<P: Profile> Kernel for Stationary<P> {
         p
     }
 
-    fn set_params(&mut self, p: &[f64]) {
+    fn set_params(&mut self, p: &[f64]) -> Result<()> {
+        check_params("Stationary::set_params", self.n_params(), p)?;
         let d = self.theta_ls.len();
         self.theta_ls.copy_from_slice(&p[..d]);
         if let Some(v) = self.theta_var.as_mut() {
             *v = p[d];
         }
+        Ok(())
     }
 
     fn param_names(&self) -> Vec<String> {
@@ -289,8 +296,20 @@ impl<P: Profile> Kernel for Stationary<P> {
         grad: &mut [f64],
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Stationary::backward",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
         self.backward_impl(x1, x2, None, dk, grad, dx1, dx2);
+        Ok(())
     }
 
     fn backward_with_k(
@@ -302,21 +321,44 @@ impl<P: Profile> Kernel for Stationary<P> {
         grad: &mut [f64],
         dx1: Option<MatMut<'_, f64>>,
         dx2: Option<MatMut<'_, f64>>,
-    ) {
+    ) -> Result<()> {
+        check_backward(
+            "Stationary::backward_with_k",
+            self.input_dim(),
+            self.n_params(),
+            x1,
+            x2,
+            dk,
+            grad,
+            dx1.as_ref(),
+            dx2.as_ref(),
+        )?;
+        check_same_shape("Stationary::backward_with_k", "k", k, dk)?;
         self.backward_impl(x1, x2, Some(k), dk, grad, dx1, dx2);
+        Ok(())
     }
 
     fn backward_diag(
         &self,
-        _x: MatRef<'_, f64>,
+        x: MatRef<'_, f64>,
         dkdiag: &[f64],
         grad: &mut [f64],
-        _dx: Option<MatMut<'_, f64>>,
-    ) {
+        dx: Option<MatMut<'_, f64>>,
+    ) -> Result<()> {
+        check_backward_diag(
+            "Stationary::backward_diag",
+            self.input_dim(),
+            self.n_params(),
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         if let Some(tv) = self.theta_var {
             let s: f64 = dkdiag.iter().sum();
             grad[self.theta_ls.len()] += s * T.derivative(tv);
         }
+        Ok(())
     }
 
     fn spec(&self) -> KernelSpec {

@@ -8,7 +8,7 @@ use super::{mm_nt, solve_lower_in_place, solve_lower_transpose_in_place};
 ///
 /// Given the factor `L` and `dL_bar = dL/dL` (only its lower triangle matters), returns the
 /// *symmetric* `dL/dK` (`K̄ = L⁻ᵀ Φ(Lᵀ L̄) L⁻¹`, symmetrised), computed with the blocked reverse
-/// sweep of [`super::cholrev`] (≈ 2n³/3 flops instead of the ≈ 2n³ of two dense triangular
+/// sweep of `cholrev.rs` (≈ 2n³/3 flops instead of the ≈ 2n³ of two dense triangular
 /// solves). Contracting the result with a symmetric perturbation `dK` gives the directional
 /// derivative; for a kernel matrix whose entries `K_ij` and `K_ji` both depend on the same
 /// inputs, pass it unchanged to [`crate::kernels::Kernel::backward`].

@@ -7,13 +7,13 @@
 //! row. Every "backward" takes the upstream gradient `dL/d(output)` and returns `dL/d(inputs)`.
 //!
 //! References: I. Murray (2016), "Differentiation of the Cholesky decomposition",
-//! arXiv:1602.07527 (its blocked reverse algorithm, [`cholrev`], behind [`cholesky_backward`];
+//! arXiv:1602.07527 (its blocked reverse algorithm, in `cholrev.rs`, behind [`cholesky_backward`];
 //! the result equals PyTorch's `cholesky_backward`, which uses the unblocked "Φ" formula). M. Giles (2008), "An extended
 //! collection of matrix derivative results for forward and reverse mode AD" (triangular solves).
 
 mod backward;
 mod cholesky;
-pub mod cholrev;
+pub(crate) mod cholrev;
 pub mod dispatch;
 pub(crate) mod simd;
 mod triangular;

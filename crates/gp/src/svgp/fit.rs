@@ -2,26 +2,12 @@
 //! ([`Svgp::step`], e.g. the warm-started refits of GP-Q) or a whole run ([`Svgp::fit`]).
 
 use faer::MatRef;
-use serde::{Deserialize, Serialize};
 
 use super::Svgp;
 use crate::error::{check_finite, GpError, Result};
 use crate::likelihood::Likelihood;
-use crate::model::GpModel;
-use crate::optim::{check_lr, Adam, AdamConfig};
-
-/// Summary of a [`Svgp::fit`] run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FitReport {
-    /// Adam steps taken.
-    pub iters: usize,
-    /// Full-data ELBO (nats, summed over the data) before training.
-    pub initial_elbo: f64,
-    /// Full-data ELBO after training.
-    pub final_elbo: f64,
-    /// Minibatch ELBO estimate (scaled to N) at every step.
-    pub trace: Vec<f64>,
-}
+use crate::model::{FitReport, GpModel, ObjectiveKind};
+use crate::optim::{check_lr, Adam, AdamConfig, OptimizerKind};
 
 impl Svgp {
     /// One Adam step on the negative ELBO of the minibatch `(x_batch, y_batch)` out of `n_total`
@@ -52,14 +38,19 @@ impl Svgp {
             )?,
         };
         adam.begin();
-        let grad = self.grad.take().expect("computed above");
+        let Some(grad) = self.grad.take() else {
+            return Err(GpError::InvalidConfig {
+                what: "Svgp::step: no gradient was computed".into(),
+            });
+        };
         let learn_inducing = self.learn_inducing;
         let mut block = 0usize;
         let nz = self.unit.input_dim();
         // blocks: kernel, the D columns of Z, m, the M columns of S, the prior mean
         let first_s = 2 + nz;
         let last_s = first_s + self.unit.num_inducing();
-        self.unit.visit_params(&grad.unit, &mut |p, g| {
+        self.version += 1;
+        let visited = self.unit.visit_params(&grad.unit, &mut |p, g| {
             let is_z = block >= 1 && block <= nz;
             if is_z && !learn_inducing {
                 adam.skip_block(p.len());
@@ -73,8 +64,9 @@ impl Svgp {
         });
         let mut lp = self.likelihood.params();
         adam.ascend_block(&mut lp, &grad.likelihood);
-        self.likelihood.set_params(&lp);
         self.grad = Some(grad);
+        visited?;
+        self.likelihood.set_params(&lp)?;
         self.adam = Some(adam);
         Ok(elbo)
     }
@@ -101,9 +93,14 @@ impl Svgp {
     }
 
     /// `config.iters` Adam steps on `(x, y)`: full batch when `config.batch_size` is 0 or ≥ N,
-    /// else minibatches of that size drawn by shuffled epochs (seeded).
+    /// else minibatches of that size drawn by shuffled epochs (seeded). The report's objective
+    /// is the negative ELBO on the full data (nats); its trace holds the minibatch estimates.
     pub fn fit(&mut self, x: MatRef<'_, f64>, y: &[f64]) -> Result<FitReport> {
         self.check_xy("Svgp::fit", x, y)?;
+        check_finite(
+            "training inputs",
+            (0..x.ncols()).flat_map(|d| (0..x.nrows()).map(move |i| x[(i, d)])),
+        )?;
         check_finite("training targets", y.iter().copied())?;
         let n = x.nrows();
         let initial_elbo = self.elbo(x, y, n)?;
@@ -116,14 +113,23 @@ impl Svgp {
                 let (xb, yb) = batches.next_batch(x, y, &mut self.rng);
                 self.step(xb, yb, n)?
             };
-            trace.push(e);
+            trace.push(-e);
         }
         let final_elbo = self.elbo(x, y, n)?;
+        let iters = self.config.iters;
         Ok(FitReport {
-            iters: self.config.iters,
-            initial_elbo,
-            final_elbo,
+            objective_kind: ObjectiveKind::NegElbo,
+            optimizer: OptimizerKind::Adam,
+            initial_objective: -initial_elbo,
+            objective: -final_elbo,
             trace,
+            run_objectives: vec![-final_elbo],
+            iters,
+            n_evals: iters + 2,
+            converged: false,
+            message: format!("ran {iters} Adam steps"),
+            hyperparameters: self.hyperparameters(),
+            n_data: n,
         })
     }
 }
@@ -168,10 +174,11 @@ mod tests {
         let mut adam = b.adam.take().expect("adam state");
         adam.begin();
         b.unit
-            .visit_params(&g.unit, &mut |p, gr| adam.ascend_block(p, gr));
+            .visit_params(&g.unit, &mut |p, gr| adam.ascend_block(p, gr))
+            .unwrap();
         let mut lp = b.likelihood.params();
         adam.ascend_block(&mut lp, &g.likelihood);
-        b.likelihood.set_params(&lp);
+        b.likelihood.set_params(&lp).unwrap();
         assert_eq!(a.params(), b.params());
         // and the q_sqrt gradient buffer of the fused path holds the data term's S̄ only
         let m = a.num_inducing();

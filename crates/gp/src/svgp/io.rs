@@ -1,4 +1,5 @@
-//! Saving and loading: the serialisable [`SvgpState`] / [`UnitState`] and the JSON text.
+//! Saving and loading ([`crate::GpModel::to_json`] / [`crate::GpModel::from_json`]): the
+//! serialisable state of a unit (shared with the deep GP) and of the model.
 
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -8,14 +9,28 @@ use crate::error::{GpError, Result};
 use crate::kernels::KernelSpec;
 use crate::mean::MeanSpec;
 
+/// The `"model"` tag of an SVGP's JSON.
+pub(crate) const MODEL_TAG: &str = "svgp";
+
 impl Svgp {
-    /// The serialisable state.
-    pub fn to_state(&self) -> SvgpState {
-        SvgpState::from_unit(&self.unit, self.noise(), &self.config)
+    fn to_state(&self) -> SvgpState {
+        SvgpState {
+            model: MODEL_TAG.into(),
+            config: self.config.clone(),
+            unit: UnitState::from_unit_ref(&self.unit),
+            noise: self.noise(),
+            noise_param: Some(self.likelihood.raw_param()),
+            metadata: None,
+        }
     }
 
-    /// Rebuilds a model from its state.
-    pub fn from_state(state: &SvgpState) -> Result<Self> {
+    fn from_state(state: &SvgpState) -> Result<Self> {
+        if state.model != MODEL_TAG {
+            return Err(GpError::Serde(format!(
+                "expected \"model\": {MODEL_TAG:?}, got {:?}",
+                state.model
+            )));
+        }
         let unit = state.unit.to_unit()?;
         let mut cfg = state.config.clone();
         cfg.jitter = unit.jitter;
@@ -27,29 +42,19 @@ impl Svgp {
             state.noise,
         )?;
         gp.unit = unit;
+        if let Some(t) = state.noise_param {
+            gp.likelihood.set_raw_param(t)?;
+        }
         Ok(gp)
     }
 
-    /// JSON text of [`Svgp::to_state`].
-    pub fn to_json(&self) -> Result<String> {
+    pub(super) fn to_json_impl(&self) -> Result<String> {
         Ok(serde_json::to_string(&self.to_state())?)
     }
 
-    /// Model from JSON written by [`Svgp::to_json`].
-    pub fn from_json(s: &str) -> Result<Self> {
+    pub(super) fn from_json_impl(s: &str) -> Result<Self> {
         let st: SvgpState = serde_json::from_str(s)?;
         Self::from_state(&st)
-    }
-
-    /// Writes the JSON state to `path`.
-    pub fn save(&self, path: impl AsRef<std::path::Path>) -> Result<()> {
-        std::fs::write(path, self.to_json()?)?;
-        Ok(())
-    }
-
-    /// Reads a model saved by [`Svgp::save`].
-    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
-        Self::from_json(&std::fs::read_to_string(path)?)
     }
 }
 
@@ -58,7 +63,7 @@ impl Svgp {
 /// saved too (`kernel_params`), so a reloaded unit is bitwise the saved one: rebuilding them from
 /// the natural values (inverse softplus of a softplus) can be off in the last bits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct UnitState {
+pub(crate) struct UnitState {
     /// Kernel with its hyperparameters.
     pub kernel: KernelSpec,
     /// The kernel's unconstrained parameters ([`crate::kernels::Kernel::params`]), which override
@@ -124,7 +129,9 @@ impl UnitState {
                     p.len()
                 )));
             }
-            kernel.set_params(p);
+            kernel
+                .set_params(p)
+                .map_err(|e| GpError::Serde(format!("kernel_params: {e}")))?;
         }
         let unit = SvgpUnit {
             kernel,
@@ -141,24 +148,20 @@ impl UnitState {
 
 /// Serialisable state of an [`Svgp`] (`"model": "svgp"` tags it in JSON).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SvgpState {
+struct SvgpState {
     /// Always `"svgp"`.
-    pub model: String,
+    model: String,
     /// The configuration it was built with.
-    pub config: SvgpConfig,
+    config: SvgpConfig,
     /// The variational unit.
-    pub unit: UnitState,
+    unit: UnitState,
     /// Likelihood noise variance σ².
-    pub noise: f64,
-}
-
-impl SvgpState {
-    fn from_unit(u: &SvgpUnit, noise: f64, config: &SvgpConfig) -> Self {
-        SvgpState {
-            model: "svgp".into(),
-            config: config.clone(),
-            unit: UnitState::from_unit_ref(u),
-            noise,
-        }
-    }
+    noise: f64,
+    /// The noise's unconstrained parameter, which overrides `noise` when present (so a reload
+    /// is bitwise; absent in files written before it was saved).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    noise_param: Option<f64>,
+    /// Column names written by [`crate::io::save_model`] (ignored here).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    metadata: Option<serde_json::Value>,
 }

@@ -7,7 +7,7 @@
 //!   diagonal (GPyTorch / GPflow), a prior mean ([`MeanFunction`]), any [`Kernel`], and the
 //!   [`Gaussian`] likelihood with learned noise `σ² = 1e-6 + softplus(θ)`.
 //! - Objective: the minibatch ELBO `(N/B) Σ_b E_q[log N(y_b | f_b, σ²)] − KL(q(v) ‖ p(v))`
-//!   ([`Svgp::elbo`], with analytic gradients from the fused reverse pass in [`unit`](mod@unit)).
+//!   ([`Svgp::elbo`], with analytic gradients from the fused reverse pass of [`SvgpUnit`] in `unit.rs`).
 //!   GPyTorch's `VariationalELBO` returns this divided by N.
 //! - Training: Adam with persistent state ([`Svgp::step`] for one minibatch step, e.g. the
 //!   warm-started refits of GP-Q; [`Svgp::fit`] for a whole run).
@@ -19,43 +19,55 @@
 //! use gprl_gp::GpModel;
 //! let x = faer::Mat::from_fn(40, 1, |i, _| i as f64 / 40.0);
 //! let y: Vec<f64> = (0..40).map(|i| (6.0 * i as f64 / 40.0).sin()).collect();
+//! // a checked config: Svgp::new validates it (SvgpConfig::validate) before using it
 //! let cfg = SvgpConfig { num_inducing: 10, iters: 200, lr: 0.05, ..SvgpConfig::default() };
 //! let mut gp = Svgp::new(&cfg, x.as_ref(), &y)?;
-//! let report = gp.fit(x.as_ref(), &y)?;
-//! assert!(report.final_elbo > report.initial_elbo);
-//! let (mean, var) = gp.predict_f(x.as_ref())?;
-//! assert!((mean[20] - y[20]).abs() < 0.2 && var[20] > 0.0);
+//! let report = gp.fit(x.as_ref(), &y)?; // the negative ELBO went down
+//! assert!(report.objective < report.initial_objective);
+//! let p = gp.predict_f(x.as_ref())?;
+//! assert!((p.mean[20] - y[20]).abs() < 0.2 && p.var[20] > 0.0);
+//! // save / load: the same model, bit for bit
+//! let back = Svgp::from_json(&gp.to_json()?)?;
+//! assert_eq!(back.params(), gp.params());
+//! assert_eq!(back.predict_f(x.as_ref())?, p);
+//! // setters are checked
+//! assert!(gp.set_lr(f64::NAN).is_err());
 //! # Ok::<(), gprl_gp::GpError>(())
 //! ```
 //!
 //! Layout, one file per verb (as [`crate::exact`]): [`SvgpConfig`] in `config.rs`; the ELBO and
 //! its gradient in `objective.rs`; Adam ([`Svgp::step`], [`Svgp::fit`]) in `fit.rs`; the
-//! closed-form `q(u)` in `optimal.rs`; prediction and the [`GpModel`](crate::GpModel) implementation in
-//! `predict.rs`; JSON in `io.rs`. The building blocks, shared with the deep GP: one variational
-//! unit and its fused reverse pass ([`unit`](mod@unit)), its fast SE kernel ([`sekernel`]) and the inducing-point
-//! initialisation ([`init`]); the optimiser is the crate's one Adam ([`crate::optim::Adam`]). This file holds what the model
-//! is: its parts, construction and accessors.
+//! closed-form `q(u)` in `optimal.rs`; the `Kzz` factor for repeated predictions
+//! ([`SvgpFactor`]) in `factor.rs`; prediction and the [`GpModel`](crate::GpModel)
+//! implementation in `predict.rs`; JSON in `io.rs`. The building blocks, shared with the deep
+//! GP: one variational unit ([`SvgpUnit`]) and its fused reverse pass (`unit.rs`), its fast SE
+//! kernel (`sekernel.rs`) and the inducing-point initialisation ([`init`]); the optimiser is the
+//! crate's one Adam ([`crate::optim::Adam`]). This file holds what the model is: its parts,
+//! construction and accessors.
 
 pub mod init;
-pub mod sekernel;
-pub mod unit;
+pub(crate) mod sekernel;
+pub(crate) mod unit;
 
 mod config;
+mod factor;
 mod fit;
-mod io;
+pub(crate) mod io;
 mod objective;
 mod optimal;
 mod predict;
+
+use std::collections::BTreeMap;
 
 use faer::{Mat, MatRef};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 
 pub use config::{MeanKind, SvgpConfig};
-pub use fit::FitReport;
+pub use factor::SvgpFactor;
 pub use init::{init_inducing, InducingInit};
-pub use io::{SvgpState, UnitState};
-pub use unit::{SvgpUnit, UnitCache, UnitGrad};
+pub(crate) use unit::UnitCache;
+pub use unit::{SvgpUnit, UnitGrad};
 
 use crate::error::{check_dim, check_finite, GpError, Result};
 use crate::kernels::{Kernel, KernelSpec};
@@ -82,6 +94,8 @@ pub struct Svgp {
     cache: UnitCache,
     grad: Option<SvgpGrad>,
     rng: StdRng,
+    /// Bumped at every parameter change (so stale [`SvgpFactor`]s are refused).
+    version: u64,
 }
 
 impl Svgp {
@@ -123,7 +137,7 @@ impl Svgp {
     }
 
     /// A model from explicit parts: `q(v) = N(0, I)`; `z: [M, D]` (M is taken from `z`, not
-    /// from the config).
+    /// from the config, which is checked by [`SvgpConfig::validate`]).
     pub fn from_parts(
         config: &SvgpConfig,
         kernel: Box<dyn Kernel>,
@@ -134,16 +148,7 @@ impl Svgp {
         config.validate()?;
         let mut likelihood = Gaussian::new(noise)?;
         likelihood.set_trainable(config.learn_noise);
-        let m = z.nrows();
-        let unit = SvgpUnit {
-            kernel,
-            z,
-            q_mu: vec![0.0; m],
-            q_sqrt: Mat::identity(m, m),
-            mean,
-            jitter: config.jitter,
-        };
-        unit.validate()?;
+        let unit = SvgpUnit::new(kernel, z, mean, config.jitter)?;
         Ok(Svgp {
             unit,
             likelihood,
@@ -153,19 +158,13 @@ impl Svgp {
             cache: UnitCache::default(),
             grad: None,
             rng: StdRng::seed_from_u64(config.seed.wrapping_add(0x5eed)),
+            version: 0,
         })
     }
 
-    /// The variational unit (kernel, Z, q(v), mean).
+    /// The variational unit (kernel, Z, q(v), mean), read-only.
     pub fn unit(&self) -> &SvgpUnit {
         &self.unit
-    }
-
-    /// Mutable access to the unit (resets the Adam state, since parameters may change shape).
-    pub fn unit_mut(&mut self) -> &mut SvgpUnit {
-        self.adam = None;
-        self.grad = None;
-        &mut self.unit
     }
 
     /// The configuration.
@@ -183,9 +182,12 @@ impl Svgp {
         &self.likelihood
     }
 
-    /// Sets σ² (> 1e-6, the likelihood's lower bound).
+    /// Sets σ² (> 1e-6, the likelihood's lower bound; `InvalidConfig` otherwise, the model
+    /// unchanged).
     pub fn set_noise(&mut self, noise: f64) -> Result<()> {
-        self.likelihood.set_variance(noise)
+        self.likelihood.set_variance(noise)?;
+        self.version += 1;
+        Ok(())
     }
 
     /// Fixes or frees σ² in training (changes the parameter count: resets Adam).
@@ -197,27 +199,19 @@ impl Svgp {
         self.config.learn_noise = learn;
     }
 
-    /// Sets the whitened variational parameters `m [M]` and lower-triangular `S [M, M]`.
+    /// Sets the whitened variational parameters `m [M]` and lower-triangular `S [M, M]`
+    /// (`ShapeMismatch` / `NonFinite` otherwise, the model unchanged).
     pub fn set_variational(&mut self, q_mu: &[f64], q_sqrt: MatRef<'_, f64>) -> Result<()> {
-        let m = self.unit.num_inducing();
-        check_dim("Svgp::set_variational", "len(q_mu)", m, q_mu.len())?;
-        if q_sqrt.nrows() != m || q_sqrt.ncols() != m {
-            return Err(GpError::ShapeMismatch {
-                op: "Svgp::set_variational",
-                expected: format!("q_sqrt [{m}, {m}]"),
-                got: format!("[{}, {}]", q_sqrt.nrows(), q_sqrt.ncols()),
-            });
-        }
-        self.unit.q_mu.copy_from_slice(q_mu);
-        self.unit.q_sqrt = Mat::from_fn(m, m, |i, j| if i >= j { q_sqrt[(i, j)] } else { 0.0 });
-        self.unit.validate()
+        self.unit.set_variational(q_mu, q_sqrt)?;
+        self.version += 1;
+        Ok(())
     }
 
-    /// Fitted hyperparameters in natural units (kernel, mean, `likelihood.variance`), as
-    /// [`crate::exact::ExactGp::hyperparameters`] reports them; `Z` and `q(u)` are not included.
-    pub fn hyperparameters(&self) -> Vec<(String, f64)> {
-        let mut out = self.unit.hyperparameters("");
-        out.push(("likelihood.variance".into(), self.noise()));
+    /// Hyperparameters in natural units (see [`GpModel::hyperparameters`](crate::GpModel)).
+    pub(crate) fn hyperparameter_map(&self) -> BTreeMap<String, f64> {
+        let mut out = BTreeMap::new();
+        self.unit.hyperparameters_into("", &mut out);
+        out.insert("likelihood.variance".into(), self.noise());
         out
     }
 

@@ -3,27 +3,24 @@
 
 use faer::MatRef;
 
-use super::{Svgp, SvgpGrad, UnitGrad};
+use super::{Svgp, SvgpGrad, UnitCache, UnitGrad};
 use crate::error::Result;
 use crate::likelihood::Likelihood;
 use crate::model::GpModel;
 
 impl Svgp {
     /// The ELBO on a batch `(x, y)` taken from `n_total` points:
-    /// `(n_total/B) Σ_b E_q[log p(y_b|f_b)] − KL` (nats). Without gradients.
-    pub fn elbo(&mut self, x: MatRef<'_, f64>, y: &[f64], n_total: usize) -> Result<f64> {
+    /// `(n_total/B) Σ_b E_q[log p(y_b|f_b)] − KL` (nats). Without gradients; the model is not
+    /// changed.
+    pub fn elbo(&self, x: MatRef<'_, f64>, y: &[f64], n_total: usize) -> Result<f64> {
         self.check_xy("Svgp::elbo", x, y)?;
-        let mut cache = std::mem::take(&mut self.cache);
-        let r = self.unit.forward(x, &mut cache);
-        let out = r.map(|_| {
-            let scale = n_total as f64 / x.nrows() as f64;
-            let ve = self
-                .likelihood
-                .variational_expectations(y, &cache.mean, &cache.var);
-            scale * ve.value - self.unit.kl()
-        });
-        self.cache = cache;
-        out
+        let mut cache = UnitCache::default();
+        self.unit.forward(x, &mut cache)?;
+        let scale = n_total as f64 / x.nrows() as f64;
+        let ve = self
+            .likelihood
+            .variational_expectations(y, &cache.mean, &cache.var)?;
+        Ok(scale * ve.value - self.unit.kl())
     }
 
     /// The ELBO on a batch and its gradient wrt every parameter (in `self`'s gradient buffer,
@@ -57,9 +54,16 @@ impl Svgp {
             return Err(e);
         }
         let scale = n_total as f64 / b as f64;
-        let ve = self
+        let ve = match self
             .likelihood
-            .variational_expectations(y, &cache.mean, &cache.var);
+            .variational_expectations(y, &cache.mean, &cache.var)
+        {
+            Ok(ve) => ve,
+            Err(e) => {
+                self.cache = cache;
+                return Err(e);
+            }
+        };
         let dmu: Vec<f64> = ve.d_mean.iter().map(|g| scale * g).collect();
         let dvar: Vec<f64> = ve.d_var.iter().map(|g| scale * g).collect();
         let elbo = scale * ve.value - self.unit.kl();
@@ -75,23 +79,31 @@ impl Svgp {
                 likelihood: Vec::new(),
             },
         };
-        if with_kl_sqrt {
+        let r = if with_kl_sqrt {
             grad.unit.clear();
-            self.unit
+            let r = self
+                .unit
                 .backward(x, &mut cache, &dmu, &dvar, &mut grad.unit, None);
             self.unit.kl_backward(-1.0, &mut grad.unit);
+            r
         } else {
             let g = &mut grad.unit;
             g.kernel.fill(0.0);
             g.z.fill(0.0);
             g.q_mu.fill(0.0);
             g.mean.fill(0.0);
-            self.unit
+            let r = self
+                .unit
                 .backward_impl(x, &mut cache, &dmu, &dvar, g, None, faer::Accum::Replace);
             // the KL's m-gradient (the S part is added in the Adam pass)
             for (gm, &v) in g.q_mu.iter_mut().zip(&self.unit.q_mu) {
                 *gm += -v;
             }
+            r
+        };
+        if let Err(e) = r {
+            self.cache = cache;
+            return Err(e);
         }
         grad.likelihood = ve.d_params.iter().map(|g| scale * g).collect();
         self.cache = cache;

@@ -16,7 +16,7 @@ impl Svgp {
         let mut cache = UnitCache::default();
         self.unit.factor_kzz(&mut cache)?;
         let a = {
-            let mut a = self.unit.kernel.k(self.unit.z.as_ref(), x);
+            let mut a = self.unit.kernel.k(self.unit.z.as_ref(), x)?;
             crate::linalg::solve_lower_in_place(cache.l.as_ref(), a.as_mut());
             a
         };
@@ -32,7 +32,7 @@ impl Svgp {
         let pc = crate::linalg::Cholesky::factor(prec.as_ref())?;
         let sigma = pc.inverse();
         let s = crate::linalg::Cholesky::factor(sigma.as_ref())?;
-        let mu0 = self.unit.mean.eval(x);
+        let mu0 = self.unit.mean.eval(x)?;
         let r = Mat::from_fn(x.nrows(), 1, |i, _| (y[i] - mu0[i]) / noise);
         let ar = crate::linalg::mm(a.as_ref(), r.as_ref());
         let qm = crate::linalg::mm(sigma.as_ref(), ar.as_ref());

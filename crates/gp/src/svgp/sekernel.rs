@@ -25,7 +25,7 @@ use crate::optim::sigmoid;
 
 /// The recognised SE kernel: values and where its parameters sit in `Kernel::params`.
 #[derive(Debug, Clone)]
-pub struct FastSe {
+pub(crate) struct FastSe {
     var: f64,
     ls: Vec<f64>,
     /// (index of θ_var, dσ²/dθ_var), if the kernel has a variance parameter.

@@ -24,12 +24,14 @@
 //! then the kernel's own backward for `Kzz`, `Kzx` and `kdiag` (hyperparameters, `Z`, and `X`
 //! when a deep GP needs `∂/∂X`). Every product is a faer level-3 kernel (`Par::Seq`); there is no
 //! `M × M` inverse and no `M × M` triangular solve (the Cholesky reverse is the blocked one of
-//! [`crate::linalg::cholrev`]). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
+//! `linalg/cholrev.rs`). KL(q(v) ‖ N(0, I)) = ½(‖S‖²_F + ‖m‖² − M − Σ log S_ii²).
 
 #![allow(clippy::needless_range_loop)] // index loops read closest to the formulas
 
 use faer::linalg::matmul::triangular::BlockStructure;
 use faer::prelude::ReborrowMut;
+use std::collections::BTreeMap;
+
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use super::sekernel::FastSe;
@@ -45,21 +47,23 @@ use crate::linalg::{
 };
 use crate::mean::MeanFunction;
 
-/// A single-output whitened SVGP unit: kernel, inducing inputs, q(v), prior mean.
+/// A single-output whitened SVGP unit: kernel, inducing inputs, q(v), prior mean. Built checked
+/// ([`SvgpUnit::new`], [`SvgpUnit::with_variational`]) and read through its accessors; the
+/// models change it only through their checked setters and optimisers.
 #[derive(Debug, Clone)]
 pub struct SvgpUnit {
     /// Covariance function.
-    pub kernel: Box<dyn Kernel>,
+    pub(crate) kernel: Box<dyn Kernel>,
     /// Inducing inputs `Z [M, D]`.
-    pub z: Mat<f64>,
+    pub(crate) z: Mat<f64>,
     /// Whitened variational mean `m [M]`.
-    pub q_mu: Vec<f64>,
+    pub(crate) q_mu: Vec<f64>,
     /// Lower-triangular `S [M, M]` with `q(v) = N(m, S Sᵀ)` (strict upper triangle zero).
-    pub q_sqrt: Mat<f64>,
+    pub(crate) q_sqrt: Mat<f64>,
     /// Prior mean function.
-    pub mean: Box<dyn MeanFunction>,
+    pub(crate) mean: Box<dyn MeanFunction>,
     /// Absolute jitter added to `Kzz` and to the prior variance (GPyTorch: 1e-6 in f64).
-    pub jitter: f64,
+    pub(crate) jitter: f64,
 }
 
 /// Gradients of a unit, same shapes as its parameters (kernel and mean parameters unconstrained).
@@ -79,7 +83,7 @@ pub struct UnitGrad {
 
 impl UnitGrad {
     /// Zero gradient shaped like `unit`.
-    pub fn zeros_like(unit: &SvgpUnit) -> Self {
+    pub(crate) fn zeros_like(unit: &SvgpUnit) -> Self {
         let m = unit.num_inducing();
         UnitGrad {
             kernel: vec![0.0; unit.kernel.n_params()],
@@ -91,7 +95,7 @@ impl UnitGrad {
     }
 
     /// Sets every entry to zero (keeps the allocations).
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.kernel.fill(0.0);
         self.z.fill(0.0);
         self.q_mu.fill(0.0);
@@ -102,19 +106,19 @@ impl UnitGrad {
 
 /// Forward intermediates of a unit, kept for its backward pass (and reused between calls).
 /// Cloning gives an empty cache (it is scratch space).
-pub struct UnitCache {
+pub(crate) struct UnitCache {
     /// Cholesky factor of `Kzz + jitter·I` (plus any escalation).
-    pub l: Mat<f64>,
+    pub(crate) l: Mat<f64>,
     /// Extra jitter the escalation ladder had to add (0 normally).
-    pub extra_jitter: f64,
+    pub(crate) extra_jitter: f64,
     /// `A = L⁻¹ Kzx [M, B]`.
-    pub a: Mat<f64>,
+    pub(crate) a: Mat<f64>,
     /// `C = Sᵀ A [M, B]`.
-    pub c: Mat<f64>,
+    pub(crate) c: Mat<f64>,
     /// Predictive mean `[B]`.
-    pub mean: Vec<f64>,
+    pub(crate) mean: Vec<f64>,
     /// Predictive marginal variance `[B]`.
-    pub var: Vec<f64>,
+    pub(crate) var: Vec<f64>,
     kzz: Mat<f64>,
     kzx: Mat<f64>,
     w: Mat<f64>,
@@ -178,6 +182,58 @@ fn ensure(m: &mut Mat<f64>, r: usize, c: usize) {
 }
 
 impl SvgpUnit {
+    /// A unit with kernel `kernel`, inducing inputs `z [M, D]`, prior mean `mean` and absolute
+    /// jitter `jitter`, and `q(v) = N(0, I)` (GPyTorch's initialisation). Checks the shapes
+    /// (kernel and mean input dimension = D, M ≥ 1) and finiteness.
+    pub fn new(
+        kernel: Box<dyn Kernel>,
+        z: Mat<f64>,
+        mean: Box<dyn MeanFunction>,
+        jitter: f64,
+    ) -> Result<Self> {
+        let m = z.nrows();
+        let unit = SvgpUnit {
+            kernel,
+            z,
+            q_mu: vec![0.0; m],
+            q_sqrt: Mat::identity(m, m),
+            mean,
+            jitter,
+        };
+        unit.validate()?;
+        Ok(unit)
+    }
+
+    /// The unit with `q(v) = N(q_mu, S Sᵀ)`, `S` the lower triangle of `q_sqrt [M, M]`
+    /// (`ShapeMismatch` / `NonFinite` otherwise).
+    pub fn with_variational(mut self, q_mu: &[f64], q_sqrt: MatRef<'_, f64>) -> Result<Self> {
+        self.set_variational(q_mu, q_sqrt)?;
+        Ok(self)
+    }
+
+    /// Sets `q(v)` (see [`SvgpUnit::with_variational`]); the unit is unchanged on error.
+    pub(crate) fn set_variational(&mut self, q_mu: &[f64], q_sqrt: MatRef<'_, f64>) -> Result<()> {
+        let m = self.num_inducing();
+        crate::error::check_dim("SvgpUnit::set_variational", "len(q_mu)", m, q_mu.len())?;
+        if q_sqrt.nrows() != m || q_sqrt.ncols() != m {
+            return Err(GpError::ShapeMismatch {
+                op: "SvgpUnit::set_variational",
+                expected: format!("q_sqrt [{m}, {m}]"),
+                got: format!("[{}, {}]", q_sqrt.nrows(), q_sqrt.ncols()),
+            });
+        }
+        let lower = Mat::from_fn(m, m, |i, j| if i >= j { q_sqrt[(i, j)] } else { 0.0 });
+        crate::error::check_finite(
+            "variational parameters",
+            q_mu.iter()
+                .copied()
+                .chain((0..m).flat_map(|j| (j..m).map(move |i| (i, j))).map(|(i, j)| lower[(i, j)])),
+        )?;
+        self.q_mu.copy_from_slice(q_mu);
+        self.q_sqrt = lower;
+        Ok(())
+    }
+
     /// Number of inducing points M.
     pub fn num_inducing(&self) -> usize {
         self.z.nrows()
@@ -188,8 +244,38 @@ impl SvgpUnit {
         self.z.ncols()
     }
 
+    /// The covariance function.
+    pub fn kernel(&self) -> &dyn Kernel {
+        self.kernel.as_ref()
+    }
+
+    /// The inducing inputs `Z [M, D]`.
+    pub fn inducing_inputs(&self) -> MatRef<'_, f64> {
+        self.z.as_ref()
+    }
+
+    /// The whitened variational mean `m [M]`.
+    pub fn q_mu(&self) -> &[f64] {
+        &self.q_mu
+    }
+
+    /// The lower-triangular `S [M, M]` of `q(v) = N(m, S Sᵀ)`.
+    pub fn q_sqrt(&self) -> MatRef<'_, f64> {
+        self.q_sqrt.as_ref()
+    }
+
+    /// The prior mean function.
+    pub fn mean(&self) -> &dyn MeanFunction {
+        self.mean.as_ref()
+    }
+
+    /// The absolute jitter added to `Kzz` and to the prior variance.
+    pub fn jitter(&self) -> f64 {
+        self.jitter
+    }
+
     /// Checks shapes and finiteness of the parameters.
-    pub fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let m = self.num_inducing();
         if m == 0 {
             return Err(GpError::InvalidConfig {
@@ -239,13 +325,13 @@ impl SvgpUnit {
     }
 
     /// Factorises `Kzz + jitter·I` into `cache.l` (escalating the jitter on failure).
-    pub fn factor_kzz(&self, cache: &mut UnitCache) -> Result<()> {
+    pub(crate) fn factor_kzz(&self, cache: &mut UnitCache) -> Result<()> {
         let m = self.num_inducing();
         cache.fast = FastSe::detect(self.kernel.as_ref());
         let mut kzz = std::mem::replace(&mut cache.kzz, Mat::zeros(0, 0));
         match &cache.fast {
             Some(f) => f.k_sym_lower(self.z.as_ref(), &mut kzz),
-            None => kzz = self.kernel.k(self.z.as_ref(), self.z.as_ref()),
+            None => kzz = self.kernel.k(self.z.as_ref(), self.z.as_ref())?,
         }
         ensure(&mut cache.l, m, m);
         if cache.chol_buf.is_none() || cache.chol_dim != m {
@@ -294,7 +380,7 @@ impl SvgpUnit {
     }
 
     /// Forward pass at `x [B, D]`: fills `cache` (mean, var and the intermediates).
-    pub fn forward(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) -> Result<()> {
+    pub(crate) fn forward(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) -> Result<()> {
         crate::error::check_dim(
             "SvgpUnit::forward",
             "columns of x",
@@ -302,13 +388,20 @@ impl SvgpUnit {
             x.ncols(),
         )?;
         self.factor_kzz(cache)?;
-        self.forward_with_factor(x, cache);
-        Ok(())
+        self.forward_with_factor(x, cache)
     }
 
-    /// Forward pass reusing the factor already in `cache.l`.
-    pub fn forward_with_factor(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) {
+    /// Forward pass reusing the factor already in `cache.l` (`ShapeMismatch` unless `x` has D
+    /// columns and the factor is `[M, M]`).
+    pub(crate) fn forward_with_factor(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) -> Result<()> {
+        crate::error::check_dim(
+            "SvgpUnit::forward",
+            "columns of x",
+            self.input_dim(),
+            x.ncols(),
+        )?;
         let m = self.num_inducing();
+        crate::error::check_dim("SvgpUnit::forward", "size of the Kzz factor", m, cache.l.nrows())?;
         let b = x.nrows();
         match &cache.fast {
             Some(f) => {
@@ -316,7 +409,7 @@ impl SvgpUnit {
                 ensure(&mut cache.a, m, b);
                 cache.a.copy_from(&cache.kzx);
             }
-            None => cache.a = self.kernel.k(self.z.as_ref(), x),
+            None => cache.a = self.kernel.k(self.z.as_ref(), x)?,
         }
         solve_lower_in_place(cache.l.as_ref(), cache.a.as_mut());
         ensure(&mut cache.c, m, b);
@@ -330,8 +423,8 @@ impl SvgpUnit {
             BlockStructure::Rectangular,
             1.0,
         );
-        cache.mean = self.mean.eval(x);
-        let kdiag = self.kernel.k_diag(x);
+        cache.mean = self.mean.eval(x)?;
+        let kdiag = self.kernel.k_diag(x)?;
         cache.var.resize(b, 0.0);
         let jit = self.jitter;
         for i in 0..b {
@@ -340,12 +433,13 @@ impl SvgpUnit {
             cache.mean[i] += dot_m;
             cache.var[i] = kdiag[i] + jit - sa + sc;
         }
+        Ok(())
     }
 
     /// Reverse pass: given `dmu = ∂L/∂μ` and `dvar = ∂L/∂σ²` at the inputs of the last
     /// [`SvgpUnit::forward`], adds `∂L/∂(parameters)` into `grad` and, when `dx` is given,
     /// `∂L/∂x` into it.
-    pub fn backward(
+    pub(crate) fn backward(
         &self,
         x: MatRef<'_, f64>,
         cache: &mut UnitCache,
@@ -353,8 +447,8 @@ impl SvgpUnit {
         dvar: &[f64],
         grad: &mut UnitGrad,
         dx: Option<MatMut<'_, f64>>,
-    ) {
-        self.backward_impl(x, cache, dmu, dvar, grad, dx, Accum::Add);
+    ) -> Result<()> {
+        self.backward_impl(x, cache, dmu, dvar, grad, dx, Accum::Add)
     }
 
     /// [`SvgpUnit::backward`], with `q_sqrt_accum = Accum::Replace` writing `∂L/∂S` over the
@@ -369,10 +463,17 @@ impl SvgpUnit {
         grad: &mut UnitGrad,
         mut dx: Option<MatMut<'_, f64>>,
         q_sqrt_accum: Accum,
-    ) {
+    ) -> Result<()> {
         let m = self.num_inducing();
         let b = x.nrows();
         let d = self.input_dim();
+        // the shapes the forward pass at `x` left (callers run it first)
+        let op = "SvgpUnit::backward";
+        crate::error::check_dim(op, "columns of x", d, x.ncols())?;
+        crate::error::check_dim(op, "rows of the forward pass", cache.a.ncols(), b)?;
+        crate::error::check_dim(op, "len(dL/dmean)", b, dmu.len())?;
+        crate::error::check_dim(op, "len(dL/dvar)", b, dvar.len())?;
+        crate::error::check_dim(op, "len(grad.q_mu)", m, grad.q_mu.len())?;
         // m̄ = A μ̄;  Cv = C diag(σ̄²);  Ā = m μ̄ᵀ − 2 A diag(σ̄²)
         ensure(&mut cache.cv, m, b);
         ensure(&mut cache.abar, m, b);
@@ -469,7 +570,7 @@ impl SvgpUnit {
                 &mut grad.kernel,
                 Some(cache.dz.as_mut()),
                 None,
-            );
+            )?;
             for j in 0..d {
                 let src = cache.dz.col_as_slice(j);
                 let dst = grad.z.col_as_slice_mut(j);
@@ -485,13 +586,13 @@ impl SvgpUnit {
                 &mut grad.kernel,
                 Some(grad.z.as_mut()),
                 dx.as_mut().map(|v| v.rb_mut()),
-            );
+            )?;
         }
         // kdiag
         self.kernel
-            .backward_diag(x, dvar, &mut grad.kernel, dx.as_mut().map(|v| v.rb_mut()));
+            .backward_diag(x, dvar, &mut grad.kernel, dx.as_mut().map(|v| v.rb_mut()))?;
         // prior mean
-        self.mean.backward(x, dmu, &mut grad.mean, dx);
+        self.mean.backward(x, dmu, &mut grad.mean, dx)
     }
 
     /// `KL(q(v) ‖ N(0, I))`.
@@ -508,7 +609,7 @@ impl SvgpUnit {
     }
 
     /// Adds `scale · ∂KL/∂(m, S)` into `grad`.
-    pub fn kl_backward(&self, scale: f64, grad: &mut UnitGrad) {
+    pub(crate) fn kl_backward(&self, scale: f64, grad: &mut UnitGrad) {
         let m = self.num_inducing();
         for (g, &v) in grad.q_mu.iter_mut().zip(&self.q_mu) {
             *g += scale * v;
@@ -525,8 +626,14 @@ impl SvgpUnit {
 
     /// Full predictive covariance of `f` at `x` from a cache filled by [`SvgpUnit::forward`] at
     /// the same `x`: `Kxx + jitter·I − AᵀA + CᵀC`.
-    pub fn full_cov(&self, x: MatRef<'_, f64>, cache: &UnitCache) -> Mat<f64> {
-        let mut k = self.kernel.k(x, x);
+    pub(crate) fn full_cov(&self, x: MatRef<'_, f64>, cache: &UnitCache) -> Result<Mat<f64>> {
+        crate::error::check_dim(
+            "SvgpUnit::full_cov",
+            "rows of the forward pass",
+            cache.a.ncols(),
+            x.nrows(),
+        )?;
+        let mut k = self.kernel.k(x, x)?;
         let n = x.nrows();
         for i in 0..n {
             k[(i, i)] += self.jitter;
@@ -553,19 +660,20 @@ impl SvgpUnit {
                 k[(j, i)] = v;
             }
         }
-        k
+        Ok(k)
     }
 
     /// Kernel and mean hyperparameters in natural units, names prefixed by `prefix`
-    /// (`"{prefix}kernel.variance"`, `"{prefix}mean.constant"`, ...); not `Z` or `q(v)`.
-    pub fn hyperparameters(&self, prefix: &str) -> Vec<(String, f64)> {
-        let mut out: Vec<(String, f64)> = self
-            .kernel
-            .param_names()
-            .into_iter()
-            .zip(self.kernel.natural_params())
-            .map(|(n, v)| (format!("{prefix}kernel.{n}"), v))
-            .collect();
+    /// (`"{prefix}kernel.variance"`, `"{prefix}mean.constant"`, ...), into `out`; not `Z` or
+    /// `q(v)`.
+    pub(crate) fn hyperparameters_into(&self, prefix: &str, out: &mut BTreeMap<String, f64>) {
+        out.extend(
+            self.kernel
+                .param_names()
+                .into_iter()
+                .zip(self.kernel.natural_params())
+                .map(|(n, v)| (format!("{prefix}kernel.{n}"), v)),
+        );
         out.extend(
             self.mean
                 .param_names()
@@ -573,17 +681,16 @@ impl SvgpUnit {
                 .zip(self.mean.params())
                 .map(|(n, v)| (format!("{prefix}mean.{n}"), v)),
         );
-        out
     }
 
-    /// Number of parameters in the flat layout used by [`SvgpUnit::visit_params`]: kernel,
-    /// Z (column-major), m, the lower triangle of S (column-major), prior mean.
+    /// Number of parameters in the flat layout: kernel, Z (column-major), m, the lower triangle
+    /// of S (column-major), prior mean.
     pub fn n_params(&self) -> usize {
         let m = self.num_inducing();
         self.kernel.n_params() + m * self.input_dim() + m + m * (m + 1) / 2 + self.mean.n_params()
     }
 
-    /// Parameter names in the flat layout.
+    /// Parameter names in the flat layout, prefixed by `prefix`.
     pub fn param_names(&self, prefix: &str) -> Vec<String> {
         let m = self.num_inducing();
         let mut n: Vec<String> = self
@@ -615,11 +722,16 @@ impl SvgpUnit {
     }
 
     /// Calls `f(params, grads)` on each parameter block with the matching gradient block, in the
-    /// flat layout order. Kernel parameters are copied out and written back.
-    pub fn visit_params(&mut self, grad: &UnitGrad, f: &mut dyn FnMut(&mut [f64], &[f64])) {
+    /// flat layout order. Kernel and mean parameters are copied out and written back (an error
+    /// if `f` made one non-finite).
+    pub(crate) fn visit_params(
+        &mut self,
+        grad: &UnitGrad,
+        f: &mut dyn FnMut(&mut [f64], &[f64]),
+    ) -> Result<()> {
         let mut kp = self.kernel.params();
         f(&mut kp, &grad.kernel);
-        self.kernel.set_params(&kp);
+        self.kernel.set_params(&kp)?;
         for d in 0..self.input_dim() {
             f(self.z.col_as_slice_mut(d), grad.z.col_as_slice(d));
         }
@@ -633,11 +745,11 @@ impl SvgpUnit {
         }
         let mut mp = self.mean.params();
         f(&mut mp, &grad.mean);
-        self.mean.set_params(&mp);
+        self.mean.set_params(&mp)
     }
 
     /// Appends the flat parameters to `out`.
-    pub fn params_into(&self, out: &mut Vec<f64>) {
+    pub(crate) fn params_into(&self, out: &mut Vec<f64>) {
         out.extend(self.kernel.params());
         for d in 0..self.input_dim() {
             out.extend_from_slice(self.z.col_as_slice(d));
@@ -651,7 +763,7 @@ impl SvgpUnit {
     }
 
     /// Appends the flat gradient to `out`.
-    pub fn grad_into(&self, g: &UnitGrad, out: &mut Vec<f64>) {
+    pub(crate) fn grad_into(&self, g: &UnitGrad, out: &mut Vec<f64>) {
         out.extend_from_slice(&g.kernel);
         for d in 0..self.input_dim() {
             out.extend_from_slice(g.z.col_as_slice(d));
@@ -664,11 +776,18 @@ impl SvgpUnit {
         out.extend_from_slice(&g.mean);
     }
 
-    /// Sets the flat parameters from `p`, returning how many were consumed.
-    pub fn set_params_from(&mut self, p: &[f64]) -> usize {
+    /// Sets the flat parameters from the first [`SvgpUnit::n_params`] entries of `p` (the
+    /// caller checks the length and finiteness), returning how many were consumed.
+    pub(crate) fn set_params_from(&mut self, p: &[f64]) -> Result<usize> {
+        crate::error::check_dim(
+            "SvgpUnit::set_params",
+            "number of parameters (at least)",
+            self.n_params(),
+            p.len().min(self.n_params()),
+        )?;
         let mut o = 0;
         let nk = self.kernel.n_params();
-        self.kernel.set_params(&p[o..o + nk]);
+        self.kernel.set_params(&p[o..o + nk])?;
         o += nk;
         let m = self.num_inducing();
         for d in 0..self.input_dim() {
@@ -683,8 +802,8 @@ impl SvgpUnit {
             o += len;
         }
         let nm = self.mean.n_params();
-        self.mean.set_params(&p[o..o + nm]);
-        o + nm
+        self.mean.set_params(&p[o..o + nm])?;
+        Ok(o + nm)
     }
 }
 
