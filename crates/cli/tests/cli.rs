@@ -990,3 +990,67 @@ fn eval_refuses_bad_checkpoints_naming_the_file_once() {
     std::fs::write(&c, random).unwrap();
     once("another agent kind");
 }
+
+/// `gp fit` writes the model's own JSON with the columns as its metadata (one format, read by
+/// `gprl_gp::io`), and the older `gprl-cli/gp-model/v1` files still predict, with the same
+/// numbers.
+#[test]
+fn gp_model_files_are_the_library_format_and_old_files_still_load() {
+    let train = write_csv("train_fmt.csv", 30, true);
+    let m = tmp("fmt_svgp.json").display().to_string();
+    let (code, _, err) = gprl(&[
+        "gp", "fit", "--data", &train, "--target", "y", "--model", "svgp", "--inducing", "8",
+        "--iters", "20", "--out", &m,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&m).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["model"], "svgp");
+    assert_eq!(v["metadata"]["inputs"], serde_json::json!(["a", "b"]));
+    assert_eq!(v["metadata"]["target"], "y");
+    assert!(v.get("format").is_none() && v.get("state").is_none());
+    // the same model in the old wrapper
+    let mut state = v.clone();
+    state.as_object_mut().unwrap().remove("metadata");
+    let legacy = serde_json::json!({
+        "format": "gprl-cli/gp-model/v1",
+        "model": "svgp",
+        "inputs": ["a", "b"],
+        "target": "y",
+        "state": state,
+    });
+    let old = tmp("fmt_old.json");
+    std::fs::write(&old, legacy.to_string()).unwrap();
+    let (p_new, p_old) = (tmp("fmt_new.csv"), tmp("fmt_old.csv"));
+    for (model, out) in [(m.clone(), &p_new), (old.display().to_string(), &p_old)] {
+        let (code, _, err) = gprl(&[
+            "gp",
+            "predict",
+            "--model",
+            &model,
+            "--data",
+            &train,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert_eq!(code, 0, "{model}: {err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(&p_new).unwrap(),
+        std::fs::read_to_string(&p_old).unwrap()
+    );
+    // an unknown wrapper format is named in a one-line error
+    let bad = tmp("fmt_bad.json");
+    std::fs::write(&bad, r#"{"format":"gprl-cli/gp-model/v7","state":{}}"#).unwrap();
+    assert_one_line_error(
+        &[
+            "gp",
+            "predict",
+            "--model",
+            &bad.display().to_string(),
+            "--data",
+            &train,
+        ],
+        "gprl-cli/gp-model/v7",
+    );
+}

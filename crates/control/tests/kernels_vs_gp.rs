@@ -44,7 +44,7 @@ fn time_kernels_match_gprl_gp() {
             },
             TimeKernelKind::White => unreachable!(),
         };
-        let gp = spec.build().unwrap().k(x1.as_ref(), x2.as_ref());
+        let gp = spec.build().unwrap().k(x1.as_ref(), x2.as_ref()).unwrap();
         let tk = TimeKernel::new(kind, ls, var, period);
         assert_eq!(tk.spec(), Some(spec));
         let ours = Mat::from_fn(t1.len(), t2.len(), |i, j| tk.eval(t1[i], t2[j]));

@@ -21,7 +21,7 @@ use gprl_gp::dgp::{DeepGp, DeepGpConfig};
 use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
 use gprl_gp::model::GpModel;
 use gprl_gp::svgp::{InducingInit, MeanKind, Svgp, SvgpConfig};
-use gprl_gp::GpError;
+use gprl_gp::{GpError, Prediction};
 
 /// Settings of the step-function experiment (defaults: the thesis').
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -132,9 +132,9 @@ pub struct StepFunctionResult {
     pub truth: Vec<f64>,
     /// Exact GP (if fitted), SVGP, deep GP, in that order.
     pub models: Vec<ModelCurve>,
-    /// Deep GP per layer on the grid (each layer fed with the previous layer's mean):
-    /// `(mean, var)` of its unit (figure B.7).
-    pub dgp_layers: Vec<(Vec<f64>, Vec<f64>)>,
+    /// Deep GP per layer on the grid (each layer fed with the previous layer's mean): the
+    /// predictive of its unit (figure B.7).
+    pub dgp_layers: Vec<Prediction>,
 }
 
 impl StepFunctionResult {
@@ -208,9 +208,9 @@ fn curve(
     objective: f64,
     secs: f64,
 ) -> Result<ModelCurve> {
-    let (mean, var) = model.predict_f(grid.as_ref())?;
-    let (mt, _) = model.predict_f(col(&test.x).as_ref())?;
-    let (mtr, _) = model.predict_f(col(&train.x).as_ref())?;
+    let Prediction { mean, var } = model.predict_f(grid.as_ref())?;
+    let mt = model.predict_f(col(&test.x).as_ref())?.mean;
+    let mtr = model.predict_f(col(&train.x).as_ref())?.mean;
     Ok(ModelCurve {
         name: name.into(),
         mean,
@@ -274,7 +274,7 @@ pub fn step_function(cfg: &StepFunctionConfig) -> Result<StepFunctionResult> {
         &grid,
         &train,
         &test,
-        -rep.final_elbo,
+        rep.objective,
         t.elapsed().as_secs_f64(),
     )?);
 
@@ -297,7 +297,7 @@ pub fn step_function(cfg: &StepFunctionConfig) -> Result<StepFunctionResult> {
         &grid,
         &train,
         &test,
-        -rep.final_elbo,
+        rep.objective,
         t.elapsed().as_secs_f64(),
     )?);
     let dgp_layers = dgp

@@ -75,9 +75,12 @@ impl std::fmt::Debug for SavedModel {
 /// The model's own JSON value and the metadata of a model file's text (a current file, or a
 /// legacy CLI file).
 fn split(json: &str) -> Result<(serde_json::Value, Option<ModelMetadata>)> {
-    let mut v: serde_json::Value = serde_json::from_str(json)?;
+    let mut v: serde_json::Value = serde_json::from_str(json)
+        .map_err(|e| GpError::Serde(format!("not a gprl model file (not JSON: {e})")))?;
     let Some(obj) = v.as_object_mut() else {
-        return Err(GpError::Serde("a model file holds a JSON object".into()));
+        return Err(GpError::Serde(
+            "not a gprl model file (not a JSON object)".into(),
+        ));
     };
     if let Some(format) = obj.get("format") {
         if format.as_str() != Some(LEGACY_CLI_FORMAT) {

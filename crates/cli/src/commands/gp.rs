@@ -1,7 +1,6 @@
 //! `gprl gp fit | predict | step-function`: the GP library on CSV data, and the thesis's
 //! step-function experiment (appendix B.5 of the GP value-RL document).
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -9,12 +8,13 @@ use clap::{Subcommand, ValueEnum};
 use faer::Mat;
 use gprl_gp::dgp::{DeepGp, DeepGpConfig};
 use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
-use gprl_gp::model::GpModel;
+use gprl_gp::io::{load_model_with_metadata, save_model, ModelMetadata, SavedModel};
+use gprl_gp::model::{FitReport, GpModel};
 use gprl_gp::svgp::{Svgp, SvgpConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::data::Table;
-use crate::output::{refuse_existing_file, write_json, write_new_file, Out};
+use crate::output::{refuse_existing_file, write_new_file, Out};
 
 /// Which model `gp fit` trains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
@@ -103,18 +103,6 @@ pub enum GpCommand {
         seed: u64,
     },
 }
-
-/// The file `gp fit` writes: which model, its columns, and the model's own JSON.
-#[derive(Serialize, Deserialize)]
-struct ModelFile {
-    format: String,
-    model: ModelKind,
-    inputs: Vec<String>,
-    target: String,
-    state: serde_json::Value,
-}
-
-const MODEL_FORMAT: &str = "gprl-cli/gp-model/v1";
 
 /// Run a GP command.
 pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
@@ -214,12 +202,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                 inputs.join(", ")
             ));
             let t0 = std::time::Instant::now();
-            let (state, objective, hyper, iters_done): (
-                serde_json::Value,
-                f64,
-                BTreeMap<String, f64>,
-                usize,
-            ) = match model {
+            let (gp, rep): (Box<dyn GpModel>, FitReport) = match model {
                 ModelKind::Exact => {
                     let mut spec = ExactGpSpec::default_for_data(x.as_ref(), &y);
                     if let Some(k) = kernel {
@@ -239,12 +222,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                         cfg.lr = lr;
                     }
                     let rep = gp.fit(&cfg)?;
-                    (
-                        serde_json::from_str(&gp.to_json()?)?,
-                        rep.objective,
-                        rep.hyperparameters,
-                        rep.iters,
-                    )
+                    (Box::new(gp), rep)
                 }
                 ModelKind::Svgp => {
                     let mut cfg = SvgpConfig {
@@ -263,13 +241,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                     cfg.validate()?;
                     let mut gp = Svgp::new(&cfg, x.as_ref(), &y)?;
                     let rep = gp.fit(x.as_ref(), &y)?;
-                    let hyper = svgp_hyper(&gp);
-                    (
-                        serde_json::from_str(&gp.to_json()?)?,
-                        -rep.final_elbo,
-                        hyper,
-                        rep.trace.len(),
-                    )
+                    (Box::new(gp), rep)
                 }
                 ModelKind::Dgp => {
                     if kernel.is_some() {
@@ -294,34 +266,26 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
                     cfg.validate()?;
                     let mut gp = DeepGp::new(&cfg, x.as_ref(), &y)?;
                     let rep = gp.fit(x.as_ref(), &y)?;
-                    let hyper = dgp_hyper(&gp);
-                    (
-                        serde_json::from_str(&gp.to_json()?)?,
-                        -rep.final_elbo,
-                        hyper,
-                        rep.trace.len(),
-                    )
+                    (Box::new(gp), rep)
                 }
             };
             let wall = t0.elapsed().as_secs_f64();
-            let file = ModelFile {
-                format: MODEL_FORMAT.into(),
-                model,
+            // the model's own JSON with the columns it was fitted to (gprl_gp::io's format)
+            let meta = ModelMetadata {
                 inputs,
-                target,
-                state,
+                target: Some(target),
             };
-            write_new_file(&path, "--out", |tmp| write_json(tmp, &file))?;
-            let what = if model == ModelKind::Exact {
-                "negative log marginal likelihood"
-            } else {
-                "negative ELBO"
-            };
+            write_new_file(&path, "--out", |tmp| {
+                save_model(tmp, gp.as_ref(), Some(&meta))?;
+                Ok(())
+            })?;
+            let what = rep.objective_kind.describe();
+            let (objective, iters_done, hyper) = (rep.objective, rep.iters, &rep.hyperparameters);
             out.say(format!(
                 "{what}: {objective:.6} nats ({iters_done} iterations, {wall:.2} s)"
             ));
             if model == ModelKind::Exact {
-                for (k, v) in &hyper {
+                for (k, v) in hyper {
                     out.say(format!("  {k:<28} {v:.6}"));
                 }
             }
@@ -344,30 +308,29 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             out: path,
         } => {
             refuse_existing_file(&path, "--out")?;
-            let (file, gp) = load_model(&model)?;
+            let (gp, inputs, target) = load_model(&model)?;
             let table = Table::read(&data)?;
             let (x, y) = table.split(
-                &file.inputs,
-                table
-                    .columns
-                    .contains(&file.target)
-                    .then_some(file.target.as_str()),
+                &inputs,
+                target
+                    .as_deref()
+                    .filter(|t| table.columns.iter().any(|c| c == t)),
             )?;
-            let (mf, vf) = gp.predict_f(x.as_ref())?;
-            let (_, vy) = gp.predict_y(x.as_ref())?;
+            let pf = gp.predict_f(x.as_ref())?;
+            let py = gp.predict_y(x.as_ref())?;
+            let (mf, vf, vy) = (&pf.mean, &pf.var, &py.var);
             write_new_file(&path, "--out", |tmp| {
-                write_predictions(tmp, &file.inputs, &x, &mf, &vf, &vy)
+                write_predictions(tmp, &inputs, &x, mf, vf, vy)
             })?;
             let mut summary =
-                serde_json::json!({ "n": x.nrows(), "out": path, "model": file.model });
-            if let Some(y) = &y {
-                let rmse = (y.iter().zip(&mf).map(|(a, b)| (a - b).powi(2)).sum::<f64>()
+                serde_json::json!({ "n": x.nrows(), "out": path, "model": gp.kind() });
+            if let (Some(y), Some(target)) = (&y, &target) {
+                let rmse = (y.iter().zip(mf).map(|(a, b)| (a - b).powi(2)).sum::<f64>()
                     / y.len() as f64)
                     .sqrt();
                 let lpd = gp.log_predictive_density(x.as_ref(), y)? / y.len() as f64;
                 out.say(format!(
-                    "{}: RMSE {rmse:.6}, mean log predictive density {lpd:.6}",
-                    file.target
+                    "{target}: RMSE {rmse:.6}, mean log predictive density {lpd:.6}"
                 ));
                 summary["rmse"] = rmse.into();
                 summary["mean_log_predictive_density"] = lpd.into();
@@ -380,35 +343,6 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             out.summary(&summary)
         }
     }
-}
-
-/// Kernel hyperparameters in natural (constrained) units, prefixed, plus the noise variance.
-fn kernel_params(prefix: &str, k: &dyn gprl_gp::kernels::Kernel, into: &mut BTreeMap<String, f64>) {
-    for (n, v) in k.param_names().into_iter().zip(k.natural_params()) {
-        into.insert(format!("{prefix}{n}"), v);
-    }
-}
-
-fn svgp_hyper(gp: &Svgp) -> BTreeMap<String, f64> {
-    let mut h = BTreeMap::new();
-    kernel_params("kernel.", gp.unit().kernel.as_ref(), &mut h);
-    h.insert("likelihood.variance".into(), gp.noise());
-    h
-}
-
-fn dgp_hyper(gp: &DeepGp) -> BTreeMap<String, f64> {
-    let mut h = BTreeMap::new();
-    for (l, layer) in gp.layers().iter().enumerate() {
-        for (u, unit) in layer.iter().enumerate() {
-            kernel_params(
-                &format!("layer{l}.unit{u}.kernel."),
-                unit.kernel.as_ref(),
-                &mut h,
-            );
-        }
-    }
-    h.insert("likelihood.variance".into(), gp.noise());
-    h
 }
 
 fn model_flag(m: ModelKind) -> &'static str {
@@ -427,25 +361,27 @@ fn model_name(m: ModelKind) -> &'static str {
     }
 }
 
-fn load_model(path: &Path) -> Result<(ModelFile, Box<dyn GpModel>)> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let file: ModelFile = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a gprl model file", path.display()))?;
-    if file.format != MODEL_FORMAT {
+/// A model file (`gp fit`'s, any `gprl_gp::io::save_model` file with column names, or the
+/// older `gprl-cli/gp-model/v1` files) and its input columns and target name.
+fn load_model(path: &Path) -> Result<(Box<dyn GpModel>, Vec<String>, Option<String>)> {
+    let SavedModel { model, metadata } = load_model_with_metadata(path)?;
+    let meta = metadata.unwrap_or_default();
+    if meta.inputs.len() != model.input_dim() {
         bail!(
-            "{}: unknown model format '{}' (expected {MODEL_FORMAT})",
+            "{}: the model has {} inputs but the file names {} input columns ({}); gp predict \
+             needs a model saved with its column names (gprl gp fit, or \
+             gprl_gp::io::save_model with ModelMetadata)",
             path.display(),
-            file.format
+            model.input_dim(),
+            meta.inputs.len(),
+            if meta.inputs.is_empty() {
+                "none".to_string()
+            } else {
+                meta.inputs.join(", ")
+            }
         );
     }
-    let state = file.state.to_string();
-    let gp: Box<dyn GpModel> = match file.model {
-        ModelKind::Exact => Box::new(ExactGp::from_json(&state)?),
-        ModelKind::Svgp => Box::new(Svgp::from_json(&state)?),
-        ModelKind::Dgp => Box::new(DeepGp::from_json(&state)?),
-    };
-    Ok((file, gp))
+    Ok((model, meta.inputs, meta.target))
 }
 
 fn write_predictions(

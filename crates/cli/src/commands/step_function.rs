@@ -57,7 +57,8 @@ pub fn run_experiment(
         "x",
         "layer output",
     );
-    for (l, (m, v)) in res.dgp_layers.iter().enumerate() {
+    for (l, layer) in res.dgp_layers.iter().enumerate() {
+        let (m, v) = (&layer.mean, &layer.var);
         let sd: Vec<f64> = v.iter().map(|v| v.max(0.0).sqrt()).collect();
         let lo = m.iter().zip(&sd).map(|(a, s)| a - 2.0 * s).collect();
         let hi = m.iter().zip(&sd).map(|(a, s)| a + 2.0 * s).collect();

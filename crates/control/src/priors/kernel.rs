@@ -129,7 +129,11 @@ impl TimeKernel {
         if let Some(k) = self.spec().and_then(|s| s.build().ok()) {
             let x1 = Mat::from_fn(t1.len(), 1, |i, _| t1[i]);
             let x2 = Mat::from_fn(t2.len(), 1, |i, _| t2[i]);
-            return k.k(x1.as_ref(), x2.as_ref());
+            // one-column inputs for a one-lengthscale kernel: the shapes always match (the
+            // closed form below is the fallback either way)
+            if let Ok(k) = k.k(x1.as_ref(), x2.as_ref()) {
+                return k;
+            }
         }
         Mat::from_fn(t1.len(), t2.len(), |i, j| self.eval(t1[i], t2[j]))
     }

@@ -12,6 +12,7 @@ use crate::error::Result;
 use crate::gpq::config::DgpModelConfig;
 use faer::MatRef;
 use gprl_gp::dgp::{DeepGp, DeepGpConfig, DgpFactors};
+use gprl_gp::GpModel;
 use rand::RngCore;
 use std::cell::RefCell;
 
@@ -84,10 +85,11 @@ impl DgpQModel {
         f: impl FnOnce(&mut DgpFactors) -> gprl_gp::Result<T>,
     ) -> Result<T> {
         let mut slot = self.factors.borrow_mut();
-        if slot.is_none() {
-            *slot = Some(g.factor().map_err(gp_err)?);
-        }
-        f(slot.as_mut().expect("set above")).map_err(gp_err)
+        let factors = match slot.take() {
+            Some(factors) => factors,
+            None => g.factor().map_err(gp_err)?,
+        };
+        f(slot.insert(factors)).map_err(gp_err)
     }
 }
 
@@ -107,7 +109,9 @@ impl QModel for DgpQModel {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let n = x.len() / self.dim;
         match &self.inner {
-            Some(g) => self.with_factors(g, |f| g.predict_f_with(f, self.mat(x))),
+            Some(g) => self
+                .with_factors(g, |f| g.predict_f_with(f, self.mat(x)))
+                .map(|p| (p.mean, p.var)),
             None => Ok((vec![0.0; n], vec![self.prior_var; n])),
         }
     }

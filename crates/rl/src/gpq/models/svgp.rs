@@ -7,14 +7,15 @@
 //! the thesis' figure B.4).
 //!
 //! Speed: the adapter factors `Kzz` once per refit and reuses it for every prediction and
-//! Thompson draw until the next Adam step (`SvgpUnit::factor_kzz` / `forward_with_factor`), so
+//! Thompson draw until the next Adam step ([`Svgp::factor`] / [`Svgp::predict_f_with`]), so
 //! acting costs O(M² · actions) instead of an O(M³) Cholesky per step.
 
 use super::{gp_err, joint_draw, prior_draw, QModel};
 use crate::error::Result;
 use crate::gpq::config::SvgpModelConfig;
 use faer::MatRef;
-use gprl_gp::svgp::{MeanKind, Svgp, SvgpConfig, UnitCache};
+use gprl_gp::svgp::{MeanKind, Svgp, SvgpConfig, SvgpFactor};
+use gprl_gp::GpModel;
 use gprl_gp::KernelSpec;
 use rand::RngCore;
 use std::cell::RefCell;
@@ -46,7 +47,7 @@ pub struct SvgpQModel {
     prior_var: f64,
     inner: Option<Box<Svgp>>,
     /// `Kzz` factor valid until the next parameter change (`None` = stale).
-    factor: RefCell<Option<UnitCache>>,
+    factor: RefCell<Option<SvgpFactor>>,
 }
 
 impl SvgpQModel {
@@ -80,33 +81,18 @@ impl SvgpQModel {
         MatRef::from_row_major_slice(x, x.len() / self.dim, self.dim)
     }
 
-    /// Predictive mean, variance and (optionally) full covariance with the cached factor.
-    #[allow(clippy::type_complexity)]
-    fn predict_full(
+    /// Runs `f` with the SVGP's cached `Kzz` factor (computed on first use after a change).
+    fn with_factor<T>(
         &self,
         g: &Svgp,
-        x: &[f64],
-        full: bool,
-    ) -> Result<(Vec<f64>, Vec<f64>, Option<faer::Mat<f64>>)> {
-        let xm = self.mat(x);
+        f: impl FnOnce(&mut SvgpFactor) -> gprl_gp::Result<T>,
+    ) -> Result<T> {
         let mut slot = self.factor.borrow_mut();
-        if slot.is_none() {
-            let mut c = UnitCache::default();
-            g.unit().factor_kzz(&mut c).map_err(gp_err)?;
-            *slot = Some(c);
-        }
-        let c = slot.as_mut().expect("set above");
-        g.unit().forward_with_factor(xm, c);
-        let cov = if full {
-            Some(g.unit().full_cov(xm, c))
-        } else {
-            None
+        let factor = match slot.take() {
+            Some(factor) => factor,
+            None => g.factor().map_err(gp_err)?,
         };
-        Ok((
-            c.mean.clone(),
-            c.var.iter().map(|v| v.max(0.0)).collect(),
-            cov,
-        ))
+        f(slot.insert(factor)).map_err(gp_err)
     }
 }
 
@@ -126,15 +112,17 @@ impl QModel for SvgpQModel {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let n = x.len() / self.dim;
         match &self.inner {
-            Some(g) => self.predict_full(g, x, false).map(|(m, v, _)| (m, v)),
+            Some(g) => self
+                .with_factor(g, |f| g.predict_f_with(f, self.mat(x)))
+                .map(|p| (p.mean, p.var)),
             None => Ok((vec![0.0; n], vec![self.prior_var; n])),
         }
     }
     fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>> {
         match &self.inner {
             Some(g) => {
-                let (m, _, cov) = self.predict_full(g, x, true)?;
-                joint_draw(&m, &cov.expect("full covariance requested"), rng)
+                let p = self.with_factor(g, |f| g.predict_f_full_cov_with(f, self.mat(x)))?;
+                joint_draw(&p.mean, &p.cov, rng)
             }
             None => prior_draw(x.len() / self.dim, self.prior_var, rng),
         }
