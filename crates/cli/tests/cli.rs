@@ -999,8 +999,20 @@ fn gp_model_files_are_the_library_format_and_old_files_still_load() {
     let train = write_csv("train_fmt.csv", 30, true);
     let m = tmp("fmt_svgp.json").display().to_string();
     let (code, _, err) = gprl(&[
-        "gp", "fit", "--data", &train, "--target", "y", "--model", "svgp", "--inducing", "8",
-        "--iters", "20", "--out", &m,
+        "gp",
+        "fit",
+        "--data",
+        &train,
+        "--target",
+        "y",
+        "--model",
+        "svgp",
+        "--inducing",
+        "8",
+        "--iters",
+        "20",
+        "--out",
+        &m,
     ]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&m).unwrap();

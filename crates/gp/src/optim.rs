@@ -811,7 +811,14 @@ mod tests {
                 adam.set_lr(lr),
                 Err(GpError::InvalidConfig { .. })
             ));
-            assert!(Adam::new(2, AdamConfig { lr, ..AdamConfig::default() }).is_err());
+            assert!(Adam::new(
+                2,
+                AdamConfig {
+                    lr,
+                    ..AdamConfig::default()
+                }
+            )
+            .is_err());
         }
         assert_eq!(adam.config().lr, 1e-3);
         adam.set_lr(0.5).unwrap();

@@ -2,8 +2,8 @@
 //! joint draws, save / load round trip, typed errors.
 
 use faer::Mat;
-use gprl_gp::Prediction;
 use gprl_gp::dgp::{DeepGp, DeepGpConfig};
+use gprl_gp::Prediction;
 use gprl_gp::{GpError, GpModel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -43,7 +43,9 @@ fn fit_predict_sample_save_load() {
         rep.objective
     );
     assert_eq!(rep.trace.len(), 150);
-    assert!(rep.hyperparameters.contains_key("layer0.unit1.kernel.variance"));
+    assert!(rep
+        .hyperparameters
+        .contains_key("layer0.unit1.kernel.variance"));
     assert_eq!(rep.hyperparameters, gp.hyperparameters());
     let Prediction { mean: m, var: v } = gp.predict_f(x.as_ref()).unwrap();
     assert!(v.iter().all(|&s| s >= 0.0) && m.iter().all(|s| s.is_finite()));
@@ -73,8 +75,14 @@ fn fit_predict_sample_save_load() {
         gp.elbo(x.as_ref(), &y, n).unwrap().to_bits()
     );
     // checked setters and widths
-    assert!(matches!(gp.set_lr(f64::NAN), Err(GpError::InvalidConfig { .. })));
-    assert!(matches!(gp.set_noise(-1.0), Err(GpError::InvalidConfig { .. })));
+    assert!(matches!(
+        gp.set_lr(f64::NAN),
+        Err(GpError::InvalidConfig { .. })
+    ));
+    assert!(matches!(
+        gp.set_noise(-1.0),
+        Err(GpError::InvalidConfig { .. })
+    ));
     let mut p = gp.params();
     p[3] = f64::INFINITY;
     assert!(matches!(gp.set_params(&p), Err(GpError::NonFinite { .. })));

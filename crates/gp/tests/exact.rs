@@ -2,11 +2,11 @@
 //! posterior, joint samples, save / load, errors on bad input, and a short fit.
 
 use faer::Mat;
-use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec, OptimizerKind};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::LikelihoodSpec;
 use gprl_gp::mean::MeanSpec;
+use gprl_gp::{FullCovPrediction, Prediction};
 use gprl_gp::{GpError, GpModel};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -300,10 +300,7 @@ fn fit_improves_and_save_load_round_trips() {
         )
         .unwrap();
     assert_eq!(seen.len(), rep4.iters);
-    assert_eq!(
-        seen.last().map(|s| s.2),
-        rep4.trace.last().copied()
-    );
+    assert_eq!(seen.last().map(|s| s.2), rep4.trace.last().copied());
     // fixed noise stays fixed
     let mut gp3 = ExactGp::from_spec(
         x.as_ref(),
@@ -407,7 +404,11 @@ fn bad_inputs_are_typed_errors() {
     let before = p.clone();
     p[0] = f64::NAN;
     assert!(matches!(gp.set_params(&p), Err(GpError::NonFinite { .. })));
-    assert_eq!(gp.params(), before, "a refused set_params leaves the model alone");
+    assert_eq!(
+        gp.params(),
+        before,
+        "a refused set_params leaves the model alone"
+    );
     for bad in [f64::NAN, -1.0, 0.0] {
         assert!(matches!(
             gp.set_noise_variance(bad),

@@ -5,12 +5,12 @@
 //! model here is Scale(SquaredExponential ARD), zero mean, Gaussian noise.
 
 use faer::Mat;
-use gprl_gp::Prediction;
 use gprl_gp::exact::{ExactGp, ExactGpConfig, ExactGpSpec};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::LikelihoodSpec;
 use gprl_gp::mean::MeanSpec;
 use gprl_gp::GpModel;
+use gprl_gp::Prediction;
 use serde::Deserialize;
 
 #[derive(Deserialize)]

@@ -14,7 +14,9 @@ use gprl_gp::{GpError, GpModel};
 
 fn data() -> (Mat<f64>, Vec<f64>) {
     let x = Mat::from_fn(24, 2, |i, j| ((i * (j + 2)) % 7) as f64 / 3.0 - 1.0);
-    let y = (0..24).map(|i| (x[(i, 0)] * 2.0).sin() + x[(i, 1)]).collect();
+    let y = (0..24)
+        .map(|i| (x[(i, 0)] * 2.0).sin() + x[(i, 1)])
+        .collect();
     (x, y)
 }
 
@@ -139,7 +141,10 @@ fn bad_files_are_typed_errors_naming_the_file() {
     std::fs::write(&path, "a,b,y\n1,2,3\n").unwrap();
     match load_model(&path) {
         Err(GpError::Serde(m)) => {
-            assert!(m.contains("not-json.csv") && m.contains("not a gprl model file"), "{m}")
+            assert!(
+                m.contains("not-json.csv") && m.contains("not a gprl model file"),
+                "{m}"
+            )
         }
         other => panic!("{:?}", other.map(|m| m.kind())),
     }

@@ -414,20 +414,45 @@ fn bad_shapes_are_typed_errors_not_panics() {
         let narrow = inputs(4, 1, 3);
         let shape = |r: gprl_gp::Result<()>| matches!(r, Err(GpError::ShapeMismatch { .. }));
         // x1 and x2 of different widths: an error for every kernel
-        assert!(shape(k.k(x.as_ref(), wide.as_ref()).map(|_| ())), "{spec:?}");
+        assert!(
+            shape(k.k(x.as_ref(), wide.as_ref()).map(|_| ())),
+            "{spec:?}"
+        );
         if k.input_dim().is_some() {
             for bad in [&wide, &narrow] {
-                assert!(shape(k.k(bad.as_ref(), bad.as_ref()).map(|_| ())), "{spec:?}");
+                assert!(
+                    shape(k.k(bad.as_ref(), bad.as_ref()).map(|_| ())),
+                    "{spec:?}"
+                );
                 assert!(shape(k.k_diag(bad.as_ref()).map(|_| ())), "{spec:?}");
                 let mut g = vec![0.0; k.n_params()];
                 let dk = weights(4, 4);
-                assert!(shape(k.backward(bad.as_ref(), bad.as_ref(), dk.as_ref(), &mut g, None, None)));
-                assert!(shape(k.backward_diag(bad.as_ref(), &[1.0; 4], &mut g, None)));
+                assert!(shape(k.backward(
+                    bad.as_ref(),
+                    bad.as_ref(),
+                    dk.as_ref(),
+                    &mut g,
+                    None,
+                    None
+                )));
+                assert!(shape(k.backward_diag(
+                    bad.as_ref(),
+                    &[1.0; 4],
+                    &mut g,
+                    None
+                )));
             }
         }
         let mut g = vec![0.0; k.n_params()];
         let dk_bad = weights(3, 4);
-        assert!(shape(k.backward(x.as_ref(), x.as_ref(), dk_bad.as_ref(), &mut g, None, None)));
+        assert!(shape(k.backward(
+            x.as_ref(),
+            x.as_ref(),
+            dk_bad.as_ref(),
+            &mut g,
+            None,
+            None
+        )));
         let dk = weights(4, 4);
         let kk = k.k(x.as_ref(), x.as_ref()).unwrap();
         assert!(shape(k.backward_with_k(
@@ -441,8 +466,20 @@ fn bad_shapes_are_typed_errors_not_panics() {
         )));
         let mut short = vec![0.0; k.n_params().saturating_sub(1)];
         if k.n_params() > 0 {
-            assert!(shape(k.backward(x.as_ref(), x.as_ref(), dk.as_ref(), &mut short, None, None)));
-            assert!(shape(k.backward_diag(x.as_ref(), &[1.0; 4], &mut short, None)));
+            assert!(shape(k.backward(
+                x.as_ref(),
+                x.as_ref(),
+                dk.as_ref(),
+                &mut short,
+                None,
+                None
+            )));
+            assert!(shape(k.backward_diag(
+                x.as_ref(),
+                &[1.0; 4],
+                &mut short,
+                None
+            )));
         }
         let mut dx_bad = Mat::<f64>::zeros(3, d);
         assert!(shape(k.backward(

@@ -3,10 +3,10 @@
 //! scalar path at `Scalar` and `Avx`, and within 1e-9 relative at `Avx2Fma` (whose `exp` fuses
 //! multiply-adds).
 
-use gprl_gp::Prediction;
 use gprl_gp::linalg::dispatch::{supported_isas as levels, with_isa, Isa};
 use gprl_gp::svgp::{InducingInit, Svgp, SvgpConfig};
 use gprl_gp::GpModel;
+use gprl_gp::Prediction;
 
 /// Deterministic pseudo-random values in `[lo, hi)`.
 fn noise(n: usize, seed: u64, lo: f64, hi: f64) -> Vec<f64> {

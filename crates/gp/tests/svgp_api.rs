@@ -2,8 +2,8 @@
 //! joint draws (shape and moments), typed errors on bad input.
 
 use faer::Mat;
-use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::svgp::{Svgp, SvgpConfig};
+use gprl_gp::{FullCovPrediction, Prediction};
 use gprl_gp::{GpError, GpModel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -218,7 +218,10 @@ fn bad_input_gives_typed_errors() {
     }
     let mut nan = p0.clone();
     nan[0] = f64::NAN;
-    assert!(matches!(gp.set_params(&nan), Err(GpError::NonFinite { .. })));
+    assert!(matches!(
+        gp.set_params(&nan),
+        Err(GpError::NonFinite { .. })
+    ));
     assert!(matches!(
         gp.set_params(&p0[1..]),
         Err(GpError::ShapeMismatch { .. })

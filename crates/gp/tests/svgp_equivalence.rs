@@ -4,13 +4,13 @@
 //! likelihood and the predictive mean / variance equal the exact posterior's, to 1e-6.
 
 use faer::Mat;
-use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::exact::ExactGp;
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::Gaussian;
 use gprl_gp::mean::MeanSpec;
 use gprl_gp::svgp::{Svgp, SvgpConfig};
 use gprl_gp::GpModel;
+use gprl_gp::{FullCovPrediction, Prediction};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

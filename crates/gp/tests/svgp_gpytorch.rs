@@ -5,11 +5,11 @@
 //! GPyTorch's `VariationalELBO` is the ELBO divided by `num_data`; the fixture records both.
 
 use faer::Mat;
-use gprl_gp::{Prediction, FullCovPrediction};
 use gprl_gp::kernels::KernelSpec;
 use gprl_gp::mean::MeanSpec;
 use gprl_gp::svgp::{Svgp, SvgpConfig};
 use gprl_gp::GpModel;
+use gprl_gp::{FullCovPrediction, Prediction};
 use serde_json::Value;
 
 fn mat(v: &Value) -> Mat<f64> {

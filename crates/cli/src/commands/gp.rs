@@ -308,7 +308,7 @@ pub fn run(cmd: GpCommand, out: Out) -> Result<()> {
             out: path,
         } => {
             refuse_existing_file(&path, "--out")?;
-            let (gp, inputs, target) = load_model(&model)?;
+            let (gp, ModelMetadata { inputs, target }) = load_model(&model)?;
             let table = Table::read(&data)?;
             let (x, y) = table.split(
                 &inputs,
@@ -363,7 +363,7 @@ fn model_name(m: ModelKind) -> &'static str {
 
 /// A model file (`gp fit`'s, any `gprl_gp::io::save_model` file with column names, or the
 /// older `gprl-cli/gp-model/v1` files) and its input columns and target name.
-fn load_model(path: &Path) -> Result<(Box<dyn GpModel>, Vec<String>, Option<String>)> {
+fn load_model(path: &Path) -> Result<(Box<dyn GpModel>, ModelMetadata)> {
     let SavedModel { model, metadata } = load_model_with_metadata(path)?;
     let meta = metadata.unwrap_or_default();
     if meta.inputs.len() != model.input_dim() {
@@ -381,7 +381,7 @@ fn load_model(path: &Path) -> Result<(Box<dyn GpModel>, Vec<String>, Option<Stri
             }
         );
     }
-    Ok((model, meta.inputs, meta.target))
+    Ok((model, meta))
 }
 
 fn write_predictions(

@@ -74,12 +74,7 @@ impl DeepGp {
     /// The report's objective is the Monte Carlo negative ELBO on the full data (nats), drawn
     /// with the model's RNG; its trace holds the minibatch estimates.
     pub fn fit(&mut self, x: MatRef<'_, f64>, y: &[f64]) -> Result<FitReport> {
-        check_dim(
-            "DeepGp::fit",
-            "columns of x",
-            self.input_dim(),
-            x.ncols(),
-        )?;
+        check_dim("DeepGp::fit", "columns of x", self.input_dim(), x.ncols())?;
         check_dim("DeepGp::fit", "len(y) vs rows of x", x.nrows(), y.len())?;
         check_finite(
             "training inputs",

@@ -196,10 +196,10 @@ impl GpModel for DeepGp {
         let noise = self.noise();
         let s = samples.len();
         let mut total = 0.0;
-        for i in 0..y.len() {
+        for (i, &yi) in y.iter().enumerate() {
             let lps: Vec<f64> = samples
                 .iter()
-                .map(|p| gaussian_log_density(y[i], p.mean[i], p.var[i] + noise))
+                .map(|p| gaussian_log_density(yi, p.mean[i], p.var[i] + noise))
                 .collect();
             let mx = lps.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             total += mx + (lps.iter().map(|v| (v - mx).exp()).sum::<f64>() / s as f64).ln();

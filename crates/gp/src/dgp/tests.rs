@@ -49,10 +49,11 @@ fn factored_paths_equal_fresh_factorisations() {
     )
     .unwrap();
     let fc = &pass.caches[2][0];
-    for k in 0..3 {
+    assert_eq!(samples.len(), 3);
+    for (k, p) in samples.iter().enumerate() {
         for r in 0..40 {
-            assert_eq!(samples[k].mean[r], fc.mean[k * 40 + r]);
-            assert_eq!(samples[k].var[r], fc.var[k * 40 + r].max(0.0));
+            assert_eq!(p.mean[r], fc.mean[k * 40 + r]);
+            assert_eq!(p.var[r], fc.var[k * 40 + r].max(0.0));
         }
     }
     // joint draw: fresh unit forwards, full covariances and draws layer by layer

@@ -175,9 +175,7 @@ impl ExactGp {
         if initial_objective.is_nan() {
             // the run from the given start failed: its objective, if it can be evaluated
             let mut start = self.clone();
-            initial_objective = start
-                .objective_at(&p0)
-                .map_or(f64::NAN, |(v, _)| v);
+            initial_objective = start.objective_at(&p0).map_or(f64::NAN, |(v, _)| v);
         }
         Ok(FitReport {
             objective_kind: ObjectiveKind::NegLogMarginalLikelihood,

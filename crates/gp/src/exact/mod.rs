@@ -8,11 +8,12 @@
 //! - parts: an [`ExactGpSpec`] (kernel, mean, likelihood with their values; checked by
 //!   [`ExactGpSpec::validate`]) or the parts themselves ([`ExactGp::new`]).
 //! - fit ([`ExactGp::fit`] with an [`ExactGpConfig`], checked by [`ExactGpConfig::validate`]):
-//!   L-BFGS or Adam, optional seeded restarts, returning the crate's [`FitReport`].
+//!   L-BFGS or Adam, optional seeded restarts, returning the crate's [`FitReport`](crate::FitReport).
 //! - posterior: [`crate::GpModel`] (`predict_f`, `predict_y`, `predict_f_full_cov`, `sample_f`,
 //!   `log_predictive_density`), cached Cholesky of the training covariance.
-//! - persistence: [`GpModel::to_json`] / [`GpModel::from_json`], [`GpModel::save`] /
-//!   [`GpModel::load`] (JSON: the spec, the unconstrained parameters and the training data).
+//! - persistence: [`crate::GpModel::to_json`] / [`crate::GpModel::from_json`],
+//!   [`crate::GpModel::save`] / [`crate::GpModel::load`] (JSON: the spec, the unconstrained
+//!   parameters and the training data).
 //!
 //! ```
 //! use faer::Mat;
@@ -49,16 +50,14 @@ use std::sync::OnceLock;
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
 
-pub use fit::ExactGpConfig;
 pub use crate::optim::OptimizerKind;
+pub use fit::ExactGpConfig;
 
 use crate::error::{check_dim, check_finite, GpError, Result};
 use crate::kernels::{Kernel, KernelSpec};
 use crate::likelihood::{Gaussian, Likelihood, LikelihoodSpec};
 use crate::linalg::Cholesky;
 use crate::mean::{MeanFunction, MeanSpec};
-#[allow(unused_imports)] // for the doc links
-use crate::model::GpModel;
 
 /// Serialisable description of an exact GP's parts (hyperparameters included, data excluded).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -149,7 +148,8 @@ impl ExactGpSpec {
     }
 }
 
-/// The JSON of an exact GP ([`GpModel::to_json`]): parts, hyperparameters and the training data.
+/// The JSON of an exact GP ([`crate::GpModel::to_json`]): parts, hyperparameters and the
+/// training data.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct SavedExactGp {
     /// Always `"exact"` (the tag [`crate::io::model_from_json`] dispatches on; the SVGP and
@@ -157,9 +157,9 @@ struct SavedExactGp {
     model: String,
     /// Model parts with fitted hyperparameters (natural units).
     spec: ExactGpSpec,
-    /// The unconstrained parameters ([`GpModel::params`]), which override the natural values of
-    /// `spec` when present, so a reloaded model is bitwise the saved one (absent in files
-    /// written before they were saved).
+    /// The unconstrained parameters ([`crate::GpModel::params`]), which override the natural
+    /// values of `spec` when present, so a reloaded model is bitwise the saved one (absent in
+    /// files written before they were saved).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     params: Option<Vec<f64>>,
     /// The unconstrained noise parameter when the noise is fixed (and so not in `params`).
@@ -374,7 +374,7 @@ impl ExactGp {
         Ok(self.y.iter().zip(m).map(|(y, m)| y - m).collect())
     }
 
-    /// Hyperparameters in natural units (see [`GpModel::hyperparameters`]).
+    /// Hyperparameters in natural units (see [`crate::GpModel::hyperparameters`]).
     pub(crate) fn hyperparameter_map(&self) -> BTreeMap<String, f64> {
         let mut out: BTreeMap<String, f64> = self
             .kernel

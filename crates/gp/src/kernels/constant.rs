@@ -95,7 +95,15 @@ impl Kernel for Constant {
         grad: &mut [f64],
         dx: Option<MatMut<'_, f64>>,
     ) -> Result<()> {
-        check_backward_diag("Constant::backward_diag", None, 1, x, dkdiag, grad, dx.as_ref())?;
+        check_backward_diag(
+            "Constant::backward_diag",
+            None,
+            1,
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         grad[0] += dkdiag.iter().sum::<f64>() * T.derivative(self.theta_var);
         Ok(())
     }

@@ -120,7 +120,15 @@ impl Kernel for Linear {
         grad: &mut [f64],
         dx: Option<MatMut<'_, f64>>,
     ) -> Result<()> {
-        check_backward_diag("Linear::backward_diag", None, 1, x, dkdiag, grad, dx.as_ref())?;
+        check_backward_diag(
+            "Linear::backward_diag",
+            None,
+            1,
+            x,
+            dkdiag,
+            grad,
+            dx.as_ref(),
+        )?;
         let v = self.variance();
         let mut s = 0.0;
         for i in 0..x.nrows() {

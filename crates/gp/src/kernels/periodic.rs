@@ -12,7 +12,8 @@ use faer::{Mat, MatMut, MatRef};
 
 use super::stationary::check_positive;
 use super::{
-    check_backward, check_backward_diag, check_input, check_inputs, check_params, Kernel, KernelSpec,
+    check_backward, check_backward_diag, check_input, check_inputs, check_params, Kernel,
+    KernelSpec,
 };
 use crate::error::Result;
 use crate::optim::Transform;

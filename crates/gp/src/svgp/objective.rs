@@ -92,9 +92,9 @@ impl Svgp {
             g.z.fill(0.0);
             g.q_mu.fill(0.0);
             g.mean.fill(0.0);
-            let r = self
-                .unit
-                .backward_impl(x, &mut cache, &dmu, &dvar, g, None, faer::Accum::Replace);
+            let r =
+                self.unit
+                    .backward_impl(x, &mut cache, &dmu, &dvar, g, None, faer::Accum::Replace);
             // the KL's m-gradient (the S part is added in the Adam pass)
             for (gm, &v) in g.q_mu.iter_mut().zip(&self.unit.q_mu) {
                 *gm += -v;

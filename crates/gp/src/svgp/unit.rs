@@ -225,9 +225,11 @@ impl SvgpUnit {
         let lower = Mat::from_fn(m, m, |i, j| if i >= j { q_sqrt[(i, j)] } else { 0.0 });
         crate::error::check_finite(
             "variational parameters",
-            q_mu.iter()
-                .copied()
-                .chain((0..m).flat_map(|j| (j..m).map(move |i| (i, j))).map(|(i, j)| lower[(i, j)])),
+            q_mu.iter().copied().chain(
+                (0..m)
+                    .flat_map(|j| (j..m).map(move |i| (i, j)))
+                    .map(|(i, j)| lower[(i, j)]),
+            ),
         )?;
         self.q_mu.copy_from_slice(q_mu);
         self.q_sqrt = lower;
@@ -393,7 +395,11 @@ impl SvgpUnit {
 
     /// Forward pass reusing the factor already in `cache.l` (`ShapeMismatch` unless `x` has D
     /// columns and the factor is `[M, M]`).
-    pub(crate) fn forward_with_factor(&self, x: MatRef<'_, f64>, cache: &mut UnitCache) -> Result<()> {
+    pub(crate) fn forward_with_factor(
+        &self,
+        x: MatRef<'_, f64>,
+        cache: &mut UnitCache,
+    ) -> Result<()> {
         crate::error::check_dim(
             "SvgpUnit::forward",
             "columns of x",
@@ -401,7 +407,12 @@ impl SvgpUnit {
             x.ncols(),
         )?;
         let m = self.num_inducing();
-        crate::error::check_dim("SvgpUnit::forward", "size of the Kzz factor", m, cache.l.nrows())?;
+        crate::error::check_dim(
+            "SvgpUnit::forward",
+            "size of the Kzz factor",
+            m,
+            cache.l.nrows(),
+        )?;
         let b = x.nrows();
         match &cache.fast {
             Some(f) => {
