@@ -11,8 +11,8 @@
 //! test RMSEs, for the CLI to tabulate and plot.
 
 use faer::Mat;
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
@@ -156,7 +156,7 @@ pub fn step(x: f64) -> f64 {
 /// Training and test data of the experiment (deterministic given `cfg.seed`).
 pub fn step_function_data(cfg: &StepFunctionConfig) -> Result<(Series, Series)> {
     cfg.validate()?;
-    let mut rng = StdRng::seed_from_u64(cfg.seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let noise = Normal::new(0.0, cfg.noise_std).map_err(|e| GpError::InvalidConfig {
         what: e.to_string(),
     })?;

@@ -2,8 +2,8 @@
 //! identity / PCA mean functions, almost deterministic hidden layers) or from explicit units.
 
 use faer::{Mat, MatRef, Side};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 use super::{DeepGp, DeepGpConfig, Pass};
 use crate::error::{check_dim, check_finite, GpError, Result};
@@ -50,7 +50,7 @@ impl DeepGp {
             (0..x.ncols()).flat_map(|d| (0..x.nrows()).map(move |i| x[(i, d)])),
         )?;
         check_finite("training targets", y.iter().copied())?;
-        let mut rng = StdRng::seed_from_u64(config.seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let m = config.num_inducing;
         // data propagated through the mean projections (at most 5000 rows)
         let rows = x.nrows().min(5000);
@@ -159,7 +159,7 @@ impl DeepGp {
             adam: None,
             grads,
             pass: Pass::default(),
-            rng: StdRng::seed_from_u64(config.seed.wrapping_add(0xd9)),
+            rng: ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(0xd9)),
             version: 0,
         })
     }

@@ -73,7 +73,7 @@ mod tests;
 use std::collections::BTreeMap;
 
 use faer::Mat;
-use rand::rngs::StdRng;
+use rand_chacha::ChaCha8Rng;
 
 pub use config::{DeepGpConfig, DgpPrediction};
 pub use factor::DgpFactors;
@@ -115,7 +115,7 @@ pub struct DeepGp {
     adam: Option<Adam>,
     grads: Vec<Vec<UnitGrad>>,
     pass: Pass,
-    rng: StdRng,
+    rng: ChaCha8Rng,
     /// Bumped at every parameter change (so stale [`DgpFactors`] are refused).
     version: u64,
 }

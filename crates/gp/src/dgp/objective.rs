@@ -2,8 +2,8 @@
 //! the drawn `ε`: the reverse pass through every unit, chained through `∂/∂X`.
 
 use faer::{Mat, MatRef};
-use rand::rngs::StdRng;
 use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use super::forward::{Hidden, Kzz};
 use super::{ensure, DeepGp, Pass};
@@ -189,7 +189,7 @@ impl DeepGp {
         n_total: usize,
         seed: u64,
     ) -> Result<(f64, Vec<f64>)> {
-        let saved = std::mem::replace(&mut self.rng, StdRng::seed_from_u64(seed));
+        let saved = std::mem::replace(&mut self.rng, ChaCha8Rng::seed_from_u64(seed));
         let r = self.elbo_and_flat_grad(x, y, n_total);
         self.rng = saved;
         r
@@ -203,7 +203,7 @@ impl DeepGp {
         n_total: usize,
         seed: u64,
     ) -> Result<f64> {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut pass = Pass::default();
         Ok(self.forward_elbo(x, y, n_total, &mut pass, &mut rng)?.0)
     }

@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 
 use faer::{Mat, MatRef};
-use rand::rngs::StdRng;
 use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use super::forward::{Hidden, Kzz};
 use super::{DeepGp, DgpFactors, DgpPrediction};
@@ -43,7 +43,7 @@ impl DeepGp {
         };
         let n = x.nrows();
         let nl = self.layers.len();
-        let mut rng = StdRng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
+        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
         let mut means = vec![Vec::with_capacity(n); s];
         let mut vars = vec![Vec::with_capacity(n); s];
         let chunk = 512;
@@ -152,7 +152,7 @@ impl GpModel for DeepGp {
         self.check_x("DeepGp::predict_f_full_cov", x)?;
         let n = x.nrows();
         let s = self.config.num_samples;
-        let mut rng = StdRng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
+        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed.wrapping_add(0x9e37));
         let mut mean = vec![0.0; n];
         let mut second = Mat::<f64>::zeros(n, n);
         let mut factors = self.factor()?;

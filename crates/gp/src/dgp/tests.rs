@@ -1,8 +1,8 @@
 //! Unit tests of the deep GP that need its private state (the forward pass, the config field).
 
 use faer::Mat;
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use super::forward::{Hidden, Kzz};
 use super::*;
@@ -11,7 +11,7 @@ use crate::model::{sample_mvn, GpModel};
 use crate::svgp::{InducingInit, UnitCache};
 
 fn toy(num_samples: usize, train_samples: Option<usize>) -> (DeepGp, Mat<f64>, Vec<f64>) {
-    let mut rng = StdRng::seed_from_u64(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
     let n = 40;
     let x: Mat<f64> = Mat::from_fn(n, 3, |_, _| rng.random_range(-2.0..2.0));
     let y: Vec<f64> = (0..n).map(|i| x[(i, 0)].sin() + 0.2 * x[(i, 1)]).collect();
@@ -38,7 +38,7 @@ fn factored_paths_equal_fresh_factorisations() {
     let mut f = gp.factor().unwrap();
     let samples = gp.predict_samples_with(&mut f, x.as_ref()).unwrap();
     let mut pass = Pass::default();
-    let mut rng = StdRng::seed_from_u64(gp.config.seed.wrapping_add(0x9e37));
+    let mut rng = ChaCha8Rng::seed_from_u64(gp.config.seed.wrapping_add(0x9e37));
     gp.forward(
         x.as_ref(),
         3,
@@ -58,7 +58,7 @@ fn factored_paths_equal_fresh_factorisations() {
     }
     // joint draw: fresh unit forwards, full covariances and draws layer by layer
     let xs = x.subrows(0, 4);
-    let mut r1 = StdRng::seed_from_u64(9);
+    let mut r1 = ChaCha8Rng::seed_from_u64(9);
     let mut r2 = r1.clone();
     let got = gp.sample_joint_with(&mut f, xs, &mut r1).unwrap();
     let mut input = xs.to_owned();
@@ -101,7 +101,7 @@ fn mean_propagation_feeds_the_hidden_means() {
         gp.step(x.as_ref(), &y, 40).unwrap();
     }
     let mc_mean = gp.predict_f(x.as_ref()).unwrap().mean;
-    let mut r1 = StdRng::seed_from_u64(3);
+    let mut r1 = ChaCha8Rng::seed_from_u64(3);
     let draw_mc = gp.sample_joint_once(x.subrows(0, 3), &mut r1).unwrap();
     gp.config.prediction = DgpPrediction::MeanPropagation;
     let crate::model::Prediction { mean, var } = gp.predict_f(x.as_ref()).unwrap();
@@ -117,7 +117,7 @@ fn mean_propagation_feeds_the_hidden_means() {
     // not the Monte Carlo mixture (the hidden layers are not deterministic here)
     assert!(mean.iter().zip(&mc_mean).any(|(a, b)| (a - b).abs() > 1e-6));
     assert_eq!(gp.predict_f(x.as_ref()).unwrap().mean, mean);
-    let mut r2 = StdRng::seed_from_u64(3);
+    let mut r2 = ChaCha8Rng::seed_from_u64(3);
     assert_eq!(
         gp.sample_joint_once(x.subrows(0, 3), &mut r2).unwrap(),
         draw_mc

@@ -60,8 +60,8 @@ mod predict;
 use std::collections::BTreeMap;
 
 use faer::{Mat, MatRef};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 pub use config::{MeanKind, SvgpConfig};
 pub use factor::SvgpFactor;
@@ -93,7 +93,7 @@ pub struct Svgp {
     adam: Option<crate::optim::Adam>,
     cache: UnitCache,
     grad: Option<SvgpGrad>,
-    rng: StdRng,
+    rng: ChaCha8Rng,
     /// Bumped at every parameter change (so stale [`SvgpFactor`]s are refused).
     version: u64,
 }
@@ -121,7 +121,7 @@ impl Svgp {
             Some(spec) => spec.build_for_dim(d)?,
             None => KernelSpec::scaled_se(d, 1.0, 1.0).build()?,
         };
-        let mut rng = StdRng::seed_from_u64(config.seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let z = init_inducing(x, config.num_inducing, config.inducing_init, &mut rng);
         let ybar = y.iter().sum::<f64>() / y.len() as f64;
         let mean = match config.mean {
@@ -157,7 +157,7 @@ impl Svgp {
             adam: None,
             cache: UnitCache::default(),
             grad: None,
-            rng: StdRng::seed_from_u64(config.seed.wrapping_add(0x5eed)),
+            rng: ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(0x5eed)),
             version: 0,
         })
     }
