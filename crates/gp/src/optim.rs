@@ -890,7 +890,7 @@ mod tests {
 /// the caller's RNG), or the full data when `batch_size` is 0 or at least N. The batch buffers are
 /// allocated once and reused.
 #[derive(Debug, Clone)]
-pub struct Minibatches {
+pub(crate) struct Minibatches {
     order: Vec<usize>,
     pos: usize,
     xb: faer::Mat<f64>,
@@ -899,7 +899,7 @@ pub struct Minibatches {
 
 impl Minibatches {
     /// Batches of `batch_size` (0 = full batch) over `n` rows of dimension `d`.
-    pub fn new(n: usize, d: usize, batch_size: usize) -> Self {
+    pub(crate) fn new(n: usize, d: usize, batch_size: usize) -> Self {
         let bsz = if batch_size == 0 || batch_size >= n {
             n
         } else {
@@ -914,12 +914,13 @@ impl Minibatches {
     }
 
     /// Whether every batch is the whole data set.
-    pub fn is_full(&self) -> bool {
+    pub(crate) fn is_full(&self) -> bool {
         self.yb.len() == self.order.len()
     }
 
-    /// The next minibatch of `(x, y)`; reshuffles (with `rng`) when an epoch runs out.
-    pub fn next_batch<R: rand::Rng + ?Sized>(
+    /// The next minibatch of `(x, y)` (the caller passes the `[n, d]` data it was built
+    /// for); reshuffles (with `rng`) when an epoch runs out.
+    pub(crate) fn next_batch<R: rand::Rng + ?Sized>(
         &mut self,
         x: faer::MatRef<'_, f64>,
         y: &[f64],

@@ -44,7 +44,7 @@ fn fused_svgp_kernels_at_every_level() {
         let (e, g) = s.elbo_and_grad(x.as_ref(), &y, n).unwrap();
         let g = g.clone();
         let mut out = vec![e];
-        out.extend(s.flat_grad(&g));
+        out.extend(s.flat_grad(&g).unwrap());
         let Prediction { mean: m, var: v } = s.predict_f(x.subrows(0, 9)).unwrap();
         out.extend(m);
         out.extend(v);

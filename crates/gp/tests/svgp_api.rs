@@ -268,3 +268,38 @@ fn factored_predictions_equal_the_plain_ones() {
         Err(GpError::InvalidConfig { .. })
     ));
 }
+
+/// A gradient of a differently shaped model is refused, not read out of bounds.
+#[test]
+fn flat_grad_checks_the_gradient_shape() {
+    let (x, y) = data(30);
+    let mut small = Svgp::new(
+        &SvgpConfig {
+            num_inducing: 4,
+            ..SvgpConfig::default()
+        },
+        x.as_ref(),
+        &y,
+    )
+    .unwrap();
+    let mut big = Svgp::new(
+        &SvgpConfig {
+            num_inducing: 9,
+            ..SvgpConfig::default()
+        },
+        x.as_ref(),
+        &y,
+    )
+    .unwrap();
+    let g_small = small.elbo_and_grad(x.as_ref(), &y, 30).unwrap().1.clone();
+    let g_big = big.elbo_and_grad(x.as_ref(), &y, 30).unwrap().1.clone();
+    assert_eq!(small.flat_grad(&g_small).unwrap().len(), small.n_params());
+    assert!(matches!(
+        small.flat_grad(&g_big),
+        Err(GpError::ShapeMismatch { .. })
+    ));
+    assert!(matches!(
+        big.flat_grad(&g_small),
+        Err(GpError::ShapeMismatch { .. })
+    ));
+}

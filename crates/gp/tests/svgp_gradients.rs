@@ -61,7 +61,7 @@ fn problem_with(
 fn check(gp: &mut Svgp, x: &Mat<f64>, y: &[f64], n_total: usize, stride: usize) {
     let (_, g) = gp.elbo_and_grad(x.as_ref(), y, n_total).unwrap();
     let g = g.clone();
-    let an = gp.flat_grad(&g);
+    let an = gp.flat_grad(&g).unwrap();
     let names = gp.param_names();
     let p0 = gp.params();
     let h = 1e-5;

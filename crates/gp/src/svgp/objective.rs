@@ -113,10 +113,27 @@ impl Svgp {
 
     /// The ELBO gradient as a flat vector in the [`GpModel::params`] order (for tests and
     /// generic optimisers).
-    pub fn flat_grad(&self, g: &SvgpGrad) -> Vec<f64> {
+    /// `ShapeMismatch` if `g` is not shaped like this model's gradient.
+    pub fn flat_grad(&self, g: &SvgpGrad) -> Result<Vec<f64>> {
+        let op = "Svgp::flat_grad";
+        let (m, d) = (self.unit.num_inducing(), self.unit.input_dim());
+        let u = &g.unit;
+        let shaped = u.kernel.len() == self.unit.kernel.n_params()
+            && (u.z.nrows(), u.z.ncols()) == (m, d)
+            && u.q_mu.len() == m
+            && (u.q_sqrt.nrows(), u.q_sqrt.ncols()) == (m, m)
+            && u.mean.len() == self.unit.mean.n_params();
+        if !shaped {
+            return Err(crate::error::GpError::ShapeMismatch {
+                op,
+                expected: format!("the gradient of an SVGP with M = {m}, D = {d}"),
+                got: format!("M = {}, D = {}", u.q_mu.len(), u.z.ncols()),
+            });
+        }
         let mut out = Vec::with_capacity(self.n_params());
-        self.unit.grad_into(&g.unit, &mut out);
+        self.unit.grad_into(u, &mut out);
         out.extend_from_slice(&g.likelihood);
-        out
+        crate::error::check_dim(op, "number of parameters", self.n_params(), out.len())?;
+        Ok(out)
     }
 }
