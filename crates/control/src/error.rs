@@ -77,12 +77,29 @@ pub enum ControlError {
         /// The largest jitter tried.
         jitter: f64,
     },
+    /// A matrix passed to a factorisation held NaN or infinite entries.
+    #[error("non-finite entries in {what}")]
+    NonFinite {
+        /// The matrix.
+        what: &'static str,
+    },
     /// The action space is not a bounded box (an env's, or a [`crate::dynamics::Dynamics`]
     /// model's action bounds).
     #[error("environment `{env}` needs a bounded continuous (Box) action space")]
     UnsupportedActionSpace {
         /// The environment (or model) name.
         env: String,
+    },
+    /// A sequence of seeds `first, first + 1, …` (one per episode or seed) that would pass
+    /// `u64::MAX` ([`crate::seed_sequence`]): seeds never wrap around.
+    #[error("{what}: {count} seeds from {first} would pass the largest seed {} (u64::MAX); the first seed can be at most {}", u64::MAX, u64::MAX - (*.count - 1))]
+    SeedOverflow {
+        /// What the seeds are for, with its option (`"--seeds (optimize)"`, `"episodes"`).
+        what: &'static str,
+        /// The first seed.
+        first: u64,
+        /// How many seeds (at least 2).
+        count: u64,
     },
     /// Every sampled cost was non-finite.
     #[error("all {count} sampled costs were non-finite")]
@@ -93,6 +110,20 @@ pub enum ControlError {
     /// An error from the environments.
     #[error(transparent)]
     Env(#[from] gprl_envs::EnvError),
+}
+
+impl ControlError {
+    /// The error of a failed factorisation of `what` (through `gprl_gp::linalg`):
+    /// [`ControlError::NotPositiveDefinite`] with the largest absolute jitter tried, or
+    /// [`ControlError::NonFinite`].
+    pub(crate) fn factor(what: &'static str) -> impl Fn(gprl_gp::GpError) -> ControlError {
+        move |e| match e {
+            gprl_gp::GpError::NotPositiveDefinite { jitter } => {
+                ControlError::NotPositiveDefinite { what, jitter }
+            }
+            _ => ControlError::NonFinite { what },
+        }
+    }
 }
 
 /// Result alias.

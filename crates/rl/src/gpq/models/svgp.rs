@@ -10,7 +10,7 @@
 //! Thompson draw until the next Adam step ([`Svgp::factor`] / [`Svgp::predict_f_with`]), so
 //! acting costs O(M² · actions) instead of an O(M³) Cholesky per step.
 
-use super::{gp_err, joint_draw, prior_draw, QModel};
+use super::{draw, gp_err, prior_draw, QModel};
 use crate::error::Result;
 use crate::gpq::config::SvgpModelConfig;
 use faer::MatRef;
@@ -122,7 +122,7 @@ impl QModel for SvgpQModel {
         match &self.inner {
             Some(g) => {
                 let p = self.with_factor(g, |f| g.predict_f_full_cov_with(f, self.mat(x)))?;
-                joint_draw(&p.mean, &p.cov, rng)
+                draw(&p.mean, p.cov.as_ref(), rng)
             }
             None => prior_draw(x.len() / self.dim, self.prior_var, rng),
         }
