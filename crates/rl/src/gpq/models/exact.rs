@@ -129,10 +129,7 @@ impl QModel for ExactQModel {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let xm = self.mat("exact GP inputs", x)?;
         match &self.gp {
-            Some(g) => g
-                .predict_f(xm)
-                .map(|p| (p.mean, p.var))
-                .map_err(gp_err),
+            Some(g) => g.predict_f(xm).map(|p| (p.mean, p.var)).map_err(gp_err),
             None => Ok((
                 vec![0.0; xm.nrows()],
                 self.prior.k_diag(xm).map_err(gp_err)?,
