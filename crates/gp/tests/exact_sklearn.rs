@@ -10,6 +10,7 @@ use gprl_gp::kernels::KernelSpec;
 use gprl_gp::likelihood::LikelihoodSpec;
 use gprl_gp::mean::MeanSpec;
 use gprl_gp::GpModel;
+use gprl_gp::Prediction;
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -122,7 +123,7 @@ fn predictions_equal_sklearn_at_its_hyperparameters() {
     )
     .unwrap();
     let xt = Mat::from_fn(f.x_test.len(), f.x_test[0].len(), |i, j| f.x_test[i][j]);
-    let (m, v) = gp.predict_y(xt.as_ref()).unwrap();
+    let Prediction { mean: m, var: v } = gp.predict_y(xt.as_ref()).unwrap();
     for i in 0..m.len() {
         assert!(
             (m[i] - f.pred_mean[i]).abs() < 1e-6 * (1.0 + f.pred_mean[i].abs()),

@@ -6,6 +6,7 @@
 use gprl_gp::linalg::dispatch::{supported_isas as levels, with_isa, Isa};
 use gprl_gp::svgp::{InducingInit, Svgp, SvgpConfig};
 use gprl_gp::GpModel;
+use gprl_gp::Prediction;
 
 /// Deterministic pseudo-random values in `[lo, hi)`.
 fn noise(n: usize, seed: u64, lo: f64, hi: f64) -> Vec<f64> {
@@ -43,8 +44,8 @@ fn fused_svgp_kernels_at_every_level() {
         let (e, g) = s.elbo_and_grad(x.as_ref(), &y, n).unwrap();
         let g = g.clone();
         let mut out = vec![e];
-        out.extend(s.flat_grad(&g));
-        let (m, v) = s.predict_f(x.subrows(0, 9)).unwrap();
+        out.extend(s.flat_grad(&g).unwrap());
+        let Prediction { mean: m, var: v } = s.predict_f(x.subrows(0, 9)).unwrap();
         out.extend(m);
         out.extend(v);
         out

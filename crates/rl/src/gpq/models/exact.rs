@@ -129,8 +129,11 @@ impl QModel for ExactQModel {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         let xm = self.mat("exact GP inputs", x)?;
         match &self.gp {
-            Some(g) => g.predict_f(xm).map_err(gp_err),
-            None => Ok((vec![0.0; xm.nrows()], self.prior.k_diag(xm))),
+            Some(g) => g.predict_f(xm).map(|p| (p.mean, p.var)).map_err(gp_err),
+            None => Ok((
+                vec![0.0; xm.nrows()],
+                self.prior.k_diag(xm).map_err(gp_err)?,
+            )),
         }
     }
     fn sample_joint(&self, x: &[f64], rng: &mut dyn RngCore) -> Result<Vec<f64>> {
@@ -140,10 +143,16 @@ impl QModel for ExactQModel {
                 let s = g.sample_f(xm, 1, rng).map_err(gp_err)?;
                 Ok(s.row(0).iter().copied().collect())
             }
-            None => draw(&vec![0.0; xm.nrows()], self.prior.k(xm, xm).as_ref(), rng),
+            None => draw(
+                &vec![0.0; xm.nrows()],
+                self.prior.k(xm, xm).map_err(gp_err)?.as_ref(),
+                rng,
+            ),
         }
     }
-    fn set_lr(&mut self, _lr: f64) {}
+    fn set_lr(&mut self, _lr: f64) -> Result<()> {
+        Ok(())
+    }
     fn save(&self) -> Result<serde_json::Value> {
         let (x, y) = match &self.gp {
             Some(g) => {
@@ -242,7 +251,7 @@ mod tests {
             assert!((var[i] - cov_ref[(i, i)].max(0.0)).abs() < 1e-10);
         }
         let xm = MatRef::from_row_major_slice(&xs, 5, d);
-        let (_, cov) = m.gp().unwrap().predict_f_full_cov(xm).unwrap();
+        let cov = m.gp().unwrap().predict_f_full_cov(xm).unwrap().cov;
         for i in 0..5 {
             for j in 0..5 {
                 assert!((cov[(i, j)] - cov_ref[(i, j)]).abs() < 1e-10);
