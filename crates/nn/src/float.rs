@@ -53,6 +53,14 @@ pub trait Float:
     fn exp(self) -> Self;
     /// Hyperbolic tangent.
     fn tanh(self) -> Self;
+    /// Natural logarithm.
+    fn ln(self) -> Self;
+    /// `ln(1 + self)`, accurate near 0 (`torch.log1p`).
+    fn ln_1p(self) -> Self;
+    /// IEEE minimum (`f32::min`).
+    fn min(self, other: Self) -> Self;
+    /// Machine epsilon (`torch.finfo(dtype).eps`).
+    const EPSILON: Self;
     /// Absolute value.
     fn abs(self) -> Self;
     /// IEEE maximum (`f32::max`: a NaN operand yields the other one).
@@ -97,6 +105,19 @@ macro_rules! impl_float {
             fn tanh(self) -> Self {
                 <$t>::tanh(self)
             }
+            #[inline(always)]
+            fn ln(self) -> Self {
+                <$t>::ln(self)
+            }
+            #[inline(always)]
+            fn ln_1p(self) -> Self {
+                <$t>::ln_1p(self)
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+            const EPSILON: Self = <$t>::EPSILON;
             #[inline(always)]
             fn abs(self) -> Self {
                 <$t>::abs(self)

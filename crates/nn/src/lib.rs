@@ -18,6 +18,10 @@
 //!   WGAN-GP of Gulrajani et al. 2017, CSIL's penalty).
 //! - [`Init`] (`init`): PyTorch's default (kaiming-uniform, a = √5), Xavier/Glorot uniform,
 //!   variance scaling (LeCun, He), orthogonal (Saxe et al. 2014), zeros.
+//! - Policy heads: [`TanhGaussian`] (`tanh_gaussian`: the tanh-squashed diagonal Gaussian of
+//!   soft actor-critic with its log-likelihood correction, SB3's `SquashedDiagGaussian` and
+//!   `TanhBijector`) and [`StateDependentNoise`] (`gsde`: generalized state-dependent
+//!   exploration, Raffin et al. 2021), each with its reverse pass.
 //! - [`Adam`] and [`clip_grad_norm`] (`adam`, Kingma & Ba 2015 with `torch.optim.Adam`
 //!   semantics), [`smooth_l1`] and [`mse`] (`loss`).
 //! - [`NnError`] (`error`): shape mismatches and invalid configurations are returned, never
@@ -66,20 +70,24 @@ pub mod activation;
 pub mod adam;
 pub mod error;
 pub mod float;
+pub mod gsde;
 pub mod init;
 pub mod layer_norm;
 pub mod linear;
 pub mod loss;
 pub mod mlp;
 pub mod penalty;
+pub mod tanh_gaussian;
 
 pub use activation::Activation;
 pub use adam::{clip_grad_norm, Adam};
 pub use error::{NnError, Result};
 pub use float::Float;
+pub use gsde::{SdeSample, StateDependentNoise};
 pub use init::{Distribution, FanMode, Init};
 pub use layer_norm::{LayerNorm, LAYER_NORM_EPS};
 pub use linear::Linear;
 pub use loss::{mse, smooth_l1};
 pub use mlp::{Cache, LayerSpec, Mlp};
 pub use penalty::GradientPenalty;
+pub use tanh_gaussian::{SquashedSample, TanhGaussian};
