@@ -185,8 +185,7 @@ impl TanhGaussian {
         check_len("d_log_std", n, d_log_std.len())?;
         let eps = T::from_f64(self.epsilon);
         let two = T::from_f64(2.0);
-        for b in 0..s.batch {
-            let pb = d_log_prob[b];
+        for (b, &pb) in d_log_prob.iter().enumerate() {
             for j in 0..s.dim {
                 let i = b * s.dim + j;
                 let a = s.actions[i];
@@ -237,7 +236,7 @@ impl TanhGaussian {
         let two = T::from_f64(2.0);
         let half = T::from_f64(0.5);
         let edge = T::ONE - T::EPSILON;
-        for b in 0..batch {
+        for (b, out) in log_prob.iter_mut().enumerate() {
             let mut lp = T::ZERO;
             let mut corr = T::ZERO;
             for j in 0..dim {
@@ -263,7 +262,7 @@ impl TanhGaussian {
                     };
                 }
             }
-            log_prob[b] = lp - corr;
+            *out = lp - corr;
         }
         Ok(())
     }

@@ -2,7 +2,8 @@
 //! `handle_timeout_termination=True`): a ring of capacity `buffer_size`, uniform sampling with
 //! replacement from the filled part, and `done = terminated` (a truncated step bootstraps).
 //! SB3 stores the final observation of a truncated episode from `infos["terminal_observation"]`;
-//! here the runner always passes the true `next_obs`.
+//! here the runner always passes the true `next_obs`. [`ReplayBuffer`] holds discrete actions
+//! (DQN), [`ContinuousReplayBuffer`] vectors of them (SAC).
 
 use crate::agent::Transition;
 use rand::Rng;
@@ -111,6 +112,126 @@ impl ReplayBuffer {
     }
 }
 
+/// Struct-of-arrays ring buffer for continuous-action transitions, with the semantics of
+/// [`ReplayBuffer`]. Actions are stored as the agent passes them (SAC: rescaled to `[−1, 1]`, as
+/// SB3 stores `buffer_action`).
+#[derive(Clone, Debug)]
+pub struct ContinuousReplayBuffer {
+    capacity: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    pos: usize,
+    full: bool,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    dones: Vec<f32>,
+}
+
+/// A gathered minibatch of continuous-action transitions.
+#[derive(Clone, Debug, Default)]
+pub struct ContinuousBatch {
+    /// `[B, obs_dim]` row-major.
+    pub obs: Vec<f32>,
+    /// `[B, obs_dim]` row-major.
+    pub next_obs: Vec<f32>,
+    /// `[B, act_dim]` row-major.
+    pub actions: Vec<f32>,
+    /// `[B]`.
+    pub rewards: Vec<f32>,
+    /// `[B]`, 1 = terminated (no bootstrap), 0 otherwise (including truncation).
+    pub dones: Vec<f32>,
+}
+
+impl ContinuousBatch {
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+    /// Whether the batch is empty.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+}
+
+impl ContinuousReplayBuffer {
+    /// Empty buffer (capacity >= 1, checked by the config). The arrays are allocated zeroed up
+    /// front, so pages the buffer never reaches are never touched.
+    pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
+        let capacity = capacity.max(1);
+        Self {
+            capacity,
+            obs_dim,
+            act_dim,
+            pos: 0,
+            full: false,
+            obs: vec![0.0; capacity * obs_dim],
+            next_obs: vec![0.0; capacity * obs_dim],
+            actions: vec![0.0; capacity * act_dim],
+            rewards: vec![0.0; capacity],
+            dones: vec![0.0; capacity],
+        }
+    }
+
+    /// Number of stored transitions.
+    pub fn len(&self) -> usize {
+        if self.full {
+            self.capacity
+        } else {
+            self.pos
+        }
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Store one transition (overwrites the oldest when full): `action` has `act_dim` entries,
+    /// `done` = the MDP terminated.
+    pub fn push(&mut self, obs: &[f64], action: &[f32], reward: f64, next_obs: &[f64], done: bool) {
+        let (d, a, i) = (self.obs_dim, self.act_dim, self.pos);
+        for k in 0..d {
+            self.obs[i * d + k] = obs[k] as f32;
+            self.next_obs[i * d + k] = next_obs[k] as f32;
+        }
+        self.actions[i * a..(i + 1) * a].copy_from_slice(&action[..a]);
+        self.rewards[i] = reward as f32;
+        self.dones[i] = if done { 1.0 } else { 0.0 };
+        self.pos += 1;
+        if self.pos == self.capacity {
+            self.pos = 0;
+            self.full = true;
+        }
+    }
+
+    /// Sample `n` indices uniformly with replacement (SB3: `np.random.randint(0, upper, n)`).
+    pub fn sample_indices<R: Rng>(&self, n: usize, rng: &mut R) -> Vec<usize> {
+        let len = self.len();
+        (0..n).map(|_| rng.random_range(0..len)).collect()
+    }
+
+    /// Gather the transitions at `idx` into `out` (reusing its allocations).
+    pub fn gather(&self, idx: &[usize], out: &mut ContinuousBatch) {
+        let (d, a) = (self.obs_dim, self.act_dim);
+        out.obs.clear();
+        out.next_obs.clear();
+        out.actions.clear();
+        out.rewards.clear();
+        out.dones.clear();
+        for &i in idx {
+            out.obs.extend_from_slice(&self.obs[i * d..(i + 1) * d]);
+            out.next_obs
+                .extend_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+            out.actions
+                .extend_from_slice(&self.actions[i * a..(i + 1) * a]);
+            out.rewards.push(self.rewards[i]);
+            out.dones.push(self.dones[i]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,5 +266,20 @@ mod tests {
         assert_eq!(batch.next_obs[0], 4.0);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         assert!(b.sample_indices(100, &mut rng).iter().all(|&i| i < 3));
+    }
+
+    #[test]
+    fn continuous_ring_keeps_action_rows_and_truncation_bootstraps() {
+        let mut b = ContinuousReplayBuffer::new(2, 1, 2);
+        b.push(&[0.0], &[0.1, -0.1], 1.0, &[1.0], false);
+        b.push(&[1.0], &[0.2, -0.2], 2.0, &[2.0], true);
+        b.push(&[2.0], &[0.3, -0.3], 3.0, &[3.0], false);
+        assert_eq!(b.len(), 2);
+        let mut batch = ContinuousBatch::default();
+        b.gather(&[0, 1, 0], &mut batch);
+        assert_eq!(batch.len(), 3);
+        assert_eq!(batch.actions, vec![0.3, -0.3, 0.2, -0.2, 0.3, -0.3]);
+        assert_eq!(batch.dones, vec![0.0, 1.0, 0.0]);
+        assert_eq!(batch.next_obs, vec![3.0, 2.0, 3.0]);
     }
 }

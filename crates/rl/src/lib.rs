@@ -1,7 +1,8 @@
 //! Value-based reinforcement learning with Gaussian processes and its baselines: GP-Q / GP-SARSA
 //! (Algorithm 3.1 of "Interpretable function approximation with Gaussian processes in value-based
 //! model-free reinforcement learning"), DQN with Stable-Baselines3 semantics (MLP and linear
-//! Q-networks), a random policy and the train / eval runner. Run files, presets, the agent
+//! Q-networks), soft actor-critic for continuous actions (SB3 semantics), a random policy and
+//! the train / eval runner. Run files, presets, the agent
 //! registry and the comparison of thesis chapter 4 live above this crate, in `gprl-experiments`.
 //!
 //! Tour:
@@ -14,7 +15,10 @@
 //!   ([`gpq::models::dgp`]), and [`gpq::ExactRbf`], a fixed-hyperparameter exact GP for small
 //!   budgets. The module is split by verb (config, dataset, act, targets, update, io).
 //! - [`dqn`]: DQN (SB3 semantics) on `gprl_nn`'s hand-differentiated f32 MLP with Adam.
-//! - [`random`], [`buffer`] (SB3 replay buffer), [`exploration`] (SB3 linear schedule, behaviour
+//! - [`sac`]: soft actor-critic (SB3 semantics: twin critics, Polyak targets, the tanh-squashed
+//!   Gaussian or gSDE, learned or fixed temperature) for continuous actions, split by role
+//!   (config, policy, critic, losses, update, agent, io).
+//! - [`random`], [`buffer`] (SB3 replay buffers, discrete and continuous actions), [`exploration`] (SB3 linear schedule, behaviour
 //!   policies), [`stats`] (one-tailed rank-sum test matching scipy).
 //! - [`config`] ([`config::TrainConfig`]: what the training loop needs to know about a run),
 //!   [`runner`] (the train / evaluate loops over a `Box<dyn Agent>`, callbacks, peak memory),
@@ -46,6 +50,7 @@ pub mod exploration;
 pub mod gpq;
 pub mod random;
 pub mod runner;
+pub mod sac;
 pub mod seeding;
 pub mod stats;
 

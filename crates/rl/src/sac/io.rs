@@ -1,0 +1,96 @@
+//! SAC checkpoints: the networks, the target critics, every optimiser's state, log α, the step
+//! counters and gSDE's current behaviour matrix, as JSON (`checkpoint.json` of a run folder).
+//! As for DQN, the replay buffer and the random streams are not saved: a reloaded agent acts
+//! and evaluates exactly as the saved one, and continuing training from it starts an empty
+//! buffer.
+
+use super::agent::{ActorAdam, Sac};
+use super::config::SacConfig;
+use super::critic::Critics;
+use super::policy::Actor;
+use crate::error::{Result, RlError};
+use gprl_nn::Adam;
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SacState {
+    agent: String,
+    config: SacConfig,
+    actor: Actor,
+    critics: Critics,
+    actor_adam: ActorAdam,
+    critic_adams: Vec<Adam>,
+    log_ent_coef: f32,
+    ent_coef_adam: Option<Adam>,
+    num_timesteps: u64,
+    n_updates: u64,
+    acts: u64,
+    explore_matrix: Vec<f32>,
+}
+
+impl Sac {
+    pub(super) fn save_state(&self) -> Result<serde_json::Value> {
+        Ok(serde_json::to_value(SacState {
+            agent: "sac".into(),
+            config: self.cfg.clone(),
+            actor: self.actor.clone(),
+            critics: self.critics.clone(),
+            actor_adam: self.actor_adam.clone(),
+            critic_adams: self.critic_adams.clone(),
+            log_ent_coef: self.log_alpha,
+            ent_coef_adam: self.alpha_adam.clone(),
+            num_timesteps: self.num_timesteps,
+            n_updates: self.n_updates,
+            acts: self.acts,
+            explore_matrix: self.explore_w.clone(),
+        })?)
+    }
+
+    pub(super) fn load_state(&mut self, state: &serde_json::Value) -> Result<()> {
+        let s: SacState = serde_json::from_value(state.clone())?;
+        let bad = |why: &str| Err(RlError::Checkpoint(format!("SAC checkpoint {why}")));
+        if s.agent != "sac" {
+            return bad(&format!("is of agent {:?}", s.agent));
+        }
+        if !self.actor.same_shape(&s.actor) || !self.critics.same_shape(&s.critics) {
+            return bad("does not match this agent's networks");
+        }
+        let adam_fits = |a: &Adam, n: usize| a.len() == n;
+        if !adam_fits(&s.actor_adam.trunk, s.actor.trunk.num_params())
+            || !adam_fits(&s.actor_adam.head, s.actor.head.num_params())
+            || !adam_fits(&s.actor_adam.log_std, s.actor.log_std.len())
+            || s.critic_adams.len() != s.critics.nets.len()
+            || s.critic_adams
+                .iter()
+                .zip(&s.critics.nets)
+                .any(|(a, n)| !adam_fits(a, n.num_params()))
+            || s.ent_coef_adam.is_some() != self.alpha_adam.is_some()
+            || s.ent_coef_adam.as_ref().is_some_and(|a| a.len() != 1)
+            || s.explore_matrix.len() != s.actor.log_std.len()
+        {
+            return bad("has optimiser or noise state of the wrong shape or kind");
+        }
+        let finite = s
+            .actor
+            .trunk
+            .params
+            .iter()
+            .chain(&s.actor.head.params)
+            .chain(&s.actor.log_std)
+            .all(|v| v.is_finite())
+            && s.log_ent_coef.is_finite();
+        if !finite {
+            return bad("holds non-finite actor weights");
+        }
+        self.actor = s.actor;
+        self.critics = s.critics;
+        self.actor_adam = s.actor_adam;
+        self.critic_adams = s.critic_adams;
+        self.log_alpha = s.log_ent_coef;
+        self.alpha_adam = s.ent_coef_adam;
+        self.num_timesteps = s.num_timesteps;
+        self.n_updates = s.n_updates;
+        self.acts = s.acts;
+        self.explore_w = s.explore_matrix;
+        Ok(())
+    }
+}
