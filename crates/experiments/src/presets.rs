@@ -30,6 +30,9 @@ presets!(
     "lunarlander-dqn-linear",
     "lunarlander-random",
     "chain-gpq-exact",
+    "pendulum-sac",
+    "mountaincarcontinuous-sac",
+    "lunarlandercontinuous-sac",
 );
 
 /// The TOML text of preset `name`; [`ExpError::UnknownPreset`] lists the known ones.

@@ -2,7 +2,7 @@
 //! with how to build it for an environment, validate its hyperparameters and label it in the
 //! tables.
 //!
-//! The registry sits above the agent crates (`gprl-rl` today; the imitation crate's agents join
+//! The registry sits above the agent crates (`gprl-rl` today: random, DQN, GP-Q, SAC; the imitation crate's agents join
 //! it the same way), so that `gprl train` / `gprl eval` can build — and, through
 //! [`gprl_rl::agent::Agent::load`], reload from a run folder — any agent, while the agent crates
 //! stay plain libraries that know nothing of each other. Adding an agent is one variant here
@@ -14,6 +14,7 @@ use gprl_rl::agent::Agent;
 use gprl_rl::dqn::{Dqn, DqnConfig};
 use gprl_rl::gpq::{GpqAgent, GpqConfig};
 use gprl_rl::random::RandomAgent;
+use gprl_rl::sac::{Sac, SacConfig};
 use gprl_rl::seeding::derive_seed;
 
 /// Which agent a run trains, with its hyperparameters (`[agent]` table, `type = "..."`).
@@ -27,6 +28,8 @@ pub enum AgentConfig {
     Dqn(DqnConfig),
     /// GP-Q / GP-SARSA (Algorithm 3.1).
     Gpq(GpqConfig),
+    /// Soft actor-critic (SB3 semantics; continuous actions).
+    Sac(SacConfig),
 }
 
 impl AgentConfig {
@@ -36,6 +39,7 @@ impl AgentConfig {
             AgentConfig::Random {} => Ok(()),
             AgentConfig::Dqn(c) => Ok(c.validate()?),
             AgentConfig::Gpq(c) => Ok(c.validate()?),
+            AgentConfig::Sac(c) => Ok(c.validate()?),
         }
     }
 
@@ -46,6 +50,8 @@ impl AgentConfig {
             AgentConfig::Dqn(d) if d.net_arch.is_empty() => "DQN (Linear)".into(),
             AgentConfig::Dqn(_) => "DQN (MLP)".into(),
             AgentConfig::Gpq(g) => g.label(),
+            AgentConfig::Sac(c) if c.use_sde => "SAC (gSDE)".into(),
+            AgentConfig::Sac(_) => "SAC".into(),
         }
     }
 }
@@ -60,6 +66,7 @@ pub fn build_agent(cfg: &AgentConfig, run_seed: u64, env: &mut dyn Env) -> Resul
         AgentConfig::Random {} => Box::new(RandomAgent::new(&aspace, seed)?),
         AgentConfig::Dqn(d) => Box::new(Dqn::new(d.clone(), obs_dim, &aspace, seed)?),
         AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
+        AgentConfig::Sac(c) => Box::new(Sac::new(c.clone(), obs_dim, &aspace, seed)?),
     })
 }
 
@@ -73,6 +80,31 @@ mod tests {
         assert_eq!(ok, AgentConfig::Random {});
         let err = toml::from_str::<AgentConfig>("type = \"random\"\nlr = 0.1").unwrap_err();
         assert!(err.to_string().contains("lr"), "{err}");
+    }
+
+    #[test]
+    fn sac_builds_for_continuous_envs_round_trips_its_state_and_refuses_discrete_ones() {
+        for (env, sde) in [
+            ("Pendulum-v1", false),
+            ("MountainCarContinuous-v0", true),
+            ("LunarLanderContinuous-v3", false),
+        ] {
+            let cfg = AgentConfig::Sac(SacConfig {
+                use_sde: sde,
+                net_arch: vec![16, 16],
+                ..SacConfig::default()
+            });
+            let mut env = gprl_envs::make(env).unwrap();
+            let agent = build_agent(&cfg, 3, env.as_mut()).unwrap();
+            let state = agent.save().unwrap();
+            let mut fresh = build_agent(&cfg, 4, env.as_mut()).unwrap();
+            assert_ne!(fresh.save().unwrap(), state);
+            fresh.load(&state).unwrap();
+            assert_eq!(fresh.save().unwrap(), state, "{}", cfg.label());
+        }
+        let mut cartpole = gprl_envs::make("CartPole-v1").unwrap();
+        let sac = AgentConfig::Sac(SacConfig::default());
+        assert!(build_agent(&sac, 0, cartpole.as_mut()).is_err());
     }
 
     #[test]

@@ -249,6 +249,7 @@ fn read_checkpoint(p: &Path, cfg: &RunConfig) -> Result<Checkpoint> {
         crate::registry::AgentConfig::Random {} => "random",
         crate::registry::AgentConfig::Dqn(_) => "dqn",
         crate::registry::AgentConfig::Gpq(_) => "gpq",
+        crate::registry::AgentConfig::Sac(_) => "sac",
     };
     match ck.agent.get("agent").and_then(|a| a.as_str()) {
         Some(got) if got == want => {}

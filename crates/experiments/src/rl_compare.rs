@@ -325,6 +325,7 @@ pub fn compare(
     // GP runs are the longest: start them first.
     jobs.sort_by_key(|(_, c)| match c.agent {
         AgentConfig::Gpq(_) => 0,
+        AgentConfig::Sac(_) => 1,
         AgentConfig::Dqn(_) => 1,
         AgentConfig::Random {} => 2,
     });
