@@ -142,12 +142,37 @@ macro_rules! impl_float {
             fn gemm(dst: &mut [Self], a: MatRef<'_, Self>, b: MatRef<'_, Self>, accum: Accum) {
                 let d = MatMut::from_row_major_slice_mut(dst, a.nrows(), b.ncols());
                 matmul(d, accum, a, b, 1.0 as $t, Par::Seq);
+                clear_simd_upper();
             }
         }
     };
 }
 impl_float!(f32);
 impl_float!(f64);
+
+/// Clears the upper halves of the SIMD registers (`vzeroupper`) when the CPU has AVX, after
+/// every faer product.
+///
+/// faer's AVX-512 kernels return with dirty upper register state; every later non-VEX SSE
+/// instruction (all scalar code built for the baseline x86-64 target: activations, the policy
+/// heads, Adam) then pays a transition penalty (`gprl_gp::linalg` measured an `exp` loop 25×
+/// slower). A no-op on other CPUs and architectures.
+#[inline]
+pub(crate) fn clear_simd_upper() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU supports AVX (detected), which is all vzeroupper needs.
+            unsafe { vzeroupper() }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn vzeroupper() {
+    std::arch::x86_64::_mm256_zeroupper();
+}
 
 /// `x` (`[rows, cols]` row-major) as a faer matrix view.
 #[inline]

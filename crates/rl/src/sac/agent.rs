@@ -186,6 +186,14 @@ impl Sac {
     pub fn n_updates(&self) -> u64 {
         self.n_updates
     }
+    /// gSDE's current behaviour noise matrix `W` (`[k, d]`; empty without gSDE).
+    pub fn exploration_matrix(&self) -> &[f32] {
+        &self.explore_w
+    }
+    /// Transitions in the replay buffer.
+    pub fn buffer_len(&self) -> usize {
+        self.buffer.len()
+    }
     /// Set every optimiser's learning rate (SB3 `_update_learning_rate`).
     pub fn set_learning_rate(&mut self, lr: f32) {
         self.actor_adam.trunk.lr = lr;
