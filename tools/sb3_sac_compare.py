@@ -8,12 +8,14 @@ For each seed, interleaved (gprl, SB3, gprl, SB3, ...) so that both see the same
 one `gprl train --preset pendulum-sac --seed S --json` run (a fresh process, single-threaded) and
 one SB3 run in this process with one torch thread (`torch.set_num_threads(1)`; OMP / MKL threads
 1). Recorded per run: the evaluation mean, the training wall seconds as each measures it (gprl's
-summary `train_wall_s`, the training loop without the evaluation; SB3's `learn()` wall), the
-training env steps, and the load average.
+summary `train_wall_s`, the training loop without the evaluation; SB3's `learn()` wall), the CPU
+seconds (gprl: the whole child process, start-up and evaluation included; SB3: `learn()`'s
+process time), the training env steps, and the load average.
 
 Reported: mean ± sd (ddof 1) over the seeds' evaluation means, the one-sided Mann-Whitney p of
 "gprl's seed means are stochastically smaller than SB3's" (scipy, alternative='less'; gprl is not
-worse at p >= 0.05), and the wall time per env step ratio SB3 / gprl (per seed and the median).
+worse at p >= 0.05), and the wall (and CPU) time per env step ratios SB3 / gprl (per seed and
+the median).
 
 Run: tools/.venv/bin/python tools/sb3_sac_compare.py --seeds 0-9 --gprl target/release/gprl \\
          --out runs/sac-compare/pendulum.json
@@ -22,6 +24,7 @@ Run: tools/.venv/bin/python tools/sb3_sac_compare.py --seeds 0-9 --gprl target/r
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -77,13 +80,17 @@ def run_gprl(seed, gprl, out_dir, preset):
     run_dir = os.path.join(out_dir, f"gprl-{preset}-s{seed}")
     shutil.rmtree(run_dir, ignore_errors=True)
     load0 = os.getloadavg()[0]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([gprl, "--json", "-q", "train", "--preset", preset, "--seed", str(seed),
                           "--out", run_dir], check=True, capture_output=True, text=True,
                          cwd=ROOT).stdout
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     summ = json.loads(out.strip().splitlines()[-1])["summary"]
     ev = summ["eval"]
+    # The child's whole CPU time (start-up and its evaluation included: an upper bound).
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     return dict(seed=seed, who="gprl", eval_mean=ev["mean_return"], eval_returns=ev["returns"],
-                train_wall_s=summ["train_wall_s"], steps=summ["train_steps"],
+                train_wall_s=summ["train_wall_s"], train_cpu_s=cpu, steps=summ["train_steps"],
                 load1=[load0, os.getloadavg()[0]], run=os.path.relpath(run_dir, ROOT))
 
 
@@ -95,9 +102,11 @@ def summarise(rows):
         if rs:
             m = np.array([r["eval_mean"] for r in rs])
             per_step = np.array([r["train_wall_s"] / r["steps"] for r in rs])
+            cpu_step = np.array([r["train_cpu_s"] / r["steps"] for r in rs])
             s[name] = dict(seeds=[r["seed"] for r in rs], mean=float(m.mean()),
                            sd=float(m.std(ddof=1)) if len(m) > 1 else 0.0,
                            seed_means=m.tolist(), wall_s_per_step_median=float(np.median(per_step)),
+                           cpu_s_per_step_median=float(np.median(cpu_step)),
                            train_wall_s_mean=float(np.mean([r["train_wall_s"] for r in rs])))
     if g and b:
         gm = [r["eval_mean"] for r in g]
@@ -108,6 +117,10 @@ def summarise(rows):
                   / (r["train_wall_s"] / r["steps"]) for r in g if r["seed"] in by_seed]
         s["wall_per_step_ratio_sb3_over_gprl"] = ratios
         s["wall_per_step_ratio_median"] = float(np.median(ratios)) if ratios else None
+        cpu = [(by_seed[r["seed"]]["train_cpu_s"] / by_seed[r["seed"]]["steps"])
+               / (r["train_cpu_s"] / r["steps"]) for r in g if r["seed"] in by_seed]
+        s["cpu_per_step_ratio_sb3_over_gprl"] = cpu
+        s["cpu_per_step_ratio_median"] = float(np.median(cpu)) if cpu else None
     return s
 
 
@@ -119,12 +132,14 @@ def print_report(rep):
         if name in s:
             x = s[name]
             print(f"{name:5s}: {x['mean']:8.1f} ± {x['sd']:6.1f} over {len(x['seeds'])} seeds; "
-                  f"{x['wall_s_per_step_median'] * 1e3:.2f} ms / env step (median), "
+                  f"{x['wall_s_per_step_median'] * 1e3:.2f} ms wall, "
+                  f"{x['cpu_s_per_step_median'] * 1e3:.2f} ms CPU / env step (medians), "
                   f"{x['train_wall_s_mean']:.0f} s per run")
     if "mann_whitney_p_gprl_worse" in s:
         print(f"one-sided Mann-Whitney p (gprl worse than SB3): {s['mann_whitney_p_gprl_worse']:.3f}")
         print(f"wall time per env step, SB3 / gprl: median {s['wall_per_step_ratio_median']:.2f} "
               f"(per seed {', '.join(f'{r:.2f}' for r in s['wall_per_step_ratio_sb3_over_gprl'])})")
+        print(f"CPU time per env step, SB3 / gprl: median {s['cpu_per_step_ratio_median']:.2f}")
 
 
 def main():

@@ -31,8 +31,11 @@ presets!(
     "lunarlander-random",
     "chain-gpq-exact",
     "pendulum-sac",
+    "pendulum-random",
     "mountaincarcontinuous-sac",
+    "mountaincarcontinuous-random",
     "lunarlandercontinuous-sac",
+    "lunarlandercontinuous-random",
 );
 
 /// The TOML text of preset `name`; [`ExpError::UnknownPreset`] lists the known ones.

@@ -26,6 +26,12 @@ pub enum Suite {
     Cartpole,
     /// LunarLander-v3: the above plus GP-SARSA (DGP) (Tables 4.3, 4.4).
     Lunarlander,
+    /// Pendulum-v1 (continuous actions): SAC (RL-Zoo preset) and random.
+    Pendulum,
+    /// MountainCarContinuous-v0: SAC with gSDE (RL-Zoo preset) and random.
+    Mountaincarcontinuous,
+    /// LunarLanderContinuous-v3: SAC (RL-Zoo preset) and random.
+    Lunarlandercontinuous,
 }
 
 impl std::str::FromStr for Suite {
@@ -34,10 +40,14 @@ impl std::str::FromStr for Suite {
         match s.to_ascii_lowercase().as_str() {
             "cartpole" => Ok(Suite::Cartpole),
             "lunarlander" | "lunar" => Ok(Suite::Lunarlander),
+            "pendulum" => Ok(Suite::Pendulum),
+            "mountaincarcontinuous" => Ok(Suite::Mountaincarcontinuous),
+            "lunarlandercontinuous" => Ok(Suite::Lunarlandercontinuous),
             _ => Err(ExpError::invalid(
                 "suite",
                 s,
-                "must be cartpole or lunarlander",
+                "must be cartpole, lunarlander, pendulum, mountaincarcontinuous or \
+                 lunarlandercontinuous",
             )),
         }
     }
@@ -66,13 +76,25 @@ impl Suite {
                 "lunarlander-random",
                 "lunarlander-dqn-linear",
             ],
+            Suite::Pendulum => vec!["pendulum-sac", "pendulum-random"],
+            Suite::Mountaincarcontinuous => {
+                vec!["mountaincarcontinuous-sac", "mountaincarcontinuous-random"]
+            }
+            Suite::Lunarlandercontinuous => {
+                vec!["lunarlandercontinuous-sac", "lunarlandercontinuous-random"]
+            }
         }
     }
-    /// Evaluation mean at which a run counts as solved (CartPole 475, Lunar Lander 200).
+    /// Evaluation mean at which a run counts as solved (CartPole 475, Lunar Lander and its
+    /// continuous version 200, MountainCarContinuous 90: Gymnasium's `reward_threshold`s;
+    /// Pendulum, which has none, −200: gprl's choice, a swing-up held upright in every episode,
+    /// below the zoo's −157).
     pub fn solved_threshold(&self) -> f64 {
         match self {
             Suite::Cartpole => 475.0,
-            Suite::Lunarlander => 200.0,
+            Suite::Lunarlander | Suite::Lunarlandercontinuous => 200.0,
+            Suite::Pendulum => -200.0,
+            Suite::Mountaincarcontinuous => 90.0,
         }
     }
 }
@@ -698,7 +720,13 @@ mod tests {
 
     #[test]
     fn suites_name_existing_presets() {
-        for s in [Suite::Cartpole, Suite::Lunarlander] {
+        for s in [
+            Suite::Cartpole,
+            Suite::Lunarlander,
+            Suite::Pendulum,
+            Suite::Mountaincarcontinuous,
+            Suite::Lunarlandercontinuous,
+        ] {
             for p in s.presets() {
                 preset_config(p).unwrap();
             }

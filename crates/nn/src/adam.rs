@@ -65,25 +65,74 @@ impl<T: Float> Adam<T> {
         let one = T::ONE;
         let bc1 = one - self.beta1.powi(self.t as i32);
         let bc2 = one - self.beta2.powi(self.t as i32);
-        let step = self.lr / bc1;
-        let bc2s = bc2.sqrt();
-        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        let k = Consts {
+            step: self.lr / bc1,
+            bc2s: bc2.sqrt(),
+            b1: self.beta1,
+            b2: self.beta2,
+            eps: self.eps,
+        };
+        update(params, grad, &mut self.m, &mut self.v, &k);
+        Ok(())
+    }
+}
+
+/// The per-step constants of [`Adam::step`].
+struct Consts<T> {
+    step: T,
+    bc2s: T,
+    b1: T,
+    b2: T,
+    eps: T,
+}
+
+/// The elementwise update, compiled for AVX-512 or AVX2 when the CPU has them (chosen at run
+/// time): the same IEEE operations in the same order as the baseline build (Rust does not
+/// contract to FMA), so every variant computes the same bits, only wider.
+fn update<T: Float>(params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
+    #[inline(always)]
+    fn body<T: Float>(params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
+        let one = T::ONE;
         let tiny = T::from_f64(1e-30);
+        let (b1, b2) = (k.b1, k.b2);
         for (((p, g), m), v) in params
             .iter_mut()
             .zip(grad)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
+            .zip(m.iter_mut())
+            .zip(v.iter_mut())
         {
             let g = *g;
             let mm = b1 * *m + (one - b1) * g;
             let vv = b2 * *v + (one - b2) * g * g;
             *m = if mm.abs() < tiny { T::ZERO } else { mm };
             *v = if vv < tiny { T::ZERO } else { vv };
-            *p -= step * *m / (v.sqrt() / bc2s + eps);
+            *p -= k.step * *m / (v.sqrt() / k.bc2s + k.eps);
         }
-        Ok(())
     }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        unsafe fn avx512<T: Float>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
+            body(p, g, m, v, k)
+        }
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2<T: Float>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
+            body(p, g, m, v, k)
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (detected).
+            unsafe { avx512(params, grad, m, v, k) };
+            crate::float::clear_simd_upper();
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (detected).
+            unsafe { avx2(params, grad, m, v, k) };
+            crate::float::clear_simd_upper();
+            return;
+        }
+    }
+    body(params, grad, m, v, k)
 }
 
 /// `torch.nn.utils.clip_grad_norm_`: scale `grad` so its L2 norm is at most `max_norm`

@@ -142,6 +142,44 @@ impl<T: Float> Cache<T> {
     pub fn penalty_input_gradient(&self) -> &[T] {
         &self.gin
     }
+
+    /// The forward pass of the rows `rows` (indices into the last batch, in that order) into
+    /// `out`, as if the network had been run on those rows alone: a backward pass on `out`
+    /// then costs only their share (SAC's actor loss sends each row through one critic only).
+    pub fn select_rows(&self, rows: &[usize], out: &mut Cache<T>) -> Result<()> {
+        let b = self.batch;
+        if let Some(&r) = rows.iter().find(|&&r| r >= b) {
+            return Err(NnError::ShapeMismatch {
+                what: "selected row",
+                expected: b,
+                got: r,
+            });
+        }
+        let pick = |src: &[T], dst: &mut Vec<T>| {
+            dst.clear();
+            if b == 0 || src.is_empty() {
+                return;
+            }
+            let w = src.len() / b;
+            for &r in rows {
+                dst.extend_from_slice(&src[r * w..(r + 1) * w]);
+            }
+        };
+        out.batch = rows.len();
+        out.acts.resize_with(self.acts.len(), Vec::new);
+        out.xhat.resize_with(self.xhat.len(), Vec::new);
+        out.rstd.resize_with(self.rstd.len(), Vec::new);
+        for (s, d) in self.acts.iter().zip(out.acts.iter_mut()) {
+            pick(s, d);
+        }
+        for (s, d) in self.xhat.iter().zip(out.xhat.iter_mut()) {
+            pick(s, d);
+        }
+        for (s, d) in self.rstd.iter().zip(out.rstd.iter_mut()) {
+            pick(s, d);
+        }
+        Ok(())
+    }
 }
 
 fn resize<T: Float>(v: &mut Vec<T>, n: usize) {

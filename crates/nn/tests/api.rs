@@ -144,3 +144,42 @@ fn wrong_shapes_are_errors() {
     assert!(net.predict_one(&[0.0; 3]).is_err());
     assert!(net.forward(&[0.0; 6], 2, &mut cache).is_err());
 }
+
+/// A backward pass on selected rows of a forward pass equals those rows of the full one
+/// (LayerNorm included), and a row outside the batch is an error.
+#[test]
+fn selected_rows_backprop_as_if_run_alone() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let net: Mlp<f64> = Mlp::from_specs(
+        3,
+        &[
+            LayerSpec::new(6, Activation::ELU).with_layer_norm(),
+            LayerSpec::new(5, Activation::Relu),
+            LayerSpec::new(2, Activation::Identity),
+        ],
+        &mut rng,
+    )
+    .unwrap();
+    let x: Vec<f64> = (0..7 * 3).map(|i| (i as f64 * 0.7).sin()).collect();
+    let c: Vec<f64> = (0..7 * 2).map(|i| (i as f64 * 0.3).cos()).collect();
+    let mut full = Cache::default();
+    net.forward(&x, 7, &mut full).unwrap();
+    let mut gx = vec![0.0; 21];
+    net.input_gradient(&mut full, &c, &mut gx).unwrap();
+    let rows = [5usize, 1, 1, 6];
+    let mut sub = Cache::default();
+    full.select_rows(&rows, &mut sub).unwrap();
+    assert_eq!(sub.batch(), 4);
+    let cs: Vec<f64> = rows
+        .iter()
+        .flat_map(|&r| c[r * 2..r * 2 + 2].to_vec())
+        .collect();
+    let mut gs = vec![0.0; 12];
+    net.input_gradient(&mut sub, &cs, &mut gs).unwrap();
+    for (k, &r) in rows.iter().enumerate() {
+        for j in 0..3 {
+            assert!((gs[k * 3 + j] - gx[r * 3 + j]).abs() < 1e-12, "row {r}");
+        }
+    }
+    assert!(full.select_rows(&[7], &mut sub).is_err());
+}

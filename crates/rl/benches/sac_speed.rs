@@ -13,8 +13,9 @@ use gprl_rl::sac::{Sac, SacConfig, Schedule};
 
 /// Flops of one gradient step for `obs`, `act`, hidden widths `h` and batch `b`: the actor's
 /// forward on `s` and `s'`, the targets' and critics' forwards, the critics' weight and data
-/// gradients, the critics' forward at ã and input gradients, the actor's weight and data
-/// gradients (a product of `[b, i] × [i, o]` is `2 b i o`).
+/// gradients, the critics' forward at ã and the input gradient of each row through the one
+/// critic that attains the minimum, the actor's weight and data gradients (a product of
+/// `[b, i] × [i, o]` is `2 b i o`).
 pub fn step_flops(obs: usize, act: usize, h: &[usize], b: usize, n_critics: usize) -> u64 {
     let layers = |inp: usize, out: usize| {
         let mut dims = vec![inp];
@@ -32,7 +33,7 @@ pub fn step_flops(obs: usize, act: usize, h: &[usize], b: usize, n_critics: usiz
     let macs = 2 * all(&actor) // actor forward at s and s'
         + n * all(&critic) // targets at (s', a')
         + n * (all(&critic) + all(&critic) + but_first(&critic)) // critics: forward, dW, dX
-        + n * (all(&critic) + all(&critic)) // critics at ã: forward, input gradient
+        + n * all(&critic) + all(&critic) // critics at ã: forward, input gradient
         + all(&actor) + but_first(&actor); // actor: dW, dX
     2 * macs * b as u64
 }

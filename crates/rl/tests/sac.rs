@@ -239,10 +239,11 @@ fn the_same_seed_gives_the_same_bytes() {
 }
 
 /// A short seeded learning test: 4000 steps on Pendulum-v1 with [64, 64] networks swing the
-/// pendulum up (random policy: about −1200; the zoo's 2e4-step SAC: −157).
+/// pendulum up and hold it (random policy: about −1200; the zoo's 2e4-step SAC: −157; seeds 0-5
+/// measured −123 … −125).
 #[test]
 fn sac_learns_to_swing_up_the_pendulum() {
     let (t, cfg) = pendulum(0, 4000);
     let (mean, _) = run(&t, &cfg);
-    assert!(mean > -400.0, "mean evaluation return {mean}");
+    assert!(mean > -250.0, "mean evaluation return {mean}");
 }

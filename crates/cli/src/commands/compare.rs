@@ -18,6 +18,12 @@ pub enum Suite {
     Cartpole,
     /// LunarLander-v3: the above plus GP-SARSA (DGP) (thesis Tables 4.3, 4.4).
     Lunarlander,
+    /// Pendulum-v1: SAC (RL-Zoo preset) against random (continuous actions).
+    Pendulum,
+    /// MountainCarContinuous-v0: SAC with gSDE (RL-Zoo preset) against random.
+    Mountaincarcontinuous,
+    /// LunarLanderContinuous-v3: SAC (RL-Zoo preset) against random.
+    Lunarlandercontinuous,
 }
 
 /// `gprl compare`.
@@ -26,16 +32,17 @@ pub struct CompareArgs {
     /// Suite to run.
     #[arg(long, value_enum)]
     pub suite: Suite,
-    /// Seeds per cell (default: blackbox 5, cartpole 10, lunarlander 7).
+    /// Seeds per cell (default: blackbox 5, cartpole 10, lunarlander 7, pendulum 10,
+    /// mountaincarcontinuous and lunarlandercontinuous 5).
     #[arg(long)]
     pub seeds: Option<usize>,
-    /// Training episodes per run (cartpole / lunarlander; default: the thesis budgets).
+    /// Training episodes per run (RL suites; default: the presets' budgets).
     #[arg(long)]
     pub train_episodes: Option<u64>,
-    /// Evaluation episodes per run (cartpole / lunarlander; default 30).
+    /// Evaluation episodes per run (RL suites; default: the presets', 30 or 10).
     #[arg(long)]
     pub eval_episodes: Option<usize>,
-    /// Only these presets, comma separated (cartpole / lunarlander).
+    /// Only these presets, comma separated (RL suites).
     #[arg(long, value_delimiter = ',')]
     pub presets: Option<Vec<String>>,
     /// Measure the wall time to solve: evaluate every N training episodes.
@@ -88,19 +95,20 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             let env = a.env.as_deref().unwrap_or("Pendulum-v1");
             super::control::compare_mpc_suite(env, a.episodes.unwrap_or(10), &dir, out)
         }
-        Suite::Cartpole | Suite::Lunarlander => {
-            let (suite, name, seeds) = match a.suite {
-                Suite::Cartpole => (
-                    gprl_experiments::rl_compare::Suite::Cartpole,
-                    "cartpole",
-                    10,
-                ),
-                _ => (
-                    gprl_experiments::rl_compare::Suite::Lunarlander,
-                    "lunarlander",
-                    7,
-                ),
+        Suite::Cartpole
+        | Suite::Lunarlander
+        | Suite::Pendulum
+        | Suite::Mountaincarcontinuous
+        | Suite::Lunarlandercontinuous => {
+            use gprl_experiments::rl_compare::Suite as S;
+            let (suite, seeds) = match a.suite {
+                Suite::Cartpole => (S::Cartpole, 10),
+                Suite::Lunarlander => (S::Lunarlander, 7),
+                Suite::Pendulum => (S::Pendulum, 10),
+                Suite::Mountaincarcontinuous => (S::Mountaincarcontinuous, 5),
+                _ => (S::Lunarlandercontinuous, 5),
             };
+            let name = suite_name(a.suite);
             let dir = a
                 .out
                 .unwrap_or_else(|| PathBuf::from(format!("runs/compare-{name}")));
@@ -127,15 +135,23 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
     }
 }
 
-/// Options that the chosen suite does not read are refused, naming the suites they apply to.
-fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
-    let rl = matches!(a.suite, Suite::Cartpole | Suite::Lunarlander);
-    let suite = match a.suite {
+/// The suite's name on the command line.
+fn suite_name(s: Suite) -> &'static str {
+    match s {
         Suite::Blackbox => "blackbox",
         Suite::Mpc => "mpc",
         Suite::Cartpole => "cartpole",
         Suite::Lunarlander => "lunarlander",
-    };
+        Suite::Pendulum => "pendulum",
+        Suite::Mountaincarcontinuous => "mountaincarcontinuous",
+        Suite::Lunarlandercontinuous => "lunarlandercontinuous",
+    }
+}
+
+/// Options that the chosen suite does not read are refused, naming the suites they apply to.
+fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
+    let rl = !matches!(a.suite, Suite::Blackbox | Suite::Mpc);
+    let suite = suite_name(a.suite);
     let rl_only = [
         ("--merge", a.merge.is_some()),
         ("--train-episodes", a.train_episodes.is_some()),
@@ -153,7 +169,7 @@ fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
     ];
     if !rl {
         if let Some((flag, _)) = rl_only.iter().find(|(_, set)| *set) {
-            bail!("{flag} does not apply to --suite {suite} (it is for cartpole / lunarlander)");
+            bail!("{flag} does not apply to --suite {suite} (it is for the RL suites: cartpole, lunarlander, pendulum, mountaincarcontinuous, lunarlandercontinuous)");
         }
     }
     if a.suite != Suite::Mpc {

@@ -76,6 +76,8 @@ pub(super) struct Workspace {
     d_action: Vec<f32>,
     gout: Vec<f32>,
     gin: Vec<f32>,
+    rows: Vec<usize>,
+    sub: Cache,
     actor_grads: ActorGrads,
 }
 
@@ -310,25 +312,27 @@ impl Sac {
             &mut ws.d_logp,
             &mut ws.d_minq,
         );
-        // ∂L/∂ã through the critic that attains the minimum in each row.
+        // ∂L/∂ã through the critic that attains the minimum in each row: each critic's input
+        // gradient on its own rows only (the others' are zero), half the work of both on all.
         ws.d_action.clear();
         ws.d_action.resize(b * ad, 0.0);
         let w = od + ad;
-        ws.gin.resize(b * w, 0.0);
         for (i, net) in self.critics.nets.iter().enumerate() {
-            ws.gout.clear();
-            ws.gout.extend(
-                ws.arg
-                    .iter()
-                    .zip(&ws.d_minq)
-                    .map(|(who, g)| if *who == i { *g } else { 0.0 }),
-            );
-            net.input_gradient(&mut ws.caches[i], &ws.gout, &mut ws.gin)
+            ws.rows.clear();
+            ws.rows.extend((0..b).filter(|&r| ws.arg[r] == i));
+            if ws.rows.is_empty() {
+                continue;
+            }
+            ws.caches[i]
+                .select_rows(&ws.rows, &mut ws.sub)
                 .map_err(nn_err)?;
-            for (da, row) in ws.d_action.chunks_exact_mut(ad).zip(ws.gin.chunks_exact(w)) {
-                for (x, g) in da.iter_mut().zip(&row[od..]) {
-                    *x += *g;
-                }
+            ws.gout.clear();
+            ws.gout.extend(ws.rows.iter().map(|&r| ws.d_minq[r]));
+            ws.gin.resize(ws.rows.len() * w, 0.0);
+            net.input_gradient(&mut ws.sub, &ws.gout, &mut ws.gin)
+                .map_err(nn_err)?;
+            for (&r, row) in ws.rows.iter().zip(ws.gin.chunks_exact(w)) {
+                ws.d_action[r * ad..(r + 1) * ad].copy_from_slice(&row[od..]);
             }
         }
         if has_prior {
