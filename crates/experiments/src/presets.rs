@@ -30,6 +30,12 @@ presets!(
     "lunarlander-dqn-linear",
     "lunarlander-random",
     "chain-gpq-exact",
+    "pendulum-sac",
+    "pendulum-random",
+    "mountaincarcontinuous-sac",
+    "mountaincarcontinuous-random",
+    "lunarlandercontinuous-sac",
+    "lunarlandercontinuous-random",
 );
 
 /// The TOML text of preset `name`; [`ExpError::UnknownPreset`] lists the known ones.
