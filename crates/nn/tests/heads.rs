@@ -2,6 +2,9 @@
 //! tanh-squashed Gaussian's reparameterised draw and its likelihood of given actions, and gSDE's
 //! draw, each with its reverse pass.
 
+// Finite-difference loops index several parallel arrays by the same position.
+#![allow(clippy::needless_range_loop)]
+
 use gprl_nn::{SdeSample, SquashedSample, StateDependentNoise, TanhGaussian};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
