@@ -7,7 +7,7 @@ use super::critic::Critics;
 use super::losses::{NoTerms, SoftTerms};
 use super::nn_err;
 use super::policy::Actor;
-use super::update::{StepStats, Workspace};
+use super::step::{StepStats, Workspace};
 use crate::agent::{Agent, Metrics, Mode, Transition};
 use crate::buffer::ContinuousReplayBuffer;
 use crate::error::{Result, RlError};

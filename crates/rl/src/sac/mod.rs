@@ -52,12 +52,13 @@ pub mod critic;
 pub mod io;
 pub mod losses;
 pub mod policy;
+pub mod step;
 pub mod update;
 
 pub use agent::Sac;
 pub use config::{EntCoef, SacConfig, Schedule};
 pub use losses::{NoTerms, SoftTerms};
-pub use update::{StepNoise, StepStats};
+pub use step::{StepNoise, StepStats};
 
 use crate::error::RlError;
 use gprl_nn::NnError;

@@ -15,71 +15,12 @@ use super::agent::Sac;
 use super::critic::{critic_input, forward_all, min_q};
 use super::losses::{actor_loss, critic_loss, entropy_coef_loss, soft_target};
 use super::nn_err;
-use super::policy::{ActorGrads, ActorPass};
+use super::step::{StepNoise, StepStats};
 use crate::buffer::ContinuousBatch;
 use crate::error::{Result, RlError};
 use gprl_nn::Cache;
 use rand::Rng;
 use rand_distr::StandardNormal;
-
-/// The injected randomness of one gradient step (drawn from the agent's training stream by
-/// [`Sac::train`], or given by a test).
-#[derive(Clone, Debug, PartialEq)]
-pub enum StepNoise {
-    /// Squashed Gaussian: standard normals for the draw at `s` and for the one at `s'` (each
-    /// `[batch, d]`).
-    Gaussian {
-        /// For `ã ~ π(·|s)`.
-        obs: Vec<f32>,
-        /// For `a' ~ π(·|s')`.
-        next_obs: Vec<f32>,
-    },
-    /// gSDE: the standard normals `E` (`[k, d]`) of the step's noise matrix, shared by both
-    /// draws (SB3 calls `reset_noise()` once per gradient step).
-    Sde {
-        /// `E`.
-        matrix: Vec<f32>,
-    },
-}
-
-/// What one gradient step reports (SB3's `train/*` logs).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepStats {
-    /// The critic loss (plus any extra terms).
-    pub critic_loss: f32,
-    /// The actor loss.
-    pub actor_loss: f32,
-    /// α used in this step.
-    pub ent_coef: f32,
-    /// The temperature loss (learned α only).
-    pub ent_coef_loss: Option<f32>,
-}
-
-/// Buffers reused across gradient steps.
-#[derive(Default)]
-pub(super) struct Workspace {
-    pub(super) batch: ContinuousBatch,
-    pass: ActorPass,
-    next_pass: ActorPass,
-    x: Vec<f32>,
-    caches: Vec<Cache>,
-    q: Vec<Vec<f32>>,
-    dq: Vec<Vec<f32>>,
-    grads: Vec<Vec<f32>>,
-    min: Vec<f32>,
-    arg: Vec<usize>,
-    y: Vec<f32>,
-    prior: Vec<f32>,
-    prior_grad: Vec<f32>,
-    d_logp: Vec<f32>,
-    d_minq: Vec<f32>,
-    d_action: Vec<f32>,
-    gout: Vec<f32>,
-    gin: Vec<f32>,
-    rows: Vec<usize>,
-    sub: Cache,
-    actor_grads: ActorGrads,
-}
 
 impl Sac {
     /// Draw the noise of one gradient step on `batch` rows from the training stream.
