@@ -7,7 +7,7 @@ use crate::buffer::ContinuousBatch;
 use gprl_nn::Cache;
 
 /// The injected randomness of one gradient step (drawn from the agent's training stream by
-/// [`Sac::train`], or given by a test).
+/// [`super::Sac::train`], or given by a test).
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepNoise {
     /// Squashed Gaussian: standard normals for the draw at `s` and for the one at `s'` (each
