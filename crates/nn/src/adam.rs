@@ -1,6 +1,6 @@
 //! Adam (Kingma & Ba 2015, "Adam: A method for stochastic optimization") with
-//! `torch.optim.Adam` semantics, and gradient-norm clipping
-//! (`torch.nn.utils.clip_grad_norm_`, as Stable-Baselines3 applies with `max_grad_norm`).
+//! `torch.optim.Adam` semantics, gradient-norm clipping (`torch.nn.utils.clip_grad_norm_`, as
+//! Stable-Baselines3 applies with `max_grad_norm`) and Polyak averaging of target networks.
 
 use crate::error::check_len;
 use crate::{Float, Result};
@@ -87,8 +87,8 @@ struct Consts<T> {
 }
 
 /// The elementwise update, compiled for AVX-512 or AVX2 when the CPU has them (chosen at run
-/// time): the same IEEE operations in the same order as the baseline build (Rust does not
-/// contract to FMA), so every variant computes the same bits, only wider.
+/// time, [`crate::float`]'s `dispatch_wide`): the same IEEE operations in the same order as the
+/// baseline build, so every variant computes the same bits, only wider.
 fn update<T: Float>(params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
     #[inline(always)]
     fn body<T: Float>(params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
@@ -109,30 +109,24 @@ fn update<T: Float>(params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &
             *p -= k.step * *m / (v.sqrt() / k.bc2s + k.eps);
         }
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx512f")]
-        unsafe fn avx512<T: Float>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
-            body(p, g, m, v, k)
-        }
-        #[target_feature(enable = "avx2")]
-        unsafe fn avx2<T: Float>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
-            body(p, g, m, v, k)
-        }
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (detected).
-            unsafe { avx512(params, grad, m, v, k) };
-            crate::float::clear_simd_upper();
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (detected).
-            unsafe { avx2(params, grad, m, v, k) };
-            crate::float::clear_simd_upper();
-            return;
+    crate::float::dispatch_wide!(body::<T>(params, grad, m, v, k)
+        with (params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>))
+}
+
+/// Polyak averaging `target ← (1 − τ) target + τ online` (target networks of SAC, TD3, CSIL;
+/// SB3's `polyak_update`: `mul_(1 − τ)` then `add(·, alpha = τ)`), elementwise.
+pub fn polyak_update<T: Float>(target: &mut [T], online: &[T], tau: T) -> Result<()> {
+    check_len("polyak online", target.len(), online.len())?;
+    #[inline(always)]
+    fn body<T: Float>(target: &mut [T], online: &[T], tau: T) {
+        let keep = T::ONE - tau;
+        for (t, o) in target.iter_mut().zip(online) {
+            *t = *t * keep + tau * *o;
         }
     }
-    body(params, grad, m, v, k)
+    crate::float::dispatch_wide!(body::<T>(target, online, tau)
+        with (target: &mut [T], online: &[T], tau: T));
+    Ok(())
 }
 
 /// `torch.nn.utils.clip_grad_norm_`: scale `grad` so its L2 norm is at most `max_norm`
@@ -180,6 +174,17 @@ mod tests {
         assert!(a.step(&mut [0.0; 3], &[0.0; 2]).is_err());
         assert!(a.step(&mut [0.0; 2], &[0.0; 1]).is_err());
         assert_eq!(a.steps(), 0);
+    }
+
+    #[test]
+    fn polyak_moves_the_target_by_tau() {
+        let mut t = vec![1.0f32; 37];
+        let o: Vec<f32> = (0..37).map(|i| i as f32).collect();
+        polyak_update(&mut t, &o, 0.25).unwrap();
+        for (i, v) in t.iter().enumerate() {
+            assert_eq!(*v, 1.0 * 0.75 + 0.25 * i as f32);
+        }
+        assert!(polyak_update(&mut t, &o[1..], 0.25).is_err());
     }
 
     /// First step of Adam moves every parameter by lr · sign(g) (bias correction).

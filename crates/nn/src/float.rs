@@ -174,6 +174,43 @@ unsafe fn vzeroupper() {
     std::arch::x86_64::_mm256_zeroupper();
 }
 
+/// Runs the body of an elementwise kernel compiled for AVX-512F or AVX2 when the CPU has them
+/// (detected at run time), else for the baseline target. `$body` is a generic
+/// `fn<T: Float>(args)` marked `#[inline(always)]`, so each variant inlines its own copy; the
+/// operations are the same IEEE ones in every variant (Rust never contracts to FMA), so all
+/// compute the same bits.
+macro_rules! dispatch_wide {
+    ($body:ident::<$t:ty>($($arg:expr),* $(,)?) with ($($p:ident : $pt:ty),* $(,)?)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            unsafe fn avx512<T: $crate::Float>($($p: $pt),*) {
+                $body::<T>($($p),*)
+            }
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2<T: $crate::Float>($($p: $pt),*) {
+                $body::<T>($($p),*)
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (detected).
+                unsafe { avx512::<$t>($($arg),*) };
+                $crate::float::clear_simd_upper();
+            } else if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (detected).
+                unsafe { avx2::<$t>($($arg),*) };
+                $crate::float::clear_simd_upper();
+            } else {
+                $body::<$t>($($arg),*)
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $body::<$t>($($arg),*)
+        }
+    }};
+}
+pub(crate) use dispatch_wide;
+
 /// `x` (`[rows, cols]` row-major) as a faer matrix view.
 #[inline]
 pub(crate) fn mat<T: Float>(x: &[T], rows: usize, cols: usize) -> MatRef<'_, T> {

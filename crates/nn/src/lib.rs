@@ -22,8 +22,8 @@
 //!   soft actor-critic with its log-likelihood correction, SB3's `SquashedDiagGaussian` and
 //!   `TanhBijector`) and [`StateDependentNoise`] (`gsde`: generalized state-dependent
 //!   exploration, Raffin et al. 2021), each with its reverse pass.
-//! - [`Adam`] and [`clip_grad_norm`] (`adam`, Kingma & Ba 2015 with `torch.optim.Adam`
-//!   semantics), [`smooth_l1`] and [`mse`] (`loss`).
+//! - [`Adam`], [`clip_grad_norm`] and [`polyak_update`] (`adam`, Kingma & Ba 2015 with
+//!   `torch.optim.Adam` semantics; target-network averaging), [`smooth_l1`] and [`mse`] (`loss`).
 //! - [`NnError`] (`error`): shape mismatches and invalid configurations are returned, never
 //!   panicked on.
 //!
@@ -80,7 +80,7 @@ pub mod penalty;
 pub mod tanh_gaussian;
 
 pub use activation::Activation;
-pub use adam::{clip_grad_norm, Adam};
+pub use adam::{clip_grad_norm, polyak_update, Adam};
 pub use error::{NnError, Result};
 pub use float::Float;
 pub use gsde::{SdeSample, StateDependentNoise};

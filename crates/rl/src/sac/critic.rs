@@ -4,7 +4,7 @@
 
 use super::nn_err;
 use crate::error::Result;
-use gprl_nn::{Cache, Mlp};
+use gprl_nn::{polyak_update, Cache, Mlp};
 use rand::Rng;
 
 /// The Q-networks and their targets.
@@ -58,13 +58,11 @@ impl Critics {
 
     /// `target ← (1 − τ) target + τ online` for every parameter (SB3: `mul_(1 − τ)` then
     /// `add(·, alpha=τ)`).
-    pub fn polyak(&mut self, tau: f32) {
-        let keep = 1.0 - tau;
+    pub fn polyak(&mut self, tau: f32) -> Result<()> {
         for (t, n) in self.targets.iter_mut().zip(&self.nets) {
-            for (tp, np) in t.params.iter_mut().zip(&n.params) {
-                *tp = *tp * keep + tau * *np;
-            }
+            polyak_update(&mut t.params, &n.params, tau).map_err(nn_err)?;
         }
+        Ok(())
     }
 }
 

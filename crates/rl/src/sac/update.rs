@@ -171,7 +171,7 @@ impl Sac {
             .map_err(nn_err)?;
         // 6. Targets.
         if gradient_step as u64 % self.cfg.target_update_interval == 0 {
-            self.critics.polyak(self.cfg.tau as f32);
+            self.critics.polyak(self.cfg.tau as f32)?;
         }
         self.n_updates += 1;
         let stats = StepStats {
