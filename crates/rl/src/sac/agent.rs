@@ -7,7 +7,7 @@ use super::critic::Critics;
 use super::losses::{NoTerms, SoftTerms};
 use super::nn_err;
 use super::policy::Actor;
-use super::update::{StepStats, Workspace};
+use super::workspace::Workspace;
 use crate::agent::{Agent, Metrics, Mode, Transition};
 use crate::buffer::ContinuousReplayBuffer;
 use crate::error::{Result, RlError};
@@ -341,20 +341,25 @@ impl Agent for Sac {
             .learning_rate
             .value(1.0 - n as f64 / self.cfg.total_timesteps as f64);
         let stats = self.train(steps)?;
-        let mean = |f: &dyn Fn(&StepStats) -> f32| {
-            stats.iter().map(|s| f(s) as f64).sum::<f64>() / stats.len() as f64
-        };
+        let n = stats.len() as f64;
+        let (mut critic, mut actor, mut alpha, mut alpha_loss) = (0.0, 0.0, 0.0, 0.0);
+        for s in &stats {
+            critic += s.critic_loss as f64 / n;
+            actor += s.actor_loss as f64 / n;
+            alpha += s.ent_coef as f64 / n;
+            alpha_loss += s.ent_coef_loss.unwrap_or(0.0) as f64 / n;
+        }
         let mut m = Metrics {
             updated: true,
             values: Default::default(),
         }
-        .with("critic_loss", mean(&|s| s.critic_loss))
-        .with("actor_loss", mean(&|s| s.actor_loss))
-        .with("ent_coef", mean(&|s| s.ent_coef))
+        .with("critic_loss", critic)
+        .with("actor_loss", actor)
+        .with("ent_coef", alpha)
         .with("learning_rate", lr)
         .with("n_updates", self.n_updates as f64);
         if self.alpha_adam.is_some() {
-            m = m.with("ent_coef_loss", mean(&|s| s.ent_coef_loss.unwrap_or(0.0)));
+            m = m.with("ent_coef_loss", alpha_loss);
         }
         Ok(m)
     }

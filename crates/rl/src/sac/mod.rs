@@ -20,8 +20,8 @@
 //! Split by role: [`config`] (hyperparameters, schedules, α), [`policy`] (the actor on
 //! `gprl_nn`'s squashed-Gaussian and gSDE heads), [`critic`] (Q-networks, targets, Polyak),
 //! [`losses`] (the three losses and the [`losses::SoftTerms`] seam for CSIL's extra terms),
-//! [`update`] (one gradient step), [`agent`] (the [`crate::agent::Agent`]), [`io`]
-//! (checkpoints). The design notes and the line-by-line comparison with SB3 are in
+//! [`update`] (one gradient step; its buffers in `workspace`), [`agent`] (the
+//! [`crate::agent::Agent`]), [`io`] (checkpoints). The design notes and the line-by-line comparison with SB3 are in
 //! `docs/design/sac.md`.
 //!
 //! ```
@@ -53,6 +53,7 @@ pub mod io;
 pub mod losses;
 pub mod policy;
 pub mod update;
+mod workspace;
 
 pub use agent::Sac;
 pub use config::{EntCoef, SacConfig, Schedule};

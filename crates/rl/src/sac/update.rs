@@ -15,7 +15,6 @@ use super::agent::Sac;
 use super::critic::{critic_input, forward_all, min_q};
 use super::losses::{actor_loss, critic_loss, entropy_coef_loss, soft_target};
 use super::nn_err;
-use super::policy::{ActorGrads, ActorPass};
 use crate::buffer::ContinuousBatch;
 use crate::error::{Result, RlError};
 use gprl_nn::Cache;
@@ -53,32 +52,6 @@ pub struct StepStats {
     pub ent_coef: f32,
     /// The temperature loss (learned α only).
     pub ent_coef_loss: Option<f32>,
-}
-
-/// Buffers reused across gradient steps.
-#[derive(Default)]
-pub(super) struct Workspace {
-    pub(super) batch: ContinuousBatch,
-    pass: ActorPass,
-    next_pass: ActorPass,
-    x: Vec<f32>,
-    caches: Vec<Cache>,
-    q: Vec<Vec<f32>>,
-    dq: Vec<Vec<f32>>,
-    grads: Vec<Vec<f32>>,
-    min: Vec<f32>,
-    arg: Vec<usize>,
-    y: Vec<f32>,
-    prior: Vec<f32>,
-    prior_grad: Vec<f32>,
-    d_logp: Vec<f32>,
-    d_minq: Vec<f32>,
-    d_action: Vec<f32>,
-    gout: Vec<f32>,
-    gin: Vec<f32>,
-    rows: Vec<usize>,
-    sub: Cache,
-    actor_grads: ActorGrads,
 }
 
 impl Sac {
