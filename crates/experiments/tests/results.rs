@@ -86,6 +86,49 @@ fn dqn_and_random_checkpoints_round_trip() {
     std::fs::remove_dir_all(&root).unwrap();
 }
 
+/// The SAC presets train (a few hundred steps, small networks), write a run folder, and
+/// `eval_run` reloads it to the same evaluation bits (the mode is deterministic); the
+/// continuous random baselines likewise.
+#[test]
+fn sac_and_continuous_random_runs_reload_to_the_same_evaluation() {
+    let root = tmpdir("sac");
+    for (preset, steps) in [
+        ("pendulum-sac", 400u64),
+        ("mountaincarcontinuous-sac", 320),
+        ("lunarlandercontinuous-sac", 300),
+    ] {
+        let mut cfg = preset_config(preset).unwrap();
+        cfg.max_steps = Some(steps);
+        cfg.eval_episodes = 2;
+        if let gprl_experiments::config::AgentConfig::Sac(s) = &mut cfg.agent {
+            s.net_arch = vec![16, 16];
+            s.learning_starts = s.learning_starts.min(100);
+            s.batch_size = 32;
+        }
+        let dir = root.join(preset);
+        let (summary, _) = train_and_eval(&cfg, Some(&dir), &mut []).unwrap();
+        assert_eq!(summary.train_steps, steps, "{preset}");
+        let ev = eval_run(&dir, 2).unwrap();
+        let want = summary.eval.as_ref().unwrap();
+        assert_eq!(
+            ev.mean_return.to_bits(),
+            want.mean_return.to_bits(),
+            "{preset}"
+        );
+        let updates = std::fs::read_to_string(dir.join("updates.csv")).unwrap();
+        assert!(updates.contains("critic_loss"), "{preset} trained");
+    }
+    for preset in ["pendulum-random", "mountaincarcontinuous-random"] {
+        let mut cfg = preset_config(preset).unwrap();
+        cfg.episodes = 1;
+        cfg.eval_episodes = 1;
+        let dir = root.join(preset);
+        train_and_eval(&cfg, Some(&dir), &mut []).unwrap();
+        assert_eq!(eval_run(&dir, 1).unwrap().episodes, 1);
+    }
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
 fn copy_run(from: &std::path::Path, to: &std::path::Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
