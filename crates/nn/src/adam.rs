@@ -86,8 +86,8 @@ struct Consts<T> {
     eps: T,
 }
 
-/// The elementwise update, compiled for AVX-512 or AVX2 when the CPU has them (chosen at run
-/// time, [`crate::float`]'s `dispatch_wide`): the same IEEE operations in the same order as the
+/// The elementwise update, compiled for AVX2 when the CPU has it (chosen at run time,
+/// [`crate::float`]'s `dispatch_wide`): the same IEEE operations in the same order as the
 /// baseline build, so every variant computes the same bits, only wider.
 fn update<T: Float>(params: &mut [T], grad: &[T], m: &mut [T], v: &mut [T], k: &Consts<T>) {
     #[inline(always)]

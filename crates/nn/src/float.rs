@@ -174,8 +174,9 @@ unsafe fn vzeroupper() {
     std::arch::x86_64::_mm256_zeroupper();
 }
 
-/// Runs the body of an elementwise kernel compiled for AVX-512F or AVX2 when the CPU has them
-/// (detected at run time), else for the baseline target. `$body` is a generic
+/// Runs the body of an elementwise kernel compiled for AVX2 when the CPU has it (detected at run
+/// time), else for the baseline target (AVX-512 target features need Rust 1.89, above the
+/// workspace's MSRV). `$body` is a generic
 /// `fn<T: Float>(args)` marked `#[inline(always)]`, so each variant inlines its own copy; the
 /// operations are the same IEEE ones in every variant (Rust never contracts to FMA), so all
 /// compute the same bits.
@@ -183,19 +184,11 @@ macro_rules! dispatch_wide {
     ($body:ident::<$t:ty>($($arg:expr),* $(,)?) with ($($p:ident : $pt:ty),* $(,)?)) => {{
         #[cfg(target_arch = "x86_64")]
         {
-            #[target_feature(enable = "avx512f")]
-            unsafe fn avx512<T: $crate::Float>($($p: $pt),*) {
-                $body::<T>($($p),*)
-            }
             #[target_feature(enable = "avx2")]
             unsafe fn avx2<T: $crate::Float>($($p: $pt),*) {
                 $body::<T>($($p),*)
             }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F (detected).
-                unsafe { avx512::<$t>($($arg),*) };
-                $crate::float::clear_simd_upper();
-            } else if std::arch::is_x86_feature_detected!("avx2") {
+            if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (detected).
                 unsafe { avx2::<$t>($($arg),*) };
                 $crate::float::clear_simd_upper();

@@ -2,6 +2,8 @@
 //! tanh-squashed Gaussian's reparameterised draw and its likelihood of given actions, and gSDE's
 //! draw, each with its reverse pass.
 
+#![allow(clippy::needless_range_loop)] // index loops read closest to the finite differences
+
 use gprl_nn::{SdeSample, SquashedSample, StateDependentNoise, TanhGaussian};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

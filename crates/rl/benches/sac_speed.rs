@@ -4,8 +4,9 @@
 //! reports it in FLOP/s (`elem/s`).
 //!
 //! `cargo bench -p gprl-rl --bench sac_speed`; on a loaded machine, the thread's CPU time per
-//! step instead (`/proc/thread-self/schedstat`, Linux), with this core's f32 FMA peak beside it:
-//! `SAC_SPEED_STEPS=500 cargo bench -p gprl-rl --bench sac_speed`.
+//! step instead (`/proc/thread-self/schedstat`, Linux):
+//! `SAC_SPEED_STEPS=500 cargo bench -p gprl-rl --bench sac_speed`. The core's f32 FMA peak to
+//! set it against: `cd tools/faer_avx512_check && cargo run --release`.
 use criterion::{criterion_group, Criterion, Throughput};
 use gprl_envs::{Action, Obs, Space};
 use gprl_rl::agent::{Agent, Mode, Transition};
@@ -80,63 +81,6 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-/// This core's f32 FMA peak in FLOP/s of thread CPU time: 16 independent chains of 16-lane
-/// AVX-512 FMAs (8-lane AVX2 where AVX-512 is missing), register-only, the ceiling of any GEMM
-/// kernel here (as `tools/faer_avx512_check` measures it for f64).
-fn f32_fma_peak() -> Option<f64> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx512f")]
-        unsafe fn avx512(n: usize) -> f32 {
-            use std::arch::x86_64::*;
-            let (a, b) = (_mm512_set1_ps(1.000_000_1), _mm512_set1_ps(0.999_999_9));
-            let mut acc = [_mm512_set1_ps(0.0); 16];
-            for _ in 0..n {
-                for x in acc.iter_mut() {
-                    *x = _mm512_fmadd_ps(a, b, *x);
-                }
-            }
-            acc.iter().map(|x| _mm512_reduce_add_ps(*x)).sum()
-        }
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn avx2(n: usize) -> f32 {
-            use std::arch::x86_64::*;
-            let (a, b) = (_mm256_set1_ps(1.000_000_1), _mm256_set1_ps(0.999_999_9));
-            let mut acc = [_mm256_set1_ps(0.0); 12];
-            for _ in 0..n {
-                for x in acc.iter_mut() {
-                    *x = _mm256_fmadd_ps(a, b, *x);
-                }
-            }
-            let mut t = [0.0f32; 8];
-            let mut s = 0.0;
-            for x in acc {
-                _mm256_storeu_ps(t.as_mut_ptr(), x);
-                s += t.iter().sum::<f32>();
-            }
-            s
-        }
-        let n = 20_000_000;
-        let c0 = thread_cpu_s()?;
-        let flops = if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: AVX-512F detected.
-            std::hint::black_box(unsafe { avx512(n) });
-            (n * 16 * 16 * 2) as f64
-        } else if std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: AVX2 and FMA detected.
-            std::hint::black_box(unsafe { avx2(n) });
-            (n * 12 * 8 * 2) as f64
-        } else {
-            return None;
-        };
-        Some(flops / (thread_cpu_s()? - c0))
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    None
-}
-
 /// This thread's CPU seconds so far (`/proc/thread-self/schedstat`: nanoseconds on the CPU).
 fn thread_cpu_s() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
@@ -157,16 +101,14 @@ fn main() {
         let wall = t0.elapsed().as_secs_f64() / n as f64;
         let cpu = thread_cpu_s().zip(c0).map(|(a, b)| (a - b) / n as f64);
         let f = FLOPS() as f64;
-        let peak = (0..3).filter_map(|_| f32_fma_peak()).fold(0.0, f64::max);
         println!(
             "sac gradient step (Pendulum zoo shapes): {:.1} MFLOP; wall {:.3} ms ({:.1} GFLOP/s); \
-             thread CPU {} ms ({} GFLOP/s); f32 FMA peak {:.1} GFLOP/s (best of 3)",
+             thread CPU {} ms ({} GFLOP/s)",
             f * 1e-6,
             wall * 1e3,
             f / wall * 1e-9,
             cpu.map_or("n/a".into(), |c| format!("{:.3}", c * 1e3)),
             cpu.map_or("n/a".into(), |c| format!("{:.1}", f / c * 1e-9)),
-            peak * 1e-9,
         );
         return;
     }

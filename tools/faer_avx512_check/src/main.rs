@@ -1,5 +1,5 @@
 //! faer's level-3 rates at the SVGP step's shapes (M = 512, B = 128), against this core's f64
-//! FMA peak (a register-only loop of independent AVX-512 / AVX2 FMAs): the ceiling any GEMM
+//! FMA peak (a register-only loop of independent AVX-512 / AVX2 FMAs; f32 too): the ceiling any GEMM
 //! micro-kernel could reach here. `docs/design/svgp-speed.md` turns these into the floor of the step.
 use faer::{Mat, Par};
 use std::time::Instant;
@@ -8,6 +8,9 @@ use std::time::Instant;
 /// rounds (2 flops per lane and FMA), with the target feature `$feat`.
 macro_rules! fma_peak {
     ($name:ident, $feat:literal, $set1:ident, $fmadd:ident, $store:ident, $lanes:expr, $chains:expr) => {
+        fma_peak!($name, f64, $feat, $set1, $fmadd, $store, $lanes, $chains);
+    };
+    ($name:ident, $t:ty, $feat:literal, $set1:ident, $fmadd:ident, $store:ident, $lanes:expr, $chains:expr) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feat)]
         unsafe fn $name(n: usize) -> f64 {
@@ -22,9 +25,9 @@ macro_rules! fma_peak {
                 }
             }
             let e = t.elapsed().as_secs_f64();
-            let mut s = [0.0f64; $lanes];
+            let mut s = [0.0 as $t; $lanes];
             for x in acc {
-                let mut t = [0.0f64; $lanes];
+                let mut t = [0.0 as $t; $lanes];
                 $store(t.as_mut_ptr(), x);
                 for k in 0..$lanes {
                     s[k] += t[k];
@@ -37,6 +40,9 @@ macro_rules! fma_peak {
 }
 fma_peak!(fma_peak_avx512, "avx512f", _mm512_set1_pd, _mm512_fmadd_pd, _mm512_storeu_pd, 8, 16);
 fma_peak!(fma_peak_avx2, "avx2,fma", _mm256_set1_pd, _mm256_fmadd_pd, _mm256_storeu_pd, 4, 12);
+// f32: the ceiling of the SAC update's f32 GEMMs (crates/rl/benches/sac_speed.rs).
+fma_peak!(fma_peak_avx512_f32, f32, "avx512f", _mm512_set1_ps, _mm512_fmadd_ps, _mm512_storeu_ps, 16, 16);
+fma_peak!(fma_peak_avx2_f32, f32, "avx2,fma", _mm256_set1_ps, _mm256_fmadd_ps, _mm256_storeu_ps, 8, 12);
 
 fn main() {
     #[cfg(target_arch = "x86_64")]
@@ -51,6 +57,16 @@ fn main() {
             }
         }
         println!("f64 FMA peak: AVX-512 {:.1} GFLOP/s, AVX2 {:.1} GFLOP/s", p512 / 1e9, p256 / 1e9);
+        let (mut q512, mut q256) = (0.0f64, 0.0f64);
+        for _ in 0..3 {
+            if is_x86_feature_detected!("avx512f") {
+                q512 = q512.max(unsafe { fma_peak_avx512_f32(20_000_000) });
+            }
+            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+                q256 = q256.max(unsafe { fma_peak_avx2_f32(20_000_000) });
+            }
+        }
+        println!("f32 FMA peak: AVX-512 {:.1} GFLOP/s, AVX2 {:.1} GFLOP/s", q512 / 1e9, q256 / 1e9);
     }
     let n = 512;
     let a = Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0);
