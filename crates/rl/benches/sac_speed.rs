@@ -5,7 +5,8 @@
 //!
 //! `cargo bench -p gprl-rl --bench sac_speed`; on a loaded machine, the thread's CPU time per
 //! step instead (`/proc/thread-self/schedstat`, Linux):
-//! `SAC_SPEED_STEPS=500 cargo bench -p gprl-rl --bench sac_speed`.
+//! `SAC_SPEED_STEPS=500 cargo bench -p gprl-rl --bench sac_speed`. The core's f32 FMA peak to
+//! set it against: `cd tools/faer_avx512_check && cargo run --release`.
 use criterion::{criterion_group, Criterion, Throughput};
 use gprl_envs::{Action, Obs, Space};
 use gprl_rl::agent::{Agent, Mode, Transition};
@@ -101,7 +102,8 @@ fn main() {
         let cpu = thread_cpu_s().zip(c0).map(|(a, b)| (a - b) / n as f64);
         let f = FLOPS() as f64;
         println!(
-            "sac gradient step (Pendulum zoo shapes): {:.1} MFLOP; wall {:.3} ms ({:.1} GFLOP/s);              thread CPU {} ms ({} GFLOP/s)",
+            "sac gradient step (Pendulum zoo shapes): {:.1} MFLOP; wall {:.3} ms ({:.1} GFLOP/s); \
+             thread CPU {} ms ({} GFLOP/s)",
             f * 1e-6,
             wall * 1e3,
             f / wall * 1e-9,

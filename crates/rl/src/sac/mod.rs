@@ -20,8 +20,8 @@
 //! Split by role: [`config`] (hyperparameters, schedules, α), [`policy`] (the actor on
 //! `gprl_nn`'s squashed-Gaussian and gSDE heads), [`critic`] (Q-networks, targets, Polyak),
 //! [`losses`] (the three losses and the [`losses::SoftTerms`] seam for CSIL's extra terms),
-//! [`update`] (one gradient step), [`agent`] (the [`crate::agent::Agent`]), [`io`]
-//! (checkpoints). The design notes and the line-by-line comparison with SB3 are in
+//! [`update`] (one gradient step; its buffers in `workspace`), [`agent`] (the
+//! [`crate::agent::Agent`]), [`io`] (checkpoints). The design notes and the line-by-line comparison with SB3 are in
 //! `docs/design/sac.md`.
 //!
 //! ```
