@@ -5,6 +5,7 @@
 //! on truncation. Time limits are applied by [`crate::TimeLimit`], as Gymnasium's registry does.
 
 use crate::error::{EnvError, Result};
+use crate::np_random::RngState;
 
 /// Largest observation / action dimension of any built-in environment.
 pub const MAX_DIM: usize = 8;
@@ -306,6 +307,20 @@ pub trait Env: Send {
     /// The episode step limit of a [`crate::TimeLimit`] wrapper, `None` for a bare env.
     fn max_episode_steps(&self) -> Option<usize> {
         None
+    }
+    /// The random-number state `reset(None)` continues from (Gymnasium's `np_random`), so that a
+    /// training run checkpointed between episodes resumes bit for bit; `None` before the first
+    /// reset, or for an env without one.
+    fn rng_state(&self) -> Option<RngState> {
+        None
+    }
+    /// Restore what [`rng_state`](Env::rng_state) saved. An env without an RNG refuses.
+    fn set_rng_state(&mut self, _state: &RngState) -> Result<()> {
+        Err(EnvError::InvalidOption {
+            name: "rng_state",
+            value: self.id().to_string(),
+            why: "this environment has no random-number state to restore".into(),
+        })
     }
 }
 

@@ -30,6 +30,12 @@ macro_rules! forward_env {
     (@one $i:ident render_fps) => {
         fn render_fps(&self) -> f64 { self.$i.render_fps() }
     };
+    (@one $i:ident rng_state) => {
+        fn rng_state(&self) -> Option<$crate::np_random::RngState> { self.$i.rng_state() }
+        fn set_rng_state(&mut self, s: &$crate::np_random::RngState) -> $crate::error::Result<()> {
+            self.$i.set_rng_state(s)
+        }
+    };
     (@one $i:ident max_episode_steps) => {
         fn max_episode_steps(&self) -> Option<usize> { self.$i.max_episode_steps() }
     };

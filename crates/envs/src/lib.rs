@@ -55,6 +55,7 @@ pub mod wrappers;
 
 pub use crate::core::{Action, Env, Frame, Obs, Space, Step, Vector, MAX_DIM};
 pub use crate::error::{EnvError, Result};
+pub use crate::np_random::RngState;
 pub use crate::policy::{heuristic, Policy, PolicyKind};
 pub use crate::registry::{list, make, make_unwrapped, EnvInfo};
 pub use crate::rollout::{

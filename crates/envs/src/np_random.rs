@@ -10,6 +10,8 @@
 //! `pcg64_set_seed`, the `has_uint32` half-word buffer) and `numpy/random/src/distributions/`
 //! (`random_standard_uniform` = 53-bit double, `random_bounded_uint64_fill` with Lemire's method).
 
+use crate::error::{EnvError, Result};
+
 const INIT_A: u32 = 0x43b0_d7e5;
 const MULT_A: u32 = 0x931e_8875;
 const INIT_B: u32 = 0x8b51_f9dd;
@@ -70,6 +72,20 @@ fn seed_sequence_state(seed: u64) -> [u64; 4] {
     out
 }
 
+/// The saved state of an [`NpRandom`]: PCG64's 128-bit state and increment (high word first) and
+/// the buffered half of a 64-bit draw (NumPy's `has_uint32` / `uinteger`).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct RngState {
+    /// The 128-bit LCG state, `[high, low]`.
+    pub state: [u64; 2],
+    /// The 128-bit increment (odd), `[high, low]`.
+    pub inc: [u64; 2],
+    /// Whether a 32-bit half is buffered.
+    pub has_u32: bool,
+    /// The buffered 32-bit half.
+    pub u32_buf: u32,
+}
+
 /// NumPy's `default_rng(seed)` (PCG64 seeded through `SeedSequence`), with the draws Gymnasium's
 /// LunarLander uses: [`random`](Self::random), [`uniform`](Self::uniform) and
 /// [`integers`](Self::integers). Same seed → the same numbers as NumPy.
@@ -101,6 +117,38 @@ impl NpRandom {
 
     fn step(&mut self) {
         self.state = self.state.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
+    }
+
+    /// The generator's full state, for a resumable run's checkpoint
+    /// ([`crate::Env::rng_state`]).
+    pub fn to_state(&self) -> RngState {
+        let split = |x: u128| [(x >> 64) as u64, x as u64];
+        RngState {
+            state: split(self.state),
+            inc: split(self.inc),
+            has_u32: self.has_u32,
+            u32_buf: self.u32_buf,
+        }
+    }
+
+    /// The generator [`to_state`](Self::to_state) saved; an even increment (no PCG64 stream
+    /// has one) is an error.
+    pub fn from_state(s: &RngState) -> Result<Self> {
+        let join = |w: [u64; 2]| ((w[0] as u128) << 64) | w[1] as u128;
+        let inc = join(s.inc);
+        if inc & 1 == 0 {
+            return Err(EnvError::InvalidOption {
+                name: "rng_state",
+                value: format!("{:?}", s.inc),
+                why: "a PCG64 increment is odd".into(),
+            });
+        }
+        Ok(Self {
+            state: join(s.state),
+            inc,
+            has_u32: s.has_u32,
+            u32_buf: s.u32_buf,
+        })
     }
 
     /// Next raw 64-bit output (`bit_generator.random_raw()`).

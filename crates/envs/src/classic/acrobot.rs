@@ -136,6 +136,12 @@ impl Acrobot {
 }
 
 impl Env for Acrobot {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        self.seeder.state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.seeder.set_state(s)
+    }
     fn id(&self) -> &str {
         "Acrobot-v1"
     }

@@ -145,6 +145,12 @@ pub(crate) fn draw_cartpole(state: [f64; 4]) -> Frame {
 }
 
 impl Env for CartPole {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        self.seeder.state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.seeder.set_state(s)
+    }
     fn id(&self) -> &str {
         "CartPole-v1"
     }

@@ -140,6 +140,12 @@ impl CartPoleSwingUp {
 }
 
 impl Env for CartPoleSwingUp {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        self.seeder.state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.seeder.set_state(s)
+    }
     fn id(&self) -> &str {
         "CartPoleSwingUp-v0"
     }

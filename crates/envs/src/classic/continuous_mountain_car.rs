@@ -114,6 +114,12 @@ impl ContinuousMountainCar {
 }
 
 impl Env for ContinuousMountainCar {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        self.seeder.state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.seeder.set_state(s)
+    }
     fn id(&self) -> &str {
         "MountainCarContinuous-v0"
     }

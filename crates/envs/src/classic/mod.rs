@@ -28,7 +28,7 @@ pub use mountain_car::MountainCar;
 pub use pendulum::{Pendulum, PendulumConfig};
 
 use crate::error::{EnvError, Result};
-use crate::np_random::NpRandom;
+use crate::np_random::{NpRandom, RngState};
 
 /// Round to float32 and back (NumPy's `np.array(..., dtype=np.float32)`).
 #[inline]
@@ -73,6 +73,15 @@ impl Seeder {
             self.rng = Some(NpRandom::new(s));
         }
         self.rng.get_or_insert_with(|| NpRandom::new(0))
+    }
+    /// The generator's state (`None` before the first reset).
+    pub(crate) fn state(&self) -> Option<RngState> {
+        self.rng.as_ref().map(NpRandom::to_state)
+    }
+    /// Restore [`state`](Self::state).
+    pub(crate) fn set_state(&mut self, s: &RngState) -> Result<()> {
+        self.rng = Some(NpRandom::from_state(s)?);
+        Ok(())
     }
 }
 

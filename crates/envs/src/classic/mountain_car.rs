@@ -131,6 +131,12 @@ pub(crate) fn draw_mountain_car(pos: f64, goal_position: f64) -> Frame {
 }
 
 impl Env for MountainCar {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        self.seeder.state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.seeder.set_state(s)
+    }
     fn id(&self) -> &str {
         "MountainCar-v0"
     }

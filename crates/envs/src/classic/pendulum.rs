@@ -121,6 +121,12 @@ impl Pendulum {
 }
 
 impl Env for Pendulum {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        self.seeder.state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.seeder.set_state(s)
+    }
     fn id(&self) -> &str {
         "Pendulum-v1"
     }

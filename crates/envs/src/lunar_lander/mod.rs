@@ -680,6 +680,13 @@ impl LunarLander {
 }
 
 impl Env for LunarLander {
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        Some(self.rng.to_state())
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        self.rng = NpRandom::from_state(s)?;
+        Ok(())
+    }
     fn id(&self) -> &str {
         "LunarLander-v3"
     }

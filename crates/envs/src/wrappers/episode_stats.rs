@@ -101,5 +101,5 @@ impl<E: Env + Clone + 'static> Env for EpisodeStatistics<E> {
     fn boxed_clone(&self) -> Box<dyn Env> {
         Box::new(self.clone())
     }
-    forward_env!(env: observation_space, action_space, state, set_state, observe, render, dt, render_fps, max_episode_steps);
+    forward_env!(env: observation_space, action_space, state, set_state, observe, render, dt, render_fps, max_episode_steps, rng_state);
 }

@@ -57,4 +57,10 @@ impl Env for Box<dyn Env> {
     fn max_episode_steps(&self) -> Option<usize> {
         (**self).max_episode_steps()
     }
+    fn rng_state(&self) -> Option<crate::np_random::RngState> {
+        (**self).rng_state()
+    }
+    fn set_rng_state(&mut self, s: &crate::np_random::RngState) -> Result<()> {
+        (**self).set_rng_state(s)
+    }
 }

@@ -215,5 +215,5 @@ impl<E: Env + Clone + 'static> Env for NormalizeObservation<E> {
     fn boxed_clone(&self) -> Box<dyn Env> {
         Box::new(self.clone())
     }
-    forward_env!(env: action_space, state, set_state, render, dt, render_fps, max_episode_steps);
+    forward_env!(env: action_space, state, set_state, render, dt, render_fps, max_episode_steps, rng_state);
 }

@@ -88,5 +88,5 @@ impl<E: Env + Clone + 'static> Env for TimeLimit<E> {
     fn max_episode_steps(&self) -> Option<usize> {
         Some(self.max_episode_steps)
     }
-    forward_env!(env: observation_space, action_space, state, set_state, observe, render, dt, render_fps);
+    forward_env!(env: observation_space, action_space, state, set_state, observe, render, dt, render_fps, rng_state);
 }
