@@ -84,6 +84,19 @@ pub trait Agent: Send {
     fn save(&self) -> Result<serde_json::Value>;
     /// Restore what [`Agent::save`] wrote into an agent built from the same config.
     fn load(&mut self, state: &serde_json::Value) -> Result<()>;
+    /// The whole training state — what [`Agent::save`] writes plus what only training needs
+    /// (the replay buffer, the random streams) — so that a run checkpointed between episodes
+    /// resumes bit for bit ([`crate::runner::ResumePoint`]); `None` for an agent that cannot.
+    fn save_training(&self) -> Result<Option<serde_json::Value>> {
+        Ok(None)
+    }
+    /// Restore what [`Agent::save_training`] wrote into an agent built from the same config.
+    fn load_training(&mut self, _state: &serde_json::Value) -> Result<()> {
+        Err(crate::error::RlError::Checkpoint(format!(
+            "{} cannot resume training from a checkpoint",
+            self.name()
+        )))
+    }
     /// Q-value posterior (mean, variance) per action at `obs`, for plots (figure B.5); `None` for
     /// agents without one. DQN returns its point estimates with variance 0.
     fn q_values(&self, _obs: &Obs) -> Result<Option<Vec<(f64, f64)>>> {

@@ -155,7 +155,89 @@ impl ContinuousBatch {
     }
 }
 
+/// A [`ContinuousReplayBuffer`]'s contents in a resumable checkpoint: its shape, write position
+/// and the stored rows, each array as [`crate::blob`] base64.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct ContinuousBufferState {
+    capacity: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    pos: usize,
+    full: bool,
+    obs: String,
+    next_obs: String,
+    actions: String,
+    rewards: String,
+    dones: String,
+}
+
 impl ContinuousReplayBuffer {
+    /// The stored rows and the write position (see [`ContinuousBufferState`]).
+    pub fn to_state(&self) -> ContinuousBufferState {
+        let n = self.len();
+        let enc = crate::blob::encode_f32;
+        ContinuousBufferState {
+            capacity: self.capacity,
+            obs_dim: self.obs_dim,
+            act_dim: self.act_dim,
+            pos: self.pos,
+            full: self.full,
+            obs: enc(&self.obs[..n * self.obs_dim]),
+            next_obs: enc(&self.next_obs[..n * self.obs_dim]),
+            actions: enc(&self.actions[..n * self.act_dim]),
+            rewards: enc(&self.rewards[..n]),
+            dones: enc(&self.dones[..n]),
+        }
+    }
+
+    /// Restore [`to_state`](Self::to_state) into this buffer, which must have the same capacity
+    /// and dimensions; any inconsistency is a typed error, and the buffer is left unchanged.
+    pub fn load_state(&mut self, s: &ContinuousBufferState) -> crate::error::Result<()> {
+        let bad = |why: String| {
+            Err(crate::error::RlError::Checkpoint(format!(
+                "replay buffer state {why}"
+            )))
+        };
+        if (s.capacity, s.obs_dim, s.act_dim) != (self.capacity, self.obs_dim, self.act_dim) {
+            return bad(format!(
+                "has capacity {} and dims ({}, {}), this agent's buffer {} and ({}, {})",
+                s.capacity, s.obs_dim, s.act_dim, self.capacity, self.obs_dim, self.act_dim
+            ));
+        }
+        if s.pos >= s.capacity.max(1) && !(s.pos == 0 && s.full) {
+            return bad(format!(
+                "has position {} past capacity {}",
+                s.pos, s.capacity
+            ));
+        }
+        let n = if s.full { s.capacity } else { s.pos };
+        let dec = |what: &str, text: &str, len: usize| -> crate::error::Result<Vec<f32>> {
+            match crate::blob::decode_f32(text) {
+                Some(v) if v.len() == len => Ok(v),
+                Some(v) => Err(crate::error::RlError::Checkpoint(format!(
+                    "replay buffer {what} holds {} values, expected {len}",
+                    v.len()
+                ))),
+                None => Err(crate::error::RlError::Checkpoint(format!(
+                    "replay buffer {what} is not valid base64 of f32 values"
+                ))),
+            }
+        };
+        let obs = dec("obs", &s.obs, n * s.obs_dim)?;
+        let next_obs = dec("next_obs", &s.next_obs, n * s.obs_dim)?;
+        let actions = dec("actions", &s.actions, n * s.act_dim)?;
+        let rewards = dec("rewards", &s.rewards, n)?;
+        let dones = dec("dones", &s.dones, n)?;
+        self.obs[..obs.len()].copy_from_slice(&obs);
+        self.next_obs[..next_obs.len()].copy_from_slice(&next_obs);
+        self.actions[..actions.len()].copy_from_slice(&actions);
+        self.rewards[..n].copy_from_slice(&rewards);
+        self.dones[..n].copy_from_slice(&dones);
+        self.pos = s.pos;
+        self.full = s.full;
+        Ok(())
+    }
+
     /// Empty buffer (capacity >= 1, checked by the config). The arrays are allocated zeroed up
     /// front, so pages the buffer never reaches are never touched.
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Self {

@@ -41,6 +41,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod agent;
+pub mod blob;
 pub mod buffer;
 pub mod chain;
 pub mod config;

@@ -260,10 +260,24 @@ where
     F: FnOnce(&mut dyn Env) -> std::result::Result<Box<dyn Agent>, E>,
     E: From<crate::RlError>,
 {
+    train_resumable(cfg, make_agent, callbacks, Resume::none())
+}
+
+/// [`train`] that continues from, and saves, [`ResumePoint`]s (see [`train_agent_resumable`]).
+pub fn train_resumable<F, E>(
+    cfg: &TrainConfig,
+    make_agent: F,
+    callbacks: &mut [&mut dyn Callback],
+    resume: Resume<'_>,
+) -> std::result::Result<TrainOutcome, E>
+where
+    F: FnOnce(&mut dyn Env) -> std::result::Result<Box<dyn Agent>, E>,
+    E: From<crate::RlError>,
+{
     cfg.validate()?;
     let mut env = RunEnv::new(cfg)?;
     let agent = make_agent(env.env())?;
-    let mut out = train_agent(cfg, agent, &mut env, callbacks)?;
+    let mut out = train_agent_resumable(cfg, agent, &mut env, callbacks, resume)?;
     // Q posterior at a fixed start state (figure B.5): the first state of the evaluation seed.
     env.set_training(false);
     let obs = env
@@ -274,12 +288,83 @@ where
     Ok(out)
 }
 
+/// Where a training run stands between two episodes: everything the loop needs to continue as
+/// if it had never stopped — the agent's whole training state ([`Agent::save_training`]), the
+/// env's random-number state, the observation statistics, the records so far and the counters.
+/// Training resumed from it ([`train_agent_resumable`]) gives the same episodes, updates and
+/// agent, bit for bit, as the uninterrupted run (wall times aside).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct ResumePoint {
+    /// The episode to run next (0-based).
+    pub next_episode: u64,
+    /// Env steps so far.
+    pub steps: u64,
+    /// Training wall seconds so far (solve checks excluded).
+    pub wall_s: f64,
+    /// The finished episodes.
+    pub episodes: Vec<EpisodeRecord>,
+    /// The updates so far.
+    pub updates: Vec<UpdateRecord>,
+    /// The solve checks so far.
+    pub checks: Vec<CheckRecord>,
+    /// The best check so far.
+    pub best_check: Option<CheckRecord>,
+    /// With `keep_best`: the best check's agent state and observation statistics.
+    pub best_state: Option<(serde_json::Value, Option<RunningMeanStd>)>,
+    /// Training seconds until the solve check first passed.
+    pub time_to_solve_s: Option<f64>,
+    /// Steps until the solve check first passed.
+    pub steps_to_solve: Option<u64>,
+    /// The training env's random-number state (what its next `reset(None)` continues from).
+    pub env_rng: Option<gprl_envs::RngState>,
+    /// The training env's observation statistics.
+    pub obs_stats: Option<RunningMeanStd>,
+    /// The agent's whole training state.
+    pub agent: serde_json::Value,
+}
+
+/// How a training run saves and continues [`ResumePoint`]s.
+pub struct Resume<'a> {
+    /// The point to continue from; `None` starts a fresh run.
+    pub from: Option<ResumePoint>,
+    /// Called between episodes, at most once every `every_s` seconds of training, with the
+    /// point to save (the caller writes it); `None` saves nothing.
+    pub sink: Option<&'a mut dyn FnMut(&ResumePoint) -> Result<()>>,
+    /// Seconds of training between two saved points (0: after every episode).
+    pub every_s: f64,
+}
+
+impl Resume<'_> {
+    /// A fresh run that saves nothing.
+    pub fn none() -> Self {
+        Resume {
+            from: None,
+            sink: None,
+            every_s: f64::INFINITY,
+        }
+    }
+}
+
 /// The training loop on a given agent and env; the agent comes back in the outcome.
 pub fn train_agent(
+    cfg: &TrainConfig,
+    agent: Box<dyn Agent>,
+    env: &mut RunEnv,
+    callbacks: &mut [&mut dyn Callback],
+) -> Result<TrainOutcome> {
+    train_agent_resumable(cfg, agent, env, callbacks, Resume::none())
+}
+
+/// [`train_agent`] that continues from `resume.from` (an agent and env built from the same
+/// config, then given the point's state) and hands [`ResumePoint`]s to `resume.sink`. An agent
+/// without a training state ([`Agent::save_training`] = `None`) cannot save or resume: a sink
+/// or a point is then a typed error before any step.
+pub fn train_agent_resumable(
     cfg: &TrainConfig,
     mut agent: Box<dyn Agent>,
     env: &mut RunEnv,
     callbacks: &mut [&mut dyn Callback],
+    mut resume: Resume<'_>,
 ) -> Result<TrainOutcome> {
     let start = Instant::now();
     let mut excluded = 0.0f64; // seconds spent in solve checks
@@ -297,10 +382,46 @@ pub fn train_agent(
     let mut best_check: Option<CheckRecord> = None;
     // With keep_best: the best check's agent state and normalisation statistics.
     let mut best_state: Option<(serde_json::Value, Option<RunningMeanStd>)> = None;
+    let mut first_episode = 0u64;
+    let mut wall_before = 0.0f64; // training seconds of the run before this process
+    if resume.sink.is_some() && agent.save_training()?.is_none() {
+        return Err(crate::RlError::Checkpoint(format!(
+            "{} cannot save a resumable training state",
+            agent.name()
+        )));
+    }
+    if let Some(p) = resume.from.take() {
+        agent.load_training(&p.agent)?;
+        match &p.env_rng {
+            Some(r) => env.env().set_rng_state(r)?,
+            None if p.next_episode > 0 => {
+                return Err(crate::RlError::Checkpoint(
+                    "resume point past episode 0 without the env's random-number state".into(),
+                ))
+            }
+            None => {}
+        }
+        env.set_stats(p.obs_stats)?;
+        first_episode = p.next_episode;
+        steps = p.steps;
+        wall_before = p.wall_s;
+        episodes = p.episodes;
+        updates = p.updates;
+        checks = p.checks;
+        best_check = p.best_check;
+        best_state = p.best_state;
+        time_to_solve = p.time_to_solve_s;
+        steps_to_solve = p.steps_to_solve;
+    }
+    let wall = |excluded: f64| wall_before + start.elapsed().as_secs_f64() - excluded;
+    let mut last_saved = wall(0.0);
     let max_steps = cfg.max_steps.unwrap_or(u64::MAX);
-    let mut stop = false;
+    let mut stop = steps >= max_steps;
     let none = Metrics::none();
-    'episodes: for ep in 0..cfg.episodes {
+    'episodes: for ep in first_episode..cfg.episodes {
+        if stop {
+            break;
+        }
         env.set_training(true);
         let mut obs: Obs = env
             .env()
@@ -331,7 +452,7 @@ pub fn train_agent(
                     episode_return: ret,
                     length: len,
                     total_steps: steps,
-                    wall_s: start.elapsed().as_secs_f64() - excluded,
+                    wall_s: wall(excluded),
                     terminated: st.terminated,
                 };
                 episodes.push(r.clone());
@@ -339,7 +460,7 @@ pub fn train_agent(
             } else {
                 None
             };
-            let wall_s = start.elapsed().as_secs_f64() - excluded;
+            let wall_s = wall(excluded);
             let ctx = Ctx {
                 step: steps,
                 episode: ep,
@@ -381,7 +502,7 @@ pub fn train_agent(
                     sc.episodes,
                     derive_seed(cfg.seed, "solve") ^ ep,
                 )?;
-                let now = start.elapsed().as_secs_f64() - excluded;
+                let now = wall(excluded);
                 let rec = CheckRecord {
                     episode: ep,
                     steps,
@@ -411,8 +532,33 @@ pub fn train_agent(
         if stop || steps >= max_steps {
             break 'episodes;
         }
+        if let Some(sink) = resume.sink.as_mut() {
+            let now = wall(excluded);
+            if ep + 1 < cfg.episodes && now - last_saved >= resume.every_s {
+                let t0 = Instant::now();
+                let point = ResumePoint {
+                    next_episode: ep + 1,
+                    steps,
+                    wall_s: now,
+                    episodes: episodes.clone(),
+                    updates: updates.clone(),
+                    checks: checks.clone(),
+                    best_check: best_check.clone(),
+                    best_state: best_state.clone(),
+                    time_to_solve_s: time_to_solve,
+                    steps_to_solve,
+                    env_rng: env.env().rng_state(),
+                    obs_stats: env.stats(),
+                    agent: agent.save_training()?.unwrap_or(serde_json::Value::Null),
+                };
+                sink(&point)?;
+                // Saving is not training time.
+                excluded += t0.elapsed().as_secs_f64();
+                last_saved = wall(excluded);
+            }
+        }
     }
-    let wall_s = start.elapsed().as_secs_f64() - excluded;
+    let wall_s = wall(excluded);
     let mut obs_stats = env.stats();
     let kept_best = best_state.is_some();
     if let Some((state, stats)) = best_state {

@@ -371,4 +371,12 @@ impl Agent for Sac {
     fn load(&mut self, state: &serde_json::Value) -> Result<()> {
         self.load_state(state)
     }
+
+    fn save_training(&self) -> Result<Option<serde_json::Value>> {
+        self.save_training_state().map(Some)
+    }
+
+    fn load_training(&mut self, state: &serde_json::Value) -> Result<()> {
+        self.load_training_state(state)
+    }
 }

@@ -1,15 +1,17 @@
 //! SAC checkpoints: the networks, the target critics, every optimiser's state, log α, the step
 //! counters and gSDE's current behaviour matrix, as JSON (`checkpoint.json` of a run folder).
-//! As for DQN, the replay buffer and the random streams are not saved: a reloaded agent acts
-//! and evaluates exactly as the saved one, and continuing training from it starts an empty
-//! buffer.
+//! As for DQN, the replay buffer and the random streams are not in `checkpoint.json`: a reloaded
+//! agent acts and evaluates exactly as the saved one. The training state of a resumable run
+//! ([`crate::agent::Agent::save_training`]) adds them, so that training continues bit for bit.
 
 use super::agent::{ActorAdam, Sac};
 use super::config::SacConfig;
 use super::critic::Critics;
 use super::policy::Actor;
+use crate::buffer::ContinuousBufferState;
 use crate::error::{Result, RlError};
 use gprl_nn::Adam;
+use rand_chacha::ChaCha8Rng;
 
 #[derive(serde::Serialize, serde::Deserialize)]
 struct SacState {
@@ -27,7 +29,39 @@ struct SacState {
     explore_matrix: Vec<f32>,
 }
 
+/// What [`Sac::save_training_state`] adds to the checkpoint: the replay buffer, both random
+/// streams and the fresh-step flag.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SacTrainingState {
+    agent: serde_json::Value,
+    buffer: ContinuousBufferState,
+    act_rng: ChaCha8Rng,
+    train_rng: ChaCha8Rng,
+    fresh_step: bool,
+}
+
 impl Sac {
+    pub(super) fn save_training_state(&self) -> Result<serde_json::Value> {
+        Ok(serde_json::to_value(SacTrainingState {
+            agent: self.save_state()?,
+            buffer: self.buffer.to_state(),
+            act_rng: self.act_rng.clone(),
+            train_rng: self.train_rng.clone(),
+            fresh_step: self.fresh_step,
+        })?)
+    }
+
+    pub(super) fn load_training_state(&mut self, state: &serde_json::Value) -> Result<()> {
+        let s: SacTrainingState = serde_json::from_value(state.clone())?;
+        // The buffer first: it checks its shape without changing anything on an error.
+        self.buffer.load_state(&s.buffer)?;
+        self.load_state(&s.agent)?;
+        self.act_rng = s.act_rng;
+        self.train_rng = s.train_rng;
+        self.fresh_step = s.fresh_step;
+        Ok(())
+    }
+
     pub(super) fn save_state(&self) -> Result<serde_json::Value> {
         Ok(serde_json::to_value(SacState {
             agent: "sac".into(),
