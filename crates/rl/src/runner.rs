@@ -323,13 +323,16 @@ pub struct ResumePoint {
     pub agent: serde_json::Value,
 }
 
+/// What receives the [`ResumePoint`]s of a run (the caller writes them).
+pub type ResumeSink<'a> = &'a mut dyn FnMut(&ResumePoint) -> Result<()>;
+
 /// How a training run saves and continues [`ResumePoint`]s.
 pub struct Resume<'a> {
     /// The point to continue from; `None` starts a fresh run.
     pub from: Option<ResumePoint>,
     /// Called between episodes, at most once every `every_s` seconds of training, with the
     /// point to save (the caller writes it); `None` saves nothing.
-    pub sink: Option<&'a mut dyn FnMut(&ResumePoint) -> Result<()>>,
+    pub sink: Option<ResumeSink<'a>>,
     /// Seconds of training between two saved points (0: after every episode).
     pub every_s: f64,
 }
