@@ -295,3 +295,108 @@ fn sigint_during_plan_stops_at_once_and_writes_nothing() {
     assert!(left.is_empty(), "{left:?}");
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+/// The columns of episodes.csv that do not depend on wall time.
+fn episodes_without_wall(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("episodes.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            format!("{},{},{},{},{}", f[0], f[1], f[2], f[3], f[5])
+        })
+        .collect()
+}
+
+#[test]
+fn a_sac_run_interrupted_and_resumed_equals_the_run_that_never_stopped() {
+    let root = tmp("resume");
+    // A small SAC on Pendulum: 30 episodes of 200 steps, small networks.
+    let cfg = "name = \"pendulum-sac-small\"\nenv = \"Pendulum-v1\"\nepisodes = 30\n\
+               eval_episodes = 2\n\n[agent]\ntype = \"sac\"\nnet_arch = [32, 32]\n\
+               batch_size = 64\nlearning_starts = 200\ntotal_timesteps = 6000\n";
+    std::fs::write(root.join("small.toml"), cfg).unwrap();
+    let whole = Command::new(env!("CARGO_BIN_EXE_gprl"))
+        .args([
+            "train",
+            "--config",
+            "small.toml",
+            "--out",
+            "runs/whole",
+            "--json",
+        ])
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    assert_eq!(whole.status.code(), Some(0), "{whole:?}");
+    // The same run, saving a resume point after every episode, stopped midway.
+    let (mut child, rx) = start(
+        &[
+            "train",
+            "--config",
+            "small.toml",
+            "--out",
+            "runs/cut",
+            "--resume-every",
+            "0",
+            "--json",
+        ],
+        &root,
+    );
+    let runs = root.join("runs");
+    wait_for(
+        &mut child,
+        Duration::from_secs(300),
+        "a few resume points",
+        || {
+            temp_entries(&runs).iter().any(|t| {
+                std::fs::read_to_string(runs.join(t).join("resume.json"))
+                    .ok()
+                    .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+                    .is_some_and(|v| v["next_episode"].as_u64().unwrap_or(0) >= 5)
+            })
+        },
+    );
+    signal(&child, "-INT");
+    let (code, _, err) = finish(child, &rx, Duration::from_secs(120));
+    assert_eq!(code, Some(130), "stderr: {err:?}");
+    let last = err.last().cloned().unwrap_or_default();
+    assert!(last.contains("gprl train --resume runs/cut"), "{err:?}");
+    let cut = runs.join("cut");
+    assert!(cut.join("resume.json").is_file());
+    // Resume: finishes the run in place, with the uninterrupted run's numbers.
+    let resumed = Command::new(env!("CARGO_BIN_EXE_gprl"))
+        .args(["train", "--resume", "runs/cut", "--json"])
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    assert_eq!(resumed.status.code(), Some(0), "{resumed:?}");
+    assert!(
+        !cut.join("resume.json").exists(),
+        "a finished run keeps no resume point"
+    );
+    assert_eq!(
+        episodes_without_wall(&cut),
+        episodes_without_wall(&runs.join("whole"))
+    );
+    let ck = |d: &Path| std::fs::read_to_string(d.join("checkpoint.json")).unwrap();
+    assert!(ck(&cut) == ck(&runs.join("whole")), "checkpoints differ");
+    let eval = |d: &Path| {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap())
+                .unwrap();
+        s["eval"]["returns"].clone()
+    };
+    assert_eq!(eval(&cut), eval(&runs.join("whole")));
+    assert!(temp_entries(&runs).is_empty(), "{:?}", temp_entries(&runs));
+    // A finished run has nothing to resume; a non-resumable agent is refused by name.
+    let again = Command::new(env!("CARGO_BIN_EXE_gprl"))
+        .args(["train", "--resume", "runs/cut"])
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    assert_eq!(again.status.code(), Some(1));
+    let msg = String::from_utf8_lossy(&again.stderr);
+    assert!(msg.contains("holds a finished run"), "{msg}");
+    std::fs::remove_dir_all(&root).unwrap();
+}

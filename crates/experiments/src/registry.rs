@@ -33,6 +33,12 @@ pub enum AgentConfig {
 }
 
 impl AgentConfig {
+    /// Whether the agent saves a whole training state
+    /// ([`gprl_rl::agent::Agent::save_training`]), so that its runs can be resumed.
+    pub fn resumable(&self) -> bool {
+        matches!(self, AgentConfig::Sac(_))
+    }
+
     /// Validate the agent's hyperparameters.
     pub fn validate(&self) -> Result<()> {
         match self {

@@ -2,13 +2,18 @@
 //! `checkpoint.json`. A run is reserved before training as a hidden temporary sibling directory
 //! ([`PendingRun`]), written there and renamed into place, so a target is never partially
 //! written; an existing non-empty target is refused before the training starts. A run stopped
-//! early ([`train_and_eval_interruptible`]) keeps what it has and says so in its summary.
+//! early ([`train_and_eval_interruptible`]) keeps what it has and says so in its summary. A run
+//! of an agent with a training state ([`crate::registry::AgentConfig::resumable`]: SAC) also
+//! keeps its latest [`ResumePoint`] (`resume.json`, saved between episodes every few minutes),
+//! from which [`resume_run`] finishes it, bit for bit as if it had never stopped.
 
 use crate::config::RunConfig;
 use crate::error::{ExpError, Result};
 use crate::registry::build_agent;
 use gprl_envs::wrappers::RunningMeanStd;
-use gprl_rl::runner::{derive_seed, evaluate, return_stats, EvalResult, RunEnv, TrainOutcome};
+use gprl_rl::runner::{
+    derive_seed, evaluate, return_stats, EvalResult, Resume, ResumePoint, RunEnv, TrainOutcome,
+};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -133,7 +138,12 @@ pub struct PendingRun {
     dir: PathBuf,
     tmp: PathBuf,
     published: bool,
+    /// Publishing replaces an existing run folder (a resumed run).
+    replace: bool,
 }
+
+/// The file of an unfinished run folder that holds its latest [`ResumePoint`].
+pub const RESUME_FILE: &str = "resume.json";
 
 impl PendingRun {
     /// Reserve `dir` for the run of `cfg`: refuse it if it exists and is not an empty directory,
@@ -172,10 +182,55 @@ impl PendingRun {
             dir: dir.to_path_buf(),
             tmp,
             published: false,
+            replace: false,
         };
         let p = run.tmp.join("config.toml");
         io(&p, std::fs::write(&p, cfg.to_toml()?))?;
         Ok(run)
+    }
+
+    /// Reserve a temporary folder for finishing the interrupted run in `dir` (which must hold a
+    /// run): [`PendingRun::finish`] then replaces `dir` in one step (the old folder is renamed
+    /// aside, the new one into place, the old one removed).
+    pub fn create_replacing(dir: &Path, cfg: &RunConfig) -> Result<Self> {
+        // Reserve the temporary folder beside an empty stand-in name, then point it at `dir`.
+        let parent = dir
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let base = dir
+            .file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "run".into());
+        let mut run = Self::create(&parent.join(format!(".{base}.resuming")), cfg)?;
+        run.dir = dir.to_path_buf();
+        run.replace = true;
+        // The old point stays the latest until a newer one is saved (a second interrupt before
+        // that publishes it again).
+        let old = dir.join(RESUME_FILE);
+        if old.is_file() {
+            let p = run.tmp.join(RESUME_FILE);
+            io(&p, std::fs::copy(&old, &p))?;
+        }
+        Ok(run)
+    }
+
+    /// Write `point` as `resume.json` into the temporary folder, atomically (a file beside it
+    /// renamed over it).
+    pub fn save_resume_point(&self, point: &ResumePoint) -> Result<()> {
+        let p = self.tmp.join(RESUME_FILE);
+        let part = self.tmp.join(format!("{RESUME_FILE}.part"));
+        io(&part, std::fs::write(&part, serde_json::to_vec(point)?))?;
+        io(&p, std::fs::rename(&part, &p))
+    }
+
+    /// Remove the resume point (a run that finished needs none).
+    fn drop_resume_point(&self) -> Result<()> {
+        let p = self.tmp.join(RESUME_FILE);
+        if p.exists() {
+            io(&p, std::fs::remove_file(&p))?;
+        }
+        Ok(())
     }
 
     /// The run folder this will become.
@@ -233,7 +288,21 @@ impl PendingRun {
         };
         let p = tmp.join("checkpoint.json");
         io(&p, std::fs::write(&p, serde_json::to_string(&ck)?))?;
+        if summary.interrupted.is_none() {
+            self.drop_resume_point()?;
+        }
         let dir = self.dir.clone();
+        if self.replace && dir.exists() {
+            let old = self.tmp.with_extension("old");
+            io(&old, std::fs::rename(&dir, &old))?;
+            if let Err(e) = std::fs::rename(&tmp, &dir) {
+                let _ = std::fs::rename(&old, &dir);
+                return Err(ExpError::io(&dir, e));
+            }
+            let _ = std::fs::remove_dir_all(&old);
+            self.published = true;
+            return Ok(dir);
+        }
         if dir.exists() {
             // empty directory: rename(2) replaces it atomically on Linux; remove it elsewhere.
             let _ = std::fs::remove_dir(&dir);
@@ -453,18 +522,98 @@ impl gprl_rl::runner::Callback for StopFlag<'_> {
 /// Either way the summary says [`interrupted`](RunSummary::interrupted) and has no evaluation,
 /// and the run folder is written
 /// with what the run has: the finished episodes and a checkpoint of the agent as it was (the
-/// best check's policy with `keep_best`), which [`eval_run`] loads. Training cannot be resumed
-/// from it: replay buffers, optimiser states and random streams are not saved.
+/// best check's policy with `keep_best`), which [`eval_run`] loads. For a resumable agent
+/// ([`crate::registry::AgentConfig::resumable`]) the folder also holds the latest resume point
+/// (saved every `resume_every_s` seconds of training, between episodes), which [`resume_run`]
+/// continues; for the others training cannot be resumed.
 pub fn train_and_eval_interruptible(
     cfg: &RunConfig,
     out: Option<&Path>,
     callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
     stop: &AtomicBool,
 ) -> Result<(RunSummary, TrainOutcome)> {
+    train_and_eval_resumable(cfg, out, callbacks, stop, DEFAULT_RESUME_EVERY_S)
+}
+
+/// Seconds of training between two saved resume points, by default.
+pub const DEFAULT_RESUME_EVERY_S: f64 = 300.0;
+
+/// [`train_and_eval_interruptible`] with the interval between resume points.
+pub fn train_and_eval_resumable(
+    cfg: &RunConfig,
+    out: Option<&Path>,
+    callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
+    stop: &AtomicBool,
+    resume_every_s: f64,
+) -> Result<(RunSummary, TrainOutcome)> {
     cfg.validate()?;
     // Fail early, before hours of training: the folder is reserved now.
     let pending = out.map(|dir| PendingRun::create(dir, cfg)).transpose()?;
+    run_pending(cfg, pending, None, callbacks, stop, resume_every_s)
+}
+
+/// Finish the interrupted run in `dir` from its resume point (`resume.json`): the same config,
+/// training continued where the point was saved, then the evaluation; the finished run replaces
+/// the folder in one step. The result equals, bit for bit, the run that was never interrupted
+/// (wall times aside). A folder without a resume point, or of a finished run, is refused.
+pub fn resume_run(
+    dir: &Path,
+    callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
+    stop: &AtomicBool,
+    resume_every_s: f64,
+) -> Result<(RunSummary, TrainOutcome)> {
+    let cfg = read_config(dir)?;
+    let refused = |why: String| ExpError::RunDir {
+        path: dir.display().to_string(),
+        why,
+    };
+    let p = dir.join(RESUME_FILE);
+    if !p.is_file() {
+        let why = match read_summary(dir) {
+            Ok(s) if s.interrupted.is_none() => "holds a finished run; nothing to resume".into(),
+            _ if !cfg.agent.resumable() => format!(
+                "cannot be resumed: {} saves no training state (only SAC runs are resumable)",
+                cfg.agent_label()
+            ),
+            _ => format!(
+                "has no {RESUME_FILE}: the run stopped before its first resume point \
+                 (saved every {resume_every_s} s of training by default)"
+            ),
+        };
+        return Err(refused(why));
+    }
+    let text = io(&p, std::fs::read(&p))?;
+    let point: ResumePoint = serde_json::from_slice(&text)
+        .map_err(|e| refused(format!("{RESUME_FILE} does not parse: {e}")))?;
+    let pending = PendingRun::create_replacing(dir, &cfg)?;
+    run_pending(
+        &cfg,
+        Some(pending),
+        Some(point),
+        callbacks,
+        stop,
+        resume_every_s,
+    )
+}
+
+/// Train (from `from`, if given), evaluate and publish `pending`, saving resume points into it.
+fn run_pending(
+    cfg: &RunConfig,
+    pending: Option<PendingRun>,
+    from: Option<ResumePoint>,
+    callbacks: &mut [&mut dyn gprl_rl::runner::Callback],
+    stop: &AtomicBool,
+    resume_every_s: f64,
+) -> Result<(RunSummary, TrainOutcome)> {
+    if !(resume_every_s >= 0.0) {
+        return Err(ExpError::InvalidConfig {
+            field: "resume_every_s".into(),
+            value: resume_every_s.to_string(),
+            why: "the interval between resume points must be >= 0 seconds".into(),
+        });
+    }
     let mut stopper = StopFlag::new(stop);
+    let mut save_err: Option<ExpError> = None;
     let mut outcome = {
         let mut all: Vec<&mut dyn gprl_rl::runner::Callback> =
             Vec::with_capacity(callbacks.len() + 1);
@@ -472,7 +621,33 @@ pub fn train_and_eval_interruptible(
             all.push(&mut **cb);
         }
         all.push(&mut stopper);
-        train(cfg, &mut all)?
+        let mut sink = |point: &ResumePoint| -> gprl_rl::Result<()> {
+            if let Some(run) = pending.as_ref() {
+                if let Err(e) = run.save_resume_point(point) {
+                    let msg = e.to_string();
+                    save_err = Some(e);
+                    return Err(gprl_rl::RlError::Checkpoint(msg));
+                }
+            }
+            Ok(())
+        };
+        let saving = pending.is_some() && cfg.agent.resumable();
+        let resume = Resume {
+            from,
+            sink: if saving { Some(&mut sink) } else { None },
+            every_s: resume_every_s,
+        };
+        let r = gprl_rl::runner::train_resumable(
+            &cfg.train_config(),
+            |env| build_agent(&cfg.agent, cfg.seed, env),
+            &mut all,
+            resume,
+        );
+        match (r, save_err.take()) {
+            (Ok(o), _) => o,
+            (Err(_), Some(e)) => return Err(e),
+            (Err(e), None) => return Err(e),
+        }
     };
     let mut interrupted = stopper.fired().then_some(Interrupted::Training);
     let eval = if cfg.eval_episodes > 0 && interrupted.is_none() && !stop.load(Ordering::Relaxed) {

@@ -9,7 +9,7 @@ use clap::Args;
 use gprl_experiments::config::RunConfig;
 use gprl_experiments::presets;
 use gprl_experiments::results::{
-    eval_run, train_and_eval_interruptible, Interrupted as Interrupt, RunSummary,
+    eval_run, resume_run, train_and_eval_resumable, Interrupted as Interrupt, RunSummary,
 };
 use gprl_rl::runner::{Callback, Ctx, FnCallback};
 
@@ -39,9 +39,18 @@ pub struct TrainArgs {
     pub eval_episodes: Option<usize>,
     /// Run folder (config.toml, episodes.csv, summary.json, checkpoint.json); must not exist or
     /// be empty. Default runs/PRESET-sSEED. Ctrl-C stops the training at the next step and keeps
-    /// the partial run there (not evaluated, not resumable; exit status 130).
+    /// the partial run there (not evaluated; exit status 130); a SAC run keeps its latest resume
+    /// point too, which `--resume` continues.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Finish the interrupted run in this folder from its resume point (`resume.json`), bit for
+    /// bit as if it had never stopped; the finished run replaces the folder. Takes no other
+    /// config option.
+    #[arg(long, conflicts_with_all = ["preset", "config", "seed", "episodes", "max_steps", "eval_episodes", "out"])]
+    pub resume: Option<PathBuf>,
+    /// Seconds of training between two saved resume points (SAC runs; between episodes).
+    #[arg(long, default_value_t = gprl_experiments::results::DEFAULT_RESUME_EVERY_S)]
+    pub resume_every: f64,
 }
 
 /// `gprl eval`.
@@ -71,6 +80,17 @@ pub fn load_config(preset: Option<&str>, config: Option<&PathBuf>) -> Result<Run
 
 /// Run `gprl train`.
 pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
+    if !(a.resume_every >= 0.0 && a.resume_every.is_finite()) {
+        bail!(
+            "--resume-every must be a finite number of seconds >= 0, got {}",
+            a.resume_every
+        );
+    }
+    if let Some(dir) = &a.resume {
+        let cfg = gprl_experiments::results::read_config(dir)?;
+        train_config_with(&cfg, dir, out, Some(dir), a.resume_every)?;
+        return Ok(());
+    }
     let mut cfg = load_config(a.preset.as_deref(), a.config.as_ref())?;
     if let Some(s) = a.seed {
         cfg.seed = s;
@@ -88,7 +108,7 @@ pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
     let dir = a
         .out
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", cfg.name, cfg.seed)));
-    train_config(&cfg, &dir, out)?;
+    train_config_with(&cfg, &dir, out, None, a.resume_every)?;
     Ok(())
 }
 
@@ -99,6 +119,24 @@ pub fn train_config(
     cfg: &RunConfig,
     dir: &std::path::Path,
     out: Out,
+) -> Result<gprl_experiments::results::RunSummary> {
+    train_config_with(
+        cfg,
+        dir,
+        out,
+        None,
+        gprl_experiments::results::DEFAULT_RESUME_EVERY_S,
+    )
+}
+
+/// [`train_config`] that finishes the interrupted run `resume` (its folder, = `dir`) instead of
+/// starting a fresh one, saving resume points every `resume_every_s` seconds.
+fn train_config_with(
+    cfg: &RunConfig,
+    dir: &std::path::Path,
+    out: Out,
+    resume: Option<&std::path::Path>,
+    resume_every_s: f64,
 ) -> Result<gprl_experiments::results::RunSummary> {
     out.progress(format!(
         "training {} on {} (seed {}, {} episodes) -> {}",
@@ -142,7 +180,10 @@ pub fn train_config(
     // A second interrupt removes the run's temporary folder before it ends the process.
     crate::interrupt::watch_dir(dir.parent().unwrap_or(std::path::Path::new(".")));
     let stop = crate::interrupt::stop_flag();
-    let (summary, _) = train_and_eval_interruptible(cfg, Some(dir), callbacks, stop)?;
+    let (summary, _) = match resume {
+        Some(run) => resume_run(run, callbacks, stop, resume_every_s)?,
+        None => train_and_eval_resumable(cfg, Some(dir), callbacks, stop, resume_every_s)?,
+    };
     pb.finish_and_clear();
     if let Some(stage) = summary.interrupted {
         return Err(Interrupted(interrupted_run_message(&summary, stage, dir)).into());
@@ -176,6 +217,7 @@ pub fn train_config(
 
 /// What an interrupted `gprl train` kept and lost, in one line.
 fn interrupted_run_message(s: &RunSummary, stage: Interrupt, dir: &std::path::Path) -> String {
+    let dir_has_resume_point = dir.join(gprl_experiments::results::RESUME_FILE).is_file();
     let agent = if s.kept_best {
         let ep = s.best_check.as_ref().map_or(0, |c| c.episode + 1);
         format!("the agent of the best solve check (after episode {ep})")
@@ -187,9 +229,17 @@ fn interrupted_run_message(s: &RunSummary, stage: Interrupt, dir: &std::path::Pa
         Interrupt::Training => format!(
             "training stopped after {} steps ({:.1} s); kept the partial run in {dir}: {} \
              finished episode(s) and {agent}, not evaluated (gprl eval --run {dir} evaluates \
-             it); lost: the unfinished episode, the rest of the training and the evaluation \
-             (training cannot be resumed from the checkpoint)",
-            s.train_steps, s.train_wall_s, s.train_episodes,
+             it); lost: {lost}",
+            s.train_steps,
+            s.train_wall_s,
+            s.train_episodes,
+            lost = if dir_has_resume_point {
+                format!("nothing: gprl train --resume {dir} continues from the last resume point")
+            } else {
+                "the unfinished episode, the rest of the training and the evaluation \
+                 (training cannot be resumed: no resume point was saved)"
+                    .to_string()
+            },
         ),
         Interrupt::BeforeEvaluation => format!(
             "training was complete ({} episodes, {} steps); kept the run in {dir} with {agent}; \
