@@ -366,6 +366,38 @@ pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
         return Err(ExpError::invalid("episodes", 0, "must be at least 1"));
     }
     gprl_rl::config::check_eval_episodes("episodes", episodes)?;
+    let mut run = load_run(dir)?;
+    let seed = derive_seed(run.config.seed, "eval");
+    Ok(evaluate(run.agent.as_mut(), &mut run.env, episodes, seed)?)
+}
+
+/// A trained agent reloaded from a run folder (`config.toml` + `checkpoint.json`), with the env
+/// of the run (observation normalisation with the saved statistics): what [`eval_run`] and the
+/// Python package's `gprl.agents.load_run` act with.
+pub struct LoadedRun {
+    /// The run's configuration.
+    pub config: RunConfig,
+    /// The agent, its checkpoint loaded.
+    pub agent: Box<dyn gprl_rl::agent::Agent>,
+    /// The run's env, normalisation statistics loaded.
+    pub env: RunEnv,
+}
+
+impl LoadedRun {
+    /// A raw observation as the agent sees it (normalised with the run's statistics, if the run
+    /// normalised observations).
+    pub fn agent_obs(&self, raw: &gprl_envs::Obs) -> gprl_envs::Obs {
+        match &self.env {
+            RunEnv::Raw(_) => *raw,
+            RunEnv::Normalized(e) => e.normalize(raw),
+        }
+    }
+}
+
+/// Rebuild the agent of the run folder `dir` from `config.toml` and load `checkpoint.json`
+/// (weights and normalisation statistics). A checkpoint that does not fit the config (another
+/// agent kind, invalid statistics, truncated) is refused.
+pub fn load_run(dir: &Path) -> Result<LoadedRun> {
     let cfg = read_config(dir)?;
     let p = dir.join("checkpoint.json");
     let ck = read_checkpoint(&p, &cfg)?;
@@ -381,12 +413,11 @@ pub fn eval_run(dir: &Path, episodes: usize) -> Result<EvalResult> {
     })?;
     env.set_stats(ck.obs_stats)
         .map_err(|e| refused(format!("obs_stats: {e}")))?;
-    Ok(evaluate(
-        agent.as_mut(),
-        &mut env,
-        episodes,
-        derive_seed(cfg.seed, "eval"),
-    )?)
+    Ok(LoadedRun {
+        config: cfg,
+        agent,
+        env,
+    })
 }
 
 /// Train the agent of `cfg` (built by the [`crate::registry`]) for `cfg.episodes` episodes (or

@@ -29,21 +29,16 @@ from gymnasium import spaces
 from . import _gprl
 from ._errors import ClosedEnvironmentError, translate
 
-_F32_MAX = float(np.finfo(np.float32).max)
 _SEED_LIMIT = 2**64
 
 
 def _space(d: dict, float32: bool) -> spaces.Space:
-    """A Gymnasium space from the Rust core's dict (infinite float32 bounds as float32 max, as
-    Gymnasium's CartPole declares them)."""
+    """A Gymnasium space from the Rust core's dict (float32 for Gymnasium's envs)."""
     if d["type"] == "discrete":
         return spaces.Discrete(int(d["n"]))
     dtype = np.float32 if float32 else np.float64
     low = np.asarray(d["low"], dtype=np.float64)
     high = np.asarray(d["high"], dtype=np.float64)
-    if float32:
-        low = np.where(np.isneginf(low), -_F32_MAX, low)
-        high = np.where(np.isposinf(high), _F32_MAX, high)
     return spaces.Box(low.astype(dtype), high.astype(dtype), dtype=dtype)
 
 

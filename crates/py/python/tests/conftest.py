@@ -1,6 +1,7 @@
 """Shared helpers of the gprl Python tests."""
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import gprl
@@ -14,3 +15,19 @@ def needs_gym_env(name):
     if name.startswith("LunarLander"):
         pytest.importorskip("Box2D")
     return gym.make(name)
+
+
+# NumPy's float32 scalar power on AVX-512 machines (SVML) is not correctly rounded:
+# np.float32(1.2066576) ** 2 != u * u there. Gymnasium's Pendulum computes its cost term
+# 0.001 * u**2 with it, gprl with u * u (what NumPy gives on AVX2 machines), so on AVX-512 the
+# Pendulum rewards can differ by one float32 ulp of that term (<= 2.4e-10); states and
+# observations stay bit for bit.
+_U = np.float32(1.2066576)
+NUMPY_POW_NOT_CORRECTLY_ROUNDED = bool(_U**2 != _U * _U)
+
+
+def reward_tolerance(name):
+    """Absolute tolerance on a reward of ``name`` (0: bit for bit)."""
+    if name == "Pendulum-v1" and NUMPY_POW_NOT_CORRECTLY_ROUNDED:
+        return 2.5e-10
+    return 0.0

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from conftest import GYM_IDS, needs_gym_env
+from conftest import GYM_IDS, needs_gym_env, reward_tolerance
 
 
 def rollout_pair(name, seed, steps):
@@ -24,7 +24,7 @@ def rollout_pair(name, seed, steps):
         r1 = theirs.step(a)
         r2 = ours.step(a)
         assert np.array_equal(r1[0], r2[0]), (name, seed, t, r1[0], r2[0])
-        assert r1[1] == r2[1], (name, seed, t, r1[1], r2[1])
+        assert abs(r1[1] - r2[1]) <= reward_tolerance(name), (name, seed, t, r1[1], r2[1])
         assert (bool(r1[2]), bool(r1[3])) == (r2[2], r2[3]), (name, seed, t)
         if r1[2] or r1[3]:
             episodes += 1

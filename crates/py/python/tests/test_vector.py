@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import gprl
-from conftest import GYM_IDS, needs_gym_env
+from conftest import GYM_IDS, needs_gym_env, reward_tolerance
 
 
 @pytest.mark.parametrize("name", GYM_IDS)
@@ -29,7 +29,8 @@ def test_vector_equals_sync_vector_of_gymnasium(name):
         r1 = theirs.step(a)
         r2 = ours.step(a)
         assert np.array_equal(r1[0], r2[0]), (name, t)
-        assert np.array_equal(r1[1], r2[1]) and r1[1].dtype == r2[1].dtype, (name, t)
+        assert np.abs(r1[1] - r2[1]).max() <= reward_tolerance(name), (name, t)
+        assert r1[1].dtype == r2[1].dtype
         assert np.array_equal(r1[2], r2[2]) and np.array_equal(r1[3], r2[3]), (name, t)
         ends += int(np.sum(r1[2] | r1[3]))
     if not name.startswith(("MountainCar", "LunarLander")):

@@ -1,8 +1,11 @@
 //! The PyO3 module `gprl._gprl`: one file per family of bindings.
 
+mod agents;
+mod control;
 mod convert;
 mod env;
 mod errors;
+mod gp;
 mod vector;
 
 use pyo3::prelude::*;
@@ -14,5 +17,8 @@ fn _gprl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     env::register(m)?;
     vector::register(m)?;
+    gp::register(m)?;
+    control::register(m)?;
+    agents::register(m)?;
     Ok(())
 }

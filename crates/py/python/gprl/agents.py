@@ -1,0 +1,99 @@
+"""Agents from Python: train any agent of gprl's registry (GP-Q, DQN, SAC, random) from a preset
+or a run file, evaluate a run folder, act with a trained agent.
+
+Training runs in a Rust thread; this thread shows progress and answers Ctrl-C (training stops at
+the next env step, the partial run is kept in ``out`` as ``gprl train`` keeps it, and
+``KeyboardInterrupt`` is raised)::
+
+    import gprl.agents as A
+    summary = A.train("cartpole-dqn-mlp", seed=0, episodes=50, out="runs/dqn-s0")
+    agent = A.load_run("runs/dqn-s0")
+    action = agent.act(obs)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import _gprl
+
+__all__ = ["presets", "preset_config", "train", "evaluate", "load_run", "Agent"]
+
+
+def presets() -> list:
+    """Names of the built-in presets (``gprl presets``)."""
+    return list(_gprl.preset_names())
+
+
+def preset_config(name: str) -> str:
+    """The TOML run file of preset ``name`` (edit it and pass it to :func:`train`)."""
+    return _gprl.preset_toml(name)
+
+
+def _print_progress(episode: int, step: int, last_return: float) -> None:
+    ret = "" if episode == 0 else f", last return {last_return:.1f}"
+    sys.stderr.write(f"\r[gprl] episode {episode}, step {step}{ret}   ")
+    sys.stderr.flush()
+
+
+def train(preset: Optional[str] = None, *, config: Optional[str] = None, seed: Optional[int] = None,
+          episodes: Optional[int] = None, out: Optional[str] = None,
+          progress: "bool | Callable[[int, int, float], None]" = True) -> dict:
+    """Train and evaluate an agent; returns the run summary (dict).
+
+    Args:
+        preset: a name of :func:`presets`, or
+        config: a run file's TOML text or a path to one (instead of ``preset``).
+        seed, episodes: override the run file's.
+        out: write the run folder there (must not exist).
+        progress: ``True`` prints a line on stderr, ``False`` nothing, or a callable
+            ``progress(episode, step, last_return)``.
+    """
+    if (preset is None) == (config is None):
+        raise ValueError("give exactly one of preset or config")
+    if preset is not None:
+        text = _gprl.preset_toml(preset)
+    elif os.path.exists(config):
+        with open(config, encoding="utf-8") as f:
+            text = f.read()
+    else:
+        text = config
+    cb = _print_progress if progress is True else (progress or None)
+    try:
+        s = _gprl.train_run(text, seed, episodes, None if out is None else os.fspath(out), cb)
+    finally:
+        if progress is True:
+            sys.stderr.write("\n")
+    return json.loads(s)
+
+
+def evaluate(run_dir: str, episodes: int = 30) -> dict:
+    """Evaluate a run folder's agent (``gprl eval --run DIR``); returns the result dict."""
+    return json.loads(_gprl.eval_run(os.fspath(run_dir), int(episodes)))
+
+
+class Agent:
+    """A trained agent reloaded from a run folder (see :func:`load_run`)."""
+
+    def __init__(self, run_dir: str):
+        self._core = _gprl.RustAgent(os.fspath(run_dir))
+
+    @property
+    def env_id(self) -> str:
+        """The run's environment (a gprl name; ``gymnasium.make("gprl/" + env_id)``)."""
+        return self._core.env
+
+    def act(self, obs, deterministic: bool = True):
+        """The action for a raw observation of the run's env (an int, or a float32 array)."""
+        a = self._core.act(np.asarray(obs, dtype=np.float64), deterministic)
+        return a if isinstance(a, int) else np.asarray(a, dtype=np.float32)
+
+
+def load_run(run_dir: str) -> Agent:
+    """Reload the agent of a run folder written by :func:`train` or ``gprl train``."""
+    return Agent(run_dir)
