@@ -122,8 +122,9 @@ def test_variational_models_fit_and_pickle():
 
 @pytest.mark.parametrize("est", [
     GaussianProcessRegressor(),
-    SVGPRegressor(num_inducing=8, max_iter=30),
-    DeepGPRegressor(num_layers=2, hidden_units=2, num_inducing=8, max_iter=20, num_samples=2),
+    SVGPRegressor(num_inducing=16, max_iter=300, learning_rate=0.05),
+    DeepGPRegressor(num_layers=2, hidden_units=2, num_inducing=16, max_iter=200, num_samples=2,
+                    learning_rate=0.05),
 ], ids=["exact", "svgp", "dgp"])
 def test_check_estimator(est):
     check_estimator(est)

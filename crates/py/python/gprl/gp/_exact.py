@@ -29,7 +29,7 @@ class GaussianProcessRegressor(_GprlRegressor):
         random_state: seed of the restart perturbations (int or None → 0).
 
     Attributes after ``fit``: ``kernel_`` (the fitted kernel, scikit-learn classes),
-    ``log_marginal_likelihood_value_``, ``fit_report_`` (dict), ``X_train_``, ``y_train_``,
+    ``log_marginal_likelihood_value_``, ``fit_report_`` (dict), ``n_iter_``, ``X_train_``, ``y_train_``,
     ``n_features_in_``.
     """
 
@@ -90,6 +90,7 @@ class GaussianProcessRegressor(_GprlRegressor):
         noise = fitted["likelihood"]["variance"] - float(self.alpha) if has_white else None
         self.kernel_ = K.from_spec(kernel, fitted["kernel"], noise)
         self.fit_report_ = json.loads(report)
+        self.n_iter_ = 0 if self.fit_report_ is None else max(int(self.fit_report_["iters"]), 1)
         self.log_marginal_likelihood_value_ = model.log_marginal_likelihood()
         self.X_train_, self.y_train_ = X, y
         return self

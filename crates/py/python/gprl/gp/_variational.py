@@ -64,6 +64,7 @@ class SVGPRegressor(_GprlRegressor):
             raise ValueError(str(e)) from None
         self._model_ = model
         self.fit_report_ = json.loads(report)
+        self.n_iter_ = max(int(self.fit_report_["iters"]), 1)
         self.hyperparameters_ = model.hyperparameters()
         return self
 
@@ -95,6 +96,13 @@ class DeepGPRegressor(SVGPRegressor):
         self.normalize_y = normalize_y
         self.predict_noisy = predict_noisy
         self.random_state = random_state
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        # predictions average Monte Carlo draws propagated through the layers, drawn in row
+        # order: a permuted or sliced X gets other draws (repeatable for the same X)
+        tags.non_deterministic = True
+        return tags
 
     def _build(self, X, y):
         cfg = {"num_layers": int(self.num_layers), "hidden_units": int(self.hidden_units),
