@@ -85,7 +85,9 @@ impl VecEnv {
                 None => gprl_envs::registry::max_episode_steps(name).map_err(err)?,
             };
             let env = gprl_envs::make_unwrapped(name).map_err(err)?;
-            envs.push(Box::new(gprl_envs::TimeLimit::new(env, limit).map_err(err)?));
+            envs.push(Box::new(
+                gprl_envs::TimeLimit::new(env, limit).map_err(err)?,
+            ));
         }
         let obs_dim = envs[0].observation_space().dim();
         let action_space = envs[0].action_space();
@@ -211,7 +213,10 @@ mod tests {
                 // the step after the end: reset observation (stream continued), reward 0
                 let r = single.reset(None).unwrap();
                 assert_eq!(&b.obs[..4], &r[..]);
-                assert_eq!((b.rewards[0], b.terminated[0], b.truncated[0]), (0.0, false, false));
+                assert_eq!(
+                    (b.rewards[0], b.terminated[0], b.truncated[0]),
+                    (0.0, false, false)
+                );
                 return;
             }
             let s = single.step(&push[0]).unwrap();
@@ -237,7 +242,9 @@ mod tests {
             Err(VecEnvError::Shape { .. })
         ));
         let before: Vec<Vec<f64>> = v.envs().iter().map(|e| e.state()).collect();
-        let err = v.step(&[Action::Discrete(0), Action::Discrete(7)]).unwrap_err();
+        let err = v
+            .step(&[Action::Discrete(0), Action::Discrete(7)])
+            .unwrap_err();
         assert!(err.to_string().contains("sub-environment 1"), "{err}");
         let after: Vec<Vec<f64>> = v.envs().iter().map(|e| e.state()).collect();
         assert_eq!(before, after);

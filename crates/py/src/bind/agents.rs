@@ -186,9 +186,7 @@ impl PyAgent {
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(match a {
             gprl_envs::Action::Discrete(i) => i.into_pyobject(py)?.into_any(),
-            gprl_envs::Action::Continuous(v) => {
-                numpy::PyArray1::from_slice(py, &v).into_any()
-            }
+            gprl_envs::Action::Continuous(v) => numpy::PyArray1::from_slice(py, &v).into_any(),
         })
     }
 

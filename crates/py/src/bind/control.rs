@@ -43,10 +43,14 @@ fn minimize<'py>(
     method.validate(samples).map_err(ctrl_err)?;
     let d = x0.len();
     if d == 0 || x0.iter().any(|v| !v.is_finite()) {
-        return Err(PyValueError::new_err("x0 must be a non-empty finite vector"));
+        return Err(PyValueError::new_err(
+            "x0 must be a non-empty finite vector",
+        ));
     }
     if iters == 0 || samples == 0 {
-        return Err(PyValueError::new_err("samples and iters must be at least 1"));
+        return Err(PyValueError::new_err(
+            "samples and iters must be at least 1",
+        ));
     }
     let diag = diagonal.unwrap_or(matches!(
         method.method,
@@ -107,7 +111,16 @@ fn minimize<'py>(
                 }
             }
         };
-        let st = iterate(&mut policy, &method, k, it, &mut rng, None, &mut ws, &mut eval);
+        let st = iterate(
+            &mut policy,
+            &method,
+            k,
+            it,
+            &mut rng,
+            None,
+            &mut ws,
+            &mut eval,
+        );
         if let Some(e) = failure.take() {
             return Err(e);
         }

@@ -61,9 +61,9 @@ fn discrete_index(obj: &Bound<'_, PyAny>) -> PyResult<i64> {
             )));
         }
         let flat = obj.call_method0("item")?;
-        return flat.extract::<i64>().map_err(|_| {
-            PyValueError::new_err("a discrete action must fit in a 64-bit integer")
-        });
+        return flat
+            .extract::<i64>()
+            .map_err(|_| PyValueError::new_err("a discrete action must fit in a 64-bit integer"));
     }
     obj.extract::<i64>().map_err(|_| {
         let name = obj
@@ -71,9 +71,7 @@ fn discrete_index(obj: &Bound<'_, PyAny>) -> PyResult<i64> {
             .name()
             .map(|n| n.to_string())
             .unwrap_or_default();
-        PyTypeError::new_err(format!(
-            "a discrete action must be an integer, got {name}"
-        ))
+        PyTypeError::new_err(format!("a discrete action must be an integer, got {name}"))
     })
 }
 
@@ -89,9 +87,9 @@ pub(super) fn float_values(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f
         return float_array_values(obj, what);
     }
     if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
-        return obj.extract::<Vec<f64>>().map_err(|_| {
-            PyTypeError::new_err(format!("{what}: expected a sequence of numbers"))
-        });
+        return obj
+            .extract::<Vec<f64>>()
+            .map_err(|_| PyTypeError::new_err(format!("{what}: expected a sequence of numbers")));
     }
     Err(PyTypeError::new_err(format!(
         "{what}: expected a float numpy array, got {}",

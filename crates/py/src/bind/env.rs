@@ -56,7 +56,12 @@ impl PyEnv {
     /// its stream. Returns the observation.
     #[pyo3(signature = (seed = None))]
     fn reset<'py>(&self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyAny>> {
-        let obs = self.env.lock().map_err(poisoned)?.reset(seed).map_err(env_err)?;
+        let obs = self
+            .env
+            .lock()
+            .map_err(poisoned)?
+            .reset(seed)
+            .map_err(env_err)?;
         Ok(convert::obs_array(py, &obs, self.f32_obs))
     }
 
@@ -67,7 +72,12 @@ impl PyEnv {
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyAny>, f64, bool, bool)> {
         let a = convert::action(action, &self.action_space)?;
-        let s = self.env.lock().map_err(poisoned)?.step(&a).map_err(env_err)?;
+        let s = self
+            .env
+            .lock()
+            .map_err(poisoned)?
+            .step(&a)
+            .map_err(env_err)?;
         Ok((
             convert::obs_array(py, &s.obs, self.f32_obs),
             s.reward,

@@ -57,5 +57,7 @@ pub(super) fn vec_err(e: VecEnvError) -> PyErr {
 
 /// A poisoned lock (a panic inside an earlier call) as a `RuntimeError`, not a crash.
 pub(super) fn poisoned<T>(_: T) -> PyErr {
-    PyRuntimeError::new_err("gprl: internal state poisoned by an earlier panic; recreate the object")
+    PyRuntimeError::new_err(
+        "gprl: internal state poisoned by an earlier panic; recreate the object",
+    )
 }

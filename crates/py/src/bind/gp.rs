@@ -118,15 +118,16 @@ impl PyGp {
             .map(serde_json::from_str)
             .transpose()
             .map_err(json_err)?;
-        let (gp, report) = py.detach(move || -> gprl_gp::Result<_> {
-            let mut gp = ExactGp::from_spec(x.as_ref(), &y, &spec)?;
-            let report = match cfg {
-                Some(c) => Some(gp.fit(&c)?),
-                None => None,
-            };
-            Ok((gp, report))
-        })
-        .map_err(gp_err)?;
+        let (gp, report) = py
+            .detach(move || -> gprl_gp::Result<_> {
+                let mut gp = ExactGp::from_spec(x.as_ref(), &y, &spec)?;
+                let report = match cfg {
+                    Some(c) => Some(gp.fit(&c)?),
+                    None => None,
+                };
+                Ok((gp, report))
+            })
+            .map_err(gp_err)?;
         let report = serde_json::to_string(&report).map_err(json_err)?;
         Ok((
             PyGp {
@@ -215,7 +216,13 @@ impl PyGp {
     /// `"exact"`, `"svgp"` or `"dgp"`.
     #[getter]
     fn kind(&self) -> PyResult<String> {
-        Ok(self.model.lock().map_err(poisoned)?.as_dyn().kind().to_string())
+        Ok(self
+            .model
+            .lock()
+            .map_err(poisoned)?
+            .as_dyn()
+            .kind()
+            .to_string())
     }
 
     /// Input dimension.
@@ -239,7 +246,10 @@ impl PyGp {
                 model.predict_f(x.as_ref())
             }
         })?;
-        Ok((PyArray1::from_vec(py, p.mean), PyArray1::from_vec(py, p.var)))
+        Ok((
+            PyArray1::from_vec(py, p.mean),
+            PyArray1::from_vec(py, p.var),
+        ))
     }
 
     /// Posterior mean and full covariance of `f` at `x`.
@@ -287,7 +297,12 @@ impl PyGp {
 
     /// Hyperparameters in natural units (`kernel.*`, `mean.*`, `likelihood.variance`).
     fn hyperparameters(&self) -> PyResult<std::collections::BTreeMap<String, f64>> {
-        Ok(self.model.lock().map_err(poisoned)?.as_dyn().hyperparameters())
+        Ok(self
+            .model
+            .lock()
+            .map_err(poisoned)?
+            .as_dyn()
+            .hyperparameters())
     }
 }
 

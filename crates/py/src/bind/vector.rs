@@ -118,13 +118,14 @@ impl PyVecEnv {
     }
 
     /// Reset every copy; `seeds[i]` (or `None`) per copy. Returns observations `[N, D]`.
-    fn reset<'py>(
-        &self,
-        py: Python<'py>,
-        seeds: Vec<Option<u64>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+    fn reset<'py>(&self, py: Python<'py>, seeds: Vec<Option<u64>>) -> PyResult<Bound<'py, PyAny>> {
         let obs = py
-            .detach(|| self.inner.lock().map(|mut v| v.reset(&seeds)).map_err(|_| ()))
+            .detach(|| {
+                self.inner
+                    .lock()
+                    .map(|mut v| v.reset(&seeds))
+                    .map_err(|_| ())
+            })
             .map_err(poisoned)?
             .map_err(vec_err)?;
         self.obs(py, obs)
