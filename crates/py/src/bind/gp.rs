@@ -32,17 +32,17 @@ fn json_err(e: serde_json::Error) -> PyErr {
 }
 
 enum Model {
-    Exact(ExactGp),
-    Svgp(Svgp),
-    Dgp(DeepGp),
+    Exact(Box<ExactGp>),
+    Svgp(Box<Svgp>),
+    Dgp(Box<DeepGp>),
 }
 
 impl Model {
     fn as_dyn(&self) -> &dyn GpModel {
         match self {
-            Model::Exact(m) => m,
-            Model::Svgp(m) => m,
-            Model::Dgp(m) => m,
+            Model::Exact(m) => m.as_ref(),
+            Model::Svgp(m) => m.as_ref(),
+            Model::Dgp(m) => m.as_ref(),
         }
     }
 }
@@ -78,10 +78,12 @@ fn mat_to_numpy<'py>(py: Python<'py>, m: &Mat<f64>) -> PyResult<Bound<'py, PyArr
             v.push(m[(i, j)]);
         }
     }
-    Ok(PyArray1::from_vec(py, v).reshape([r, c])?)
+    PyArray1::from_vec(py, v).reshape([r, c])
 }
 
 type Fitted = (PyGp, String);
+type MeanVar<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+type MeanCov<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
 
 impl PyGp {
     /// Run `f` on the model with the GIL released.
@@ -131,7 +133,7 @@ impl PyGp {
         let report = serde_json::to_string(&report).map_err(json_err)?;
         Ok((
             PyGp {
-                model: Mutex::new(Model::Exact(gp)),
+                model: Mutex::new(Model::Exact(Box::new(gp))),
             },
             report,
         ))
@@ -157,7 +159,7 @@ impl PyGp {
         let report = serde_json::to_string(&r).map_err(json_err)?;
         Ok((
             PyGp {
-                model: Mutex::new(Model::Svgp(m)),
+                model: Mutex::new(Model::Svgp(Box::new(m))),
             },
             report,
         ))
@@ -183,7 +185,7 @@ impl PyGp {
         let report = serde_json::to_string(&r).map_err(json_err)?;
         Ok((
             PyGp {
-                model: Mutex::new(Model::Dgp(m)),
+                model: Mutex::new(Model::Dgp(Box::new(m))),
             },
             report,
         ))
@@ -194,9 +196,9 @@ impl PyGp {
     fn from_json(text: &str) -> PyResult<Self> {
         let kind = gprl_gp::saved_model_kind(text).map_err(gp_err)?;
         let m = match kind.as_str() {
-            "exact" => Model::Exact(ExactGp::from_json(text).map_err(gp_err)?),
-            "svgp" => Model::Svgp(Svgp::from_json(text).map_err(gp_err)?),
-            _ => Model::Dgp(DeepGp::from_json(text).map_err(gp_err)?),
+            "exact" => Model::Exact(Box::new(ExactGp::from_json(text).map_err(gp_err)?)),
+            "svgp" => Model::Svgp(Box::new(Svgp::from_json(text).map_err(gp_err)?)),
+            _ => Model::Dgp(Box::new(DeepGp::from_json(text).map_err(gp_err)?)),
         };
         Ok(Self {
             model: Mutex::new(m),
@@ -237,7 +239,7 @@ impl PyGp {
         py: Python<'py>,
         x: PyReadonlyArray2<'py, f64>,
         noise: bool,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<MeanVar<'py>> {
         let x = mat(&x)?;
         let p = self.detached(py, |model| {
             if noise {
@@ -257,7 +259,7 @@ impl PyGp {
         &self,
         py: Python<'py>,
         x: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<MeanCov<'py>> {
         let x = mat(&x)?;
         let p = self.detached(py, |model| model.predict_f_full_cov(x.as_ref()))?;
         Ok((PyArray1::from_vec(py, p.mean), mat_to_numpy(py, &p.cov)?))
