@@ -33,3 +33,27 @@ def test_train_reload_act_evaluate(tmp_path):
         agents.train("no-such-preset")
     with pytest.raises(ValueError):
         agents.load_run(str(tmp_path / "missing"))
+
+
+def test_ctrl_c_stops_training_and_keeps_the_partial_run(tmp_path):
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    code = (
+        "import gprl.agents as A\n"
+        "try:\n"
+        f"    A.train('cartpole-dqn-mlp', seed=0, episodes=100000, out={str(out)!r}, progress=False)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('INTERRUPTED', flush=True)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    stdout, _ = p.communicate(timeout=60)
+    assert "INTERRUPTED" in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] == "training"
