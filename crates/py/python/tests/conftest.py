@@ -11,9 +11,11 @@ ALL_IDS = gprl.env_names()
 
 
 def needs_gym_env(name):
-    """Gymnasium's own env ``name``, or skip (LunarLander needs the ``box2d`` wheel)."""
+    """Gymnasium's own env ``name``, or skip (Gymnasium's LunarLander needs the ``box2d`` and
+    ``pygame`` wheels, its ``box2d`` extra)."""
     if name.startswith("LunarLander"):
         pytest.importorskip("Box2D")
+        pytest.importorskip("pygame")
     return gym.make(name)
 
 
