@@ -51,6 +51,32 @@ pub enum ExpError {
         #[source]
         source: std::io::Error,
     },
+    /// A sweep file (`configs/sweeps/*.toml`) cannot be parsed or is inconsistent (a key it does
+    /// not know, a preset table of a preset it does not list, a path set twice).
+    #[error("sweep file: {0}")]
+    SweepParse(String),
+    /// A sweep sets a config field that the preset's config does not have (or does not keep).
+    #[error("sweep: unknown config path `{path}` for preset {preset}: {why}")]
+    UnknownConfigPath {
+        /// The preset.
+        preset: String,
+        /// The dotted path, e.g. `agent.learnin_rate`.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// A sweep that plans no run (no presets, no seeds, a grid axis without values).
+    #[error("sweep plans no run: {0}")]
+    EmptySweep(String),
+    /// A sweep's output folder cannot be used for this sweep (another sweep's, a changed sweep
+    /// file, not a sweep folder).
+    #[error("sweep folder {path}: {why}")]
+    SweepDir {
+        /// The folder.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
     /// JSON (de)serialisation.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),

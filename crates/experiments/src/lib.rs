@@ -47,5 +47,6 @@ pub mod registry;
 pub mod results;
 pub mod rl_compare;
 pub mod step_function;
+pub mod sweep;
 
 pub use error::{ExpError, Result};

@@ -106,6 +106,9 @@ mod tests {
     fn toml_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap() {
             let p = e.unwrap().path();
+            if p.ends_with("sweeps") {
+                continue; // sweep files, not run files (crate::sweep::spec)
+            }
             if p.is_dir() {
                 toml_files(&p, out);
             } else if p.extension().is_some_and(|x| x == "toml") {

@@ -194,45 +194,10 @@ impl PendingRun {
     /// removed on every error. Returns the run folder.
     pub fn finish(mut self, out: &TrainOutcome, summary: &RunSummary) -> Result<PathBuf> {
         let tmp = self.tmp.clone();
-        let mut csv = String::from("episode,return,length,total_steps,wall_s,terminated\n");
-        for e in &out.episodes {
-            csv.push_str(&format!(
-                "{},{},{},{},{:.6},{}\n",
-                e.episode, e.episode_return, e.length, e.total_steps, e.wall_s, e.terminated
-            ));
+        for (name, text) in run_files(out, summary)? {
+            let p = tmp.join(name);
+            io(&p, std::fs::write(&p, text))?;
         }
-        let p = tmp.join("episodes.csv");
-        io(&p, std::fs::write(&p, csv))?;
-        let mut csv = String::from("step,episode,metric,value\n");
-        for u in &out.updates {
-            for (k, v) in &u.metrics.values {
-                csv.push_str(&format!("{},{},{},{}\n", u.step, u.episode, k, v));
-            }
-        }
-        let p = tmp.join("updates.csv");
-        io(&p, std::fs::write(&p, csv))?;
-        if !out.checks.is_empty() {
-            let mut csv = String::from("episode,total_steps,wall_s,mean_return\n");
-            for c in &out.checks {
-                csv.push_str(&format!(
-                    "{},{},{:.6},{}\n",
-                    c.episode, c.steps, c.wall_s, c.mean_return
-                ));
-            }
-            let p = tmp.join("checks.csv");
-            io(&p, std::fs::write(&p, csv))?;
-        }
-        let p = tmp.join("summary.json");
-        io(
-            &p,
-            std::fs::write(&p, serde_json::to_string_pretty(summary)?),
-        )?;
-        let ck = Checkpoint {
-            agent: out.agent.save()?,
-            obs_stats: out.obs_stats.clone(),
-        };
-        let p = tmp.join("checkpoint.json");
-        io(&p, std::fs::write(&p, serde_json::to_string(&ck)?))?;
         let dir = self.dir.clone();
         if dir.exists() {
             // empty directory: rename(2) replaces it atomically on Linux; remove it elsewhere.
@@ -252,11 +217,51 @@ impl Drop for PendingRun {
     }
 }
 
+/// The files of a run folder besides `config.toml` ([`RunConfig::to_toml`]), in memory, as
+/// (file name, contents): `episodes.csv`, `updates.csv`, `checks.csv` (if there were solve
+/// checks), `summary.json` and `checkpoint.json`. [`PendingRun::finish`] writes these; a sweep
+/// run on a machine without the output folder ([`crate::sweep::run_planned`]) returns them.
+pub fn run_files(out: &TrainOutcome, summary: &RunSummary) -> Result<Vec<(&'static str, String)>> {
+    let mut files = Vec::with_capacity(5);
+    let mut csv = String::from("episode,return,length,total_steps,wall_s,terminated\n");
+    for e in &out.episodes {
+        csv.push_str(&format!(
+            "{},{},{},{},{:.6},{}\n",
+            e.episode, e.episode_return, e.length, e.total_steps, e.wall_s, e.terminated
+        ));
+    }
+    files.push(("episodes.csv", csv));
+    let mut csv = String::from("step,episode,metric,value\n");
+    for u in &out.updates {
+        for (k, v) in &u.metrics.values {
+            csv.push_str(&format!("{},{},{},{}\n", u.step, u.episode, k, v));
+        }
+    }
+    files.push(("updates.csv", csv));
+    if !out.checks.is_empty() {
+        let mut csv = String::from("episode,total_steps,wall_s,mean_return\n");
+        for c in &out.checks {
+            csv.push_str(&format!(
+                "{},{},{:.6},{}\n",
+                c.episode, c.steps, c.wall_s, c.mean_return
+            ));
+        }
+        files.push(("checks.csv", csv));
+    }
+    files.push(("summary.json", serde_json::to_string_pretty(summary)?));
+    let ck = Checkpoint {
+        agent: out.agent.save()?,
+        obs_stats: out.obs_stats.clone(),
+    };
+    files.push(("checkpoint.json", serde_json::to_string(&ck)?));
+    Ok(files)
+}
+
 /// Remove the temporary folders `.BASE.tmp-PID-N` that a run of the same name left in `parent`
 /// when its process died before the rename (Ctrl-C, a crash). Only folders of processes that no
 /// longer exist are removed, and only where that can be told (`/proc`, Linux); elsewhere, and on
 /// any error, nothing is touched.
-fn remove_stale_temp_dirs(parent: &Path, base: &str) {
+pub(crate) fn remove_stale_temp_dirs(parent: &Path, base: &str) {
     if !Path::new("/proc/self").is_dir() {
         return;
     }

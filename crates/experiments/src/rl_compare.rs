@@ -13,7 +13,8 @@
 use crate::config::{AgentConfig, RunConfig};
 use crate::error::{ExpError, Result};
 use crate::presets::preset_config;
-use crate::results::train_and_eval_interruptible;
+use crate::results::{train_and_eval_interruptible, RunSummary};
+use gprl_rl::runner::TrainOutcome;
 use gprl_rl::stats::{mann_whitney_greater, mean_std, Method};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -294,15 +295,26 @@ fn run_one(cfg: &RunConfig, preset: &str, stop: &AtomicBool) -> Result<Option<Ru
         return Ok(None);
     }
     let energy_kj = meter.and_then(|m| m.kj_since_start());
-    let eval = summary.eval.clone();
-    Ok(Some(RunResult {
+    Ok(Some(run_result(preset, &summary, &outcome, energy_kj)))
+}
+
+/// The report's record of one finished run of `preset` (a row label: a preset name, or a sweep's
+/// variant of one): what `compare` and a sweep's report (`crate::sweep`) both tabulate.
+pub fn run_result(
+    preset: &str,
+    summary: &RunSummary,
+    outcome: &TrainOutcome,
+    energy_kj: Option<f64>,
+) -> RunResult {
+    let eval = summary.eval.as_ref();
+    RunResult {
         preset: preset.to_string(),
         agent: summary.agent.clone(),
-        seed: cfg.seed,
+        seed: summary.seed,
         train_returns: outcome.episodes.iter().map(|e| e.episode_return).collect(),
-        eval_returns: eval.as_ref().map(|e| e.returns.clone()).unwrap_or_default(),
+        eval_returns: eval.map(|e| e.returns.clone()).unwrap_or_default(),
         train_wall_s: summary.train_wall_s,
-        eval_wall_s: eval.as_ref().map(|e| e.wall_s).unwrap_or(0.0),
+        eval_wall_s: eval.map(|e| e.wall_s).unwrap_or(0.0),
         train_steps: summary.train_steps,
         peak_mem_mib: summary.peak_mem_mib,
         neg_elbo: outcome
@@ -316,7 +328,28 @@ fn run_one(cfg: &RunConfig, preset: &str, stop: &AtomicBool) -> Result<Option<Ru
         energy_kj,
         best_check: summary.best_check.clone(),
         kept_best: summary.kept_best,
-    }))
+    }
+}
+
+/// The report over `runs` — rows in the order of `labels` (the runs' `preset` field), the
+/// tables' statistics ([`table_rows`]) at the suite's solve threshold, this machine — the one
+/// place `compare` and a sweep (`crate::sweep`) make their report.
+pub fn build_report(
+    suite: Suite,
+    seeds: u64,
+    labels: &[String],
+    runs: Vec<RunResult>,
+    interrupted: Option<Interruption>,
+) -> CompareReport {
+    let rows = table_rows(labels, &runs, suite.solved_threshold());
+    CompareReport {
+        suite,
+        seeds,
+        machine: machine_description(),
+        rows,
+        runs,
+        interrupted,
+    }
 }
 
 /// What became of one job of an interruptible suite.
@@ -454,15 +487,13 @@ pub fn compare_interruptible(
         abandoned,
         not_started,
     });
-    let rows = table_rows(&labels, &runs, opts.suite.solved_threshold());
-    Ok(CompareReport {
-        suite: opts.suite,
-        seeds: opts.seeds,
-        machine: machine_description(),
-        rows,
+    Ok(build_report(
+        opts.suite,
+        opts.seeds,
+        &labels,
         runs,
         interrupted,
-    })
+    ))
 }
 
 /// Merge the reports of separate `compare` calls on the same suite (for example an expensive
