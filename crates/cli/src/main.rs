@@ -63,6 +63,9 @@ enum Command {
     Compare(commands::compare::CompareArgs),
     /// Imitation learning: the tabular CSIL experiment (--tabular) and its baselines.
     Imitate(commands::imitate::ImitateArgs),
+    /// Sweeps: preset x seed x hyperparameter runs from a TOML file, resumable, locally or on Ray.
+    #[command(subcommand)]
+    Sweep(commands::sweep::SweepCommand),
 }
 
 fn main() {
@@ -109,6 +112,7 @@ fn main() {
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
         Some(Command::Imitate(a)) => commands::imitate::run(a, out),
+        Some(Command::Sweep(c)) => commands::sweep::run(c, out),
     };
     interrupt::hold_if_exiting();
     if let Err(e) = result {

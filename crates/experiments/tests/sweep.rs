@@ -66,8 +66,8 @@ fn plan_ids_are_stable_and_change_with_every_field() {
     assert_eq!(p.variants, ["cartpole-random", "cartpole-dqn-mlp"]);
     assert_eq!(p.runs.iter().map(|r| r.seed).collect::<Vec<_>>(), [0, 1, 2, 0, 1, 2]);
     // overrides applied: the sweep-wide budget and the DQN's own settings
-    assert_eq!(p.runs[0].config.episodes, 40);
-    assert_eq!(p.runs[3].config.max_steps, Some(2000));
+    assert_eq!(p.runs[0].config.episodes, 100);
+    assert_eq!(p.runs[3].config.max_steps, Some(4000));
     let ids: std::collections::BTreeSet<&str> = p.runs.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids.len(), 6);
     // stable: the same plan twice, and a pinned id (the hash of canonical JSON is the same on
@@ -149,14 +149,14 @@ fn bad_sweeps_are_refused_with_one_clear_error() {
         }
     }
     // a DQN field set for the random agent too
-    let t = smoke.replace("episodes = 40", "episodes = 40\n\"agent.gamma\" = 0.9");
+    let t = smoke.replace("episodes = 100", "episodes = 100\n\"agent.gamma\" = 0.9");
     let e = plan(&SweepSpec::from_toml(&t).unwrap()).unwrap_err();
     assert!(
         matches!(&e, ExpError::UnknownConfigPath { preset, .. } if preset == "cartpole-random"),
         "{e}"
     );
     // an out-of-range value names the field
-    let t = smoke.replace("episodes = 40", "episodes = 0");
+    let t = smoke.replace("episodes = 100", "episodes = 0");
     let e = plan(&SweepSpec::from_toml(&t).unwrap()).unwrap_err();
     assert_eq!(e.invalid_field(), Some("episodes"), "{e}");
     // an empty grid
@@ -224,7 +224,7 @@ fn a_local_sweep_resumes_splits_and_extends_with_identical_results() {
     let o = invoke(&full, &p4, Shard::default());
     assert_eq!(counts(&o), (2, 6, 0));
     // shrinking it back (the file changed: runs it planned are gone) is refused, nothing lost
-    let t = include_str!("../configs/sweeps/smoke.toml").replace("episodes = 40", "episodes = 41");
+    let t = include_str!("../configs/sweeps/smoke.toml").replace("episodes = 100", "episodes = 101");
     let changed = plan(&SweepSpec::from_toml(&t).unwrap()).unwrap();
     let e = check_dir(&full, &changed).unwrap_err();
     assert!(

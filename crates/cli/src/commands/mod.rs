@@ -8,3 +8,4 @@ pub mod imitate;
 pub mod rl;
 pub mod rl_compare;
 pub mod step_function;
+pub mod sweep;

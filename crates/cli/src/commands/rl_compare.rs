@@ -125,19 +125,8 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
         ),
         None => format!("{}\nSuite wall time: {wall:.0} s.\n", report.to_markdown()),
     };
-    if let Some(i) = report.interrupted {
-        md.push_str(&format!(
-            "\nInterrupted: {} of {} runs finished; the tables are over those runs only.\n",
-            i.finished,
-            i.finished + i.abandoned + i.not_started
-        ));
-    }
-    let figures = write_new_dir(&a.dir, "--out", |tmp| {
-        write_json(&tmp.join("report.json"), &report)?;
-        std::fs::write(tmp.join("tables.md"), &md)
-            .with_context(|| format!("cannot write {}", tmp.join("tables.md").display()))?;
-        figures(&report, tmp)
-    })?;
+    md.push_str(&interruption_note(&report));
+    let figures = write_new_dir(&a.dir, "--out", |tmp| write_report_files(tmp, &report, &md))?;
     out.say(md.trim_end());
     if let Some(i) = report.interrupted {
         return Err(Interrupted(format!(
@@ -156,6 +145,28 @@ pub fn run(a: RlCompareArgs, out: Out) -> Result<()> {
         "suite": report.suite, "seeds": report.seeds, "machine": report.machine, "wall_s": wall,
         "out": a.dir, "figures": figures, "rows": report.rows,
     }))
+}
+
+/// The line a report of an interrupted suite or sweep ends with ("" when complete).
+pub fn interruption_note(report: &CompareReport) -> String {
+    match report.interrupted {
+        Some(i) => format!(
+            "\nInterrupted: {} of {} runs finished; the tables are over those runs only.\n",
+            i.finished,
+            i.finished + i.abandoned + i.not_started
+        ),
+        None => String::new(),
+    }
+}
+
+/// Write a report's files into `dir` (the temporary folder being published): `report.json`,
+/// `tables.md` (`md`) and the figures; returns the figures. The one code path of `gprl compare`'s
+/// and `gprl sweep run`'s reports.
+pub fn write_report_files(dir: &Path, report: &CompareReport, md: &str) -> Result<Vec<PathBuf>> {
+    write_json(&dir.join("report.json"), report)?;
+    std::fs::write(dir.join("tables.md"), md)
+        .with_context(|| format!("cannot write {}", dir.join("tables.md").display()))?;
+    figures(report, dir)
 }
 
 /// Reward curves (mean over seeds of a 20-episode running mean), ELBO curves, Q posterior.

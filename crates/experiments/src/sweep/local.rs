@@ -199,3 +199,10 @@ pub fn finished_results(dir: &Path, plan: &Plan) -> Result<Vec<RunResult>> {
         .map(|r| super::folder::read_result(dir, r))
         .collect()
 }
+
+/// Publish a run folder from [`RunFiles`] JSON (what [`run_planned_json`] returned on a worker)
+/// under `runs_dir`, atomically ([`RunFiles::write`]): the Ray driver's write. Returns the folder.
+pub fn write_run_files_json(runs_dir: &Path, files: &str) -> Result<std::path::PathBuf> {
+    let f: RunFiles = serde_json::from_str(files)?;
+    f.write(runs_dir)
+}

@@ -35,7 +35,10 @@ pub mod report;
 pub mod spec;
 
 pub use folder::{check_dir, write_manifest, Manifest, RunFiles, RunState};
-pub use local::{run_local, run_planned, run_planned_json, LocalOutcome, RunEnd, Shard};
+pub use local::{
+    pending, run_local, run_planned, run_planned_json, write_run_files_json, LocalOutcome, RunEnd,
+    Shard,
+};
 pub use plan::{plan, Plan, PlannedRun, GPRL_VERSION};
 pub use report::{sweep_report, Best};
 pub use spec::{Metric, SweepSpec};

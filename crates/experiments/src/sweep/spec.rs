@@ -168,6 +168,17 @@ impl Metric {
             }
         })
     }
+    /// The metric's name in a sweep file (`eval_mean`, ...).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Metric::EvalMean => "eval_mean",
+            Metric::TrainMean => "train_mean",
+            Metric::SolvedRuns => "solved_runs",
+            Metric::StableRuns => "stable_runs",
+            Metric::StepsToSolve => "steps_to_solve",
+            Metric::TimeToSolveS => "time_to_solve_s",
+        }
+    }
     /// Whether larger values are better.
     pub fn higher_is_better(&self) -> bool {
         !matches!(self, Metric::StepsToSolve | Metric::TimeToSolveS)
