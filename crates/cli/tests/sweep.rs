@@ -117,7 +117,12 @@ fn the_smoke_sweep_runs_resumes_splits_and_extends() {
     let dir = tmp("smoke");
     let v = sweep_run("smoke", &dir, &[]);
     assert_eq!(counts(&v), (6, 0, 0), "{v}");
-    for f in ["report.json", "tables.md", "reward_curves.png", "reward_curves.svg"] {
+    for f in [
+        "report.json",
+        "tables.md",
+        "reward_curves.png",
+        "reward_curves.svg",
+    ] {
         assert!(dir.join("report").join(f).is_file(), "{f}");
     }
     let report: serde_json::Value =
@@ -181,7 +186,10 @@ fn bad_sweeps_are_one_clear_error_and_lose_nothing() {
     // an unknown config path
     let unknown = write(
         "unknown.toml",
-        &one.replace("[report]", "[preset.\"cartpole-dqn-mlp\".grid]\n\"agent.learnin_rate\" = [1e-3]\n\n[report]"),
+        &one.replace(
+            "[report]",
+            "[preset.\"cartpole-dqn-mlp\".grid]\n\"agent.learnin_rate\" = [1e-3]\n\n[report]",
+        ),
     );
     refused(
         &["sweep", "run", &unknown, "--out", &d, "--json"],
@@ -198,13 +206,19 @@ fn bad_sweeps_are_one_clear_error_and_lose_nothing() {
     let broken = write("broken.toml", &one.replace("seeds = 1", "seeds = [1,"));
     refused(&["sweep", "run", &broken, "--out", &d], "sweep file");
     // the file changed between runs: its finished runs would be orphaned
-    let changed = write("changed.toml", &one.replace("eval_episodes = 5", "eval_episodes = 6"));
+    let changed = write(
+        "changed.toml",
+        &one.replace("eval_episodes = 5", "eval_episodes = 6"),
+    );
     refused(
         &["sweep", "run", &changed, "--out", &d],
         "the sweep file changed since this folder was written",
     );
     // another sweep in the same folder
-    let other = write("other.toml", &one.replace("name = \"smoke\"", "name = \"other\""));
+    let other = write(
+        "other.toml",
+        &one.replace("name = \"smoke\"", "name = \"other\""),
+    );
     refused(
         &["sweep", "run", &other, "--out", &d],
         "belongs to sweep 'smoke', not 'other'",
@@ -213,16 +227,36 @@ fn bad_sweeps_are_one_clear_error_and_lose_nothing() {
     let stray = tmp("stray");
     std::fs::create_dir_all(&stray).unwrap();
     std::fs::write(stray.join("notes.txt"), "mine").unwrap();
-    refused(&["sweep", "run", &s(&f), "--out", &s(&stray)], "not a sweep folder");
-    assert_eq!(std::fs::read_to_string(stray.join("notes.txt")).unwrap(), "mine");
+    refused(
+        &["sweep", "run", &s(&f), "--out", &s(&stray)],
+        "not a sweep folder",
+    );
+    assert_eq!(
+        std::fs::read_to_string(stray.join("notes.txt")).unwrap(),
+        "mine"
+    );
     // the Ray backend without the Python package (an interpreter that has no gprl module)
     let no_python = "/nonexistent/python3";
     refused_env(
-        &["sweep", "run", &s(&f), "--out", &d, "--backend", "ray", "--json"],
+        &[
+            "sweep",
+            "run",
+            &s(&f),
+            "--out",
+            &d,
+            "--backend",
+            "ray",
+            "--json",
+        ],
         &[("GPRL_PYTHON", no_python)],
         "--backend ray needs the gprl Python package",
     );
-    if Command::new("python3").arg("-c").arg("import gprl.sweep").output().is_ok_and(|o| !o.status.success()) {
+    if Command::new("python3")
+        .arg("-c")
+        .arg("import gprl.sweep")
+        .output()
+        .is_ok_and(|o| !o.status.success())
+    {
         refused_env(
             &["sweep", "run", &s(&f), "--out", &d, "--backend", "ray"],
             &[("GPRL_PYTHON", "python3")],
@@ -230,9 +264,18 @@ fn bad_sweeps_are_one_clear_error_and_lose_nothing() {
         );
     }
     // flags of the other backend, a bad shard
-    refused(&["sweep", "run", &s(&f), "--out", &d, "--address", "auto"], "--address applies to --backend ray only");
-    refused(&["sweep", "run", &s(&f), "--out", &d, "--shard", "3/2"], "--shard 3/2");
-    refused(&["sweep", "run", &s(&f), "--out", &d, "--threads", "0"], "--threads must be at least 1");
+    refused(
+        &["sweep", "run", &s(&f), "--out", &d, "--address", "auto"],
+        "--address applies to --backend ray only",
+    );
+    refused(
+        &["sweep", "run", &s(&f), "--out", &d, "--shard", "3/2"],
+        "--shard 3/2",
+    );
+    refused(
+        &["sweep", "run", &s(&f), "--out", &d, "--threads", "0"],
+        "--threads must be at least 1",
+    );
     // nothing finished was lost
     let v = sweep_run(&s(&f), &dir, &[]);
     assert_eq!(counts(&v), (0, 2, 0));

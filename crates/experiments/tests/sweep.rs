@@ -40,7 +40,10 @@ fn deterministic_files(dir: &Path, folder: &str) -> Vec<(String, String)> {
     let d = dir.join("runs").join(folder);
     let mut out = Vec::new();
     for name in ["checkpoint.json", "config.toml", "run.json", "updates.csv"] {
-        out.push((name.to_string(), std::fs::read_to_string(d.join(name)).unwrap()));
+        out.push((
+            name.to_string(),
+            std::fs::read_to_string(d.join(name)).unwrap(),
+        ));
     }
     // episodes.csv without its wall_s column, the evaluation returns of the summary
     let eps = std::fs::read_to_string(d.join("episodes.csv")).unwrap();
@@ -64,7 +67,10 @@ fn plan_ids_are_stable_and_change_with_every_field() {
     let p = plan(&smoke()).unwrap();
     assert_eq!(p.runs.len(), 6);
     assert_eq!(p.variants, ["cartpole-random", "cartpole-dqn-mlp"]);
-    assert_eq!(p.runs.iter().map(|r| r.seed).collect::<Vec<_>>(), [0, 1, 2, 0, 1, 2]);
+    assert_eq!(
+        p.runs.iter().map(|r| r.seed).collect::<Vec<_>>(),
+        [0, 1, 2, 0, 1, 2]
+    );
     // overrides applied: the sweep-wide budget and the DQN's own settings
     assert_eq!(p.runs[0].config.episodes, 100);
     assert_eq!(p.runs[3].config.max_steps, Some(4000));
@@ -77,9 +83,8 @@ fn plan_ids_are_stable_and_change_with_every_field() {
     assert_eq!(pinned.folder, format!("cartpole-random-s0-{}", pinned.id));
     // a change of any field changes the id
     let base = p.runs[3].config.clone();
-    let id = |c: &gprl_experiments::config::RunConfig| {
-        gprl_experiments::sweep::plan::run_id(c).unwrap()
-    };
+    let id =
+        |c: &gprl_experiments::config::RunConfig| gprl_experiments::sweep::plan::run_id(c).unwrap();
     assert_eq!(id(&base), p.runs[3].id);
     let mut c = base.clone();
     c.seed = 7;
@@ -100,7 +105,9 @@ fn plan_ids_are_stable_and_change_with_every_field() {
     let g = plan(&SweepSpec::from_toml(&text).unwrap()).unwrap();
     assert_eq!(g.runs.len(), 3 + 2 * 3);
     assert_eq!(g.variants.len(), 3);
-    assert!(g.variants.contains(&"cartpole-dqn-mlp[agent.gamma=0.9]".to_string()));
+    assert!(g
+        .variants
+        .contains(&"cartpole-dqn-mlp[agent.gamma=0.9]".to_string()));
     let random = |n: u64| {
         let t = text.replace(
             "seeds = 3",
@@ -140,7 +147,11 @@ fn bad_sweeps_are_refused_with_one_clear_error() {
         );
         let e = plan(&SweepSpec::from_toml(&t).unwrap()).unwrap_err();
         match &e {
-            ExpError::UnknownConfigPath { path: p, preset, why } => {
+            ExpError::UnknownConfigPath {
+                path: p,
+                preset,
+                why,
+            } => {
                 assert_eq!(p, path);
                 assert_eq!(preset, "cartpole-dqn-mlp");
                 assert!(why.contains(want), "{path}: {e}");
@@ -185,7 +196,10 @@ fn a_local_sweep_resumes_splits_and_extends_with_identical_results() {
     let (report, best) = sweep_report(&full, &p, None).unwrap().unwrap();
     assert_eq!(report.rows.len(), 2);
     assert_eq!(report.runs.len(), 6);
-    assert!(report.rows[1].p_value.is_some(), "DQN is tested against random");
+    assert!(
+        report.rows[1].p_value.is_some(),
+        "DQN is tested against random"
+    );
     assert!(best.is_some());
     // again: everything skipped
     let o = invoke(&full, &p, Shard::default());
@@ -213,18 +227,23 @@ fn a_local_sweep_resumes_splits_and_extends_with_identical_results() {
         );
     }
     // the worker's entry point gives the same files from the serialised run
-    let files: RunFiles =
-        serde_json::from_str(&run_planned_json(&serde_json::to_string(&p.runs[3]).unwrap()).unwrap())
-            .unwrap();
+    let files: RunFiles = serde_json::from_str(
+        &run_planned_json(&serde_json::to_string(&p.runs[3]).unwrap()).unwrap(),
+    )
+    .unwrap();
     let d = full.join("runs").join(&p.runs[3].folder);
-    assert_eq!(files.files["checkpoint.json"], std::fs::read_to_string(d.join("checkpoint.json")).unwrap());
+    assert_eq!(
+        files.files["checkpoint.json"],
+        std::fs::read_to_string(d.join("checkpoint.json")).unwrap()
+    );
     // extending the grid (one more seed) reuses the six finished runs
     let t = include_str!("../configs/sweeps/smoke.toml").replace("seeds = 3", "seeds = 4");
     let p4 = plan(&SweepSpec::from_toml(&t).unwrap()).unwrap();
     let o = invoke(&full, &p4, Shard::default());
     assert_eq!(counts(&o), (2, 6, 0));
     // shrinking it back (the file changed: runs it planned are gone) is refused, nothing lost
-    let t = include_str!("../configs/sweeps/smoke.toml").replace("episodes = 100", "episodes = 101");
+    let t =
+        include_str!("../configs/sweeps/smoke.toml").replace("episodes = 100", "episodes = 101");
     let changed = plan(&SweepSpec::from_toml(&t).unwrap()).unwrap();
     let e = check_dir(&full, &changed).unwrap_err();
     assert!(
@@ -235,12 +254,18 @@ fn a_local_sweep_resumes_splits_and_extends_with_identical_results() {
     let mut other = smoke();
     other.name = "other".into();
     let e = check_dir(&full, &plan(&other).unwrap()).unwrap_err();
-    assert!(matches!(&e, ExpError::SweepDir { why, .. } if why.contains("belongs to sweep 'smoke'")), "{e}");
+    assert!(
+        matches!(&e, ExpError::SweepDir { why, .. } if why.contains("belongs to sweep 'smoke'")),
+        "{e}"
+    );
     // a non-empty folder that is no sweep's
     let stray = tmp("stray");
     std::fs::create_dir_all(&stray).unwrap();
     std::fs::write(stray.join("x"), "x").unwrap();
-    assert!(matches!(check_dir(&stray, &p), Err(ExpError::SweepDir { .. })));
+    assert!(matches!(
+        check_dir(&stray, &p),
+        Err(ExpError::SweepDir { .. })
+    ));
     let o = invoke(&full, &p4, Shard::default());
     assert_eq!(counts(&o), (0, 8, 0), "nothing finished was lost");
     for d in [full, split, stray] {

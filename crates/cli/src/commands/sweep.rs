@@ -180,7 +180,9 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
         bail!("--address applies to --backend ray only");
     }
     if a.threads.is_some() && a.backend != Backend::Local {
-        bail!("--threads applies to --backend local only (a Ray task runs one single-threaded run)");
+        bail!(
+            "--threads applies to --backend local only (a Ray task runs one single-threaded run)"
+        );
     }
     let threads = match a.threads {
         Some(0) => bail!("--threads must be at least 1"),
@@ -189,7 +191,12 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
             .map(|n| n.get())
             .unwrap_or(1),
     };
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?.unwrap_or_default();
+    let shard = a
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()?
+        .unwrap_or_default();
     let dir = a
         .out
         .clone()
@@ -352,10 +359,14 @@ fn replace_dir(
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "report".into());
-    let tag = format!("{}-{}", std::process::id(), std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0));
+    let tag = format!(
+        "{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0)
+    );
     let tmp = parent.join(format!(".{name}.tmp-{tag}"));
     std::fs::create_dir(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let published = write(&tmp).and_then(|paths| {
@@ -363,10 +374,12 @@ fn replace_dir(
             let old = parent.join(format!(".{name}.tmp-{tag}-old"));
             std::fs::rename(dir, &old)
                 .with_context(|| format!("cannot replace {}", dir.display()))?;
-            std::fs::rename(&tmp, dir).with_context(|| format!("cannot write {}", dir.display()))?;
+            std::fs::rename(&tmp, dir)
+                .with_context(|| format!("cannot write {}", dir.display()))?;
             let _ = std::fs::remove_dir_all(&old);
         } else {
-            std::fs::rename(&tmp, dir).with_context(|| format!("cannot write {}", dir.display()))?;
+            std::fs::rename(&tmp, dir)
+                .with_context(|| format!("cannot write {}", dir.display()))?;
         }
         Ok(paths
             .into_iter()
@@ -410,7 +423,8 @@ fn run_ray(
     std::fs::rename(&tmp, &plan_file)
         .with_context(|| format!("cannot write {}", plan_file.display()))?;
     let mut cmd = std::process::Command::new(py);
-    cmd.args(["-m", "gprl.sweep", "run", "--plan"]).arg(&plan_file);
+    cmd.args(["-m", "gprl.sweep", "run", "--plan"])
+        .arg(&plan_file);
     if let Some(a) = address {
         cmd.args(["--address", a]);
     }
@@ -447,7 +461,10 @@ fn run_ray(
     }
     let status = child.wait().context("waiting for the Ray driver")?;
     if let Some(e) = driver_error {
-        bail!("the Ray driver stopped: {e} (finished runs are kept in {})", dir.display());
+        bail!(
+            "the Ray driver stopped: {e} (finished runs are kept in {})",
+            dir.display()
+        );
     }
     if !status.success() && !interrupted && !crate::interrupt::requested() {
         bail!(

@@ -197,7 +197,10 @@ impl RunFiles {
             || self.folder.starts_with('.')
             || self.folder.contains(['/', '\\'])
         {
-            return Err(dir_err(runs_dir, format!("bad run folder name '{}'", self.folder)));
+            return Err(dir_err(
+                runs_dir,
+                format!("bad run folder name '{}'", self.folder),
+            ));
         }
         for name in self.files.keys() {
             if name.is_empty() || name.starts_with('.') || name.contains(['/', '\\']) {

@@ -24,7 +24,10 @@ pub fn run_planned(run: &PlannedRun, stop: &AtomicBool) -> Result<Option<RunFile
         return Err(ExpError::invalid(
             "gprl_version",
             &run.gprl_version,
-            format!("the run was planned by gprl {}, this worker is gprl {GPRL_VERSION}", run.gprl_version),
+            format!(
+                "the run was planned by gprl {}, this worker is gprl {GPRL_VERSION}",
+                run.gprl_version
+            ),
         ));
     }
     let id = run_id(&run.config)?;

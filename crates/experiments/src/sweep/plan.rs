@@ -15,10 +15,10 @@ use rand::{Rng, SeedableRng};
 use serde_json::Value;
 
 use super::spec::{Axes, Distribution, Metric, SweepSpec};
-use crate::rl_compare::Suite;
 use crate::config::RunConfig;
 use crate::error::{ExpError, Result};
 use crate::presets::preset_config;
+use crate::rl_compare::Suite;
 
 /// The gprl version that goes into every run id.
 pub const GPRL_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -103,8 +103,7 @@ pub fn plan(spec: &SweepSpec) -> Result<Plan> {
                 let config = from_json(preset, &c)?;
                 // Every override must survive the round trip (serde drops some keys silently).
                 let back = to_json(&config)?;
-                for (path, v) in axes.set.iter().map(|(p, v)| (p, toml_to_json(v)))
-                {
+                for (path, v) in axes.set.iter().map(|(p, v)| (p, toml_to_json(v))) {
                     check_kept(preset, &back, path, &v?)?;
                 }
                 for (path, v) in &point {
@@ -336,7 +335,9 @@ fn points(spec: &SweepSpec, axes: &Axes) -> Result<Vec<BTreeMap<String, Value>>>
             let mut q = p.clone();
             for (path, d) in &axes.random {
                 let v = match d {
-                    Distribution::Uniform([lo, hi]) => Value::from(lo + (hi - lo) * rng.random::<f64>()),
+                    Distribution::Uniform([lo, hi]) => {
+                        Value::from(lo + (hi - lo) * rng.random::<f64>())
+                    }
                     Distribution::LogUniform([lo, hi]) => {
                         let (a, b) = (lo.ln(), hi.ln());
                         Value::from((a + (b - a) * rng.random::<f64>()).exp())

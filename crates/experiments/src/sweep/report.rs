@@ -42,7 +42,11 @@ pub fn sweep_report(
         .iter()
         .filter_map(|r| m.of(r).map(|v| (r, v)))
         .reduce(|a, b| {
-            let better = if m.higher_is_better() { b.1 > a.1 } else { b.1 < a.1 };
+            let better = if m.higher_is_better() {
+                b.1 > a.1
+            } else {
+                b.1 < a.1
+            };
             if better {
                 b
             } else {

@@ -246,9 +246,7 @@ impl SweepSpec {
         let mut seen = std::collections::BTreeSet::new();
         for p in &self.presets {
             if !seen.insert(p) {
-                return Err(ExpError::SweepParse(format!(
-                    "presets lists \"{p}\" twice"
-                )));
+                return Err(ExpError::SweepParse(format!("presets lists \"{p}\" twice")));
             }
         }
         let seeds = self.seeds.list();
@@ -382,7 +380,7 @@ mod tests {
         let e = SweepSpec::from_toml(&format!("{MIN}samples = 3\n")).unwrap_err();
         assert!(e.to_string().contains("no [random]"), "{e}");
         let e = SweepSpec::from_toml(&format!(
-            "{MIN}[random]\n\"agent.lr\" = {{ log_uniform = [0.0, 1.0] }}\n"
+            "{MIN}[random]\n\"agent.lr\" = {{ log_uniform = [1e-4, 1.0] }}\n"
         ))
         .unwrap_err();
         assert!(e.to_string().contains("samples"), "{e}");
