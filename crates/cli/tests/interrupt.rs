@@ -295,3 +295,82 @@ fn sigint_during_plan_stops_at_once_and_writes_nothing() {
     assert!(left.is_empty(), "{left:?}");
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+#[test]
+fn sigint_during_a_sweep_keeps_finished_runs_and_the_next_invocation_keeps_them() {
+    let root = tmp("sweep");
+    // A DQN run far too long to finish beside a random baseline that finishes in a second.
+    let preset = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../experiments/configs/cartpole-dqn-mlp.toml"
+    ))
+    .unwrap();
+    let long = preset
+        .replace(
+            "name = \"cartpole-dqn-mlp\"",
+            "name = \"cartpole-dqn-long\"",
+        )
+        .replace("episodes = 1000\n", "episodes = 1000000\n")
+        .replace("total_timesteps = 50000", "total_timesteps = 100000000");
+    std::fs::write(root.join("long.toml"), long).unwrap();
+    std::fs::write(
+        root.join("sweep.toml"),
+        "name = \"int\"\npresets = [\"long.toml\", \"cartpole-random\"]\nseeds = 1\n\
+         [preset.\"cartpole-random\".set]\nepisodes = 50\neval_episodes = 2\n",
+    )
+    .unwrap();
+    let args = [
+        "sweep",
+        "run",
+        "sweep.toml",
+        "--threads",
+        "2",
+        "--out",
+        "out/sw",
+    ];
+    let (mut child, rx) = start(&args, &root);
+    let mut seen = Vec::new();
+    wait_for(
+        &mut child,
+        Duration::from_secs(300),
+        "the random run",
+        || {
+            while let Ok(l) = rx.try_recv() {
+                seen.push(l);
+            }
+            seen.iter().any(|l| l.contains("done: cartpole-random"))
+        },
+    );
+    signal(&child, "-INT");
+    let (code, _, err) = finish(child, &rx, Duration::from_secs(120));
+    assert_eq!(code, Some(130), "stderr: {seen:?} {err:?}");
+    let last = err.last().cloned().unwrap_or_default();
+    assert!(
+        last.starts_with("error: interrupted: kept the 1 finished run(s) of 2 in out/sw")
+            && last.contains("dropped the 1 run(s) in flight"),
+        "{err:?}"
+    );
+    let out = root.join("out").join("sw");
+    assert!(temp_entries(&out.join("runs")).is_empty());
+    let runs: Vec<_> = std::fs::read_dir(out.join("runs")).unwrap().collect();
+    assert_eq!(runs.len(), 1, "only the finished run has a folder");
+    let md = std::fs::read_to_string(out.join("report").join("tables.md")).unwrap();
+    assert!(md.contains("Interrupted: 1 of 2 runs finished"), "{md}");
+    // the finished run is known as finished to the next invocation
+    let plan = Command::new(env!("CARGO_BIN_EXE_gprl"))
+        .args(["sweep", "plan", "sweep.toml", "--out", "out/sw", "--json"])
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&plan.stdout).lines().last().unwrap())
+            .unwrap();
+    let states: Vec<&str> = v["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["state"].as_str().unwrap())
+        .collect();
+    assert_eq!(states, ["missing", "finished"]);
+    std::fs::remove_dir_all(&root).unwrap();
+}

@@ -16,6 +16,9 @@
 //!   statistics, rank-sum tests, stability counts, curves); [`energy`]: RAPL energy per run.
 //! - [`control_compare`]: the black-box (method × function) and MPC (method × prior) suites of
 //!   Watson & Peters, CoRL 2022.
+//! - [`sweep`]: sweeps of presets × seeds × hyperparameters from a TOML file: the plan and its
+//!   run ids, the resumable sweep folder, the local backend and the entry point of a Ray task
+//!   (docs/design/sweeps.md).
 //! - [`step_function`]: the thesis's step-function figures (B.6 / B.7) for the exact GP, SVGP
 //!   and deep GP.
 //!
