@@ -362,9 +362,13 @@ fn sigint_during_a_sweep_keeps_finished_runs_and_the_next_invocation_keeps_them(
         .current_dir(&root)
         .output()
         .unwrap();
-    let v: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&plan.stdout).lines().last().unwrap())
-            .unwrap();
+    let v: serde_json::Value = serde_json::from_str(
+        String::from_utf8_lossy(&plan.stdout)
+            .lines()
+            .last()
+            .unwrap(),
+    )
+    .unwrap();
     let states: Vec<&str> = v["runs"]
         .as_array()
         .unwrap()

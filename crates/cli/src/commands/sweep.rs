@@ -76,8 +76,8 @@ pub fn run(c: SweepCommand, out: Out) -> Result<()> {
 }
 
 fn load(file: &str) -> Result<(SweepSpec, Plan)> {
-    let spec = SweepSpec::load(file).with_context(|| format!("sweep {file}"))?;
-    let p = plan(&spec).with_context(|| format!("sweep {file}"))?;
+    let spec = SweepSpec::load(file).with_context(|| file.to_string())?;
+    let p = plan(&spec).with_context(|| file.to_string())?;
     Ok((spec, p))
 }
 
@@ -417,7 +417,7 @@ fn run_ray(
         "out": abs, "runs_dir": abs.join("runs"), "address": address,
         "num_cpus_per_task": 1, "max_retries": 3, "runs": todo,
     });
-    let tmp = dir.join(format!(".ray-plan.json.tmp-{}", std::process::id()));
+    let tmp = dir.join(format!(".ray-plan.json.tmp-{}-0", std::process::id()));
     std::fs::write(&tmp, serde_json::to_string_pretty(&doc)?)
         .with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, &plan_file)

@@ -155,7 +155,7 @@ pub fn check_dir(dir: &Path, plan: &Plan) -> Result<Manifest> {
 pub fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
     io(dir, std::fs::create_dir_all(runs_dir(dir)))?;
     let p = dir.join("sweep.json");
-    let tmp = dir.join(format!(".sweep.json.tmp-{}", std::process::id()));
+    let tmp = dir.join(format!(".sweep.json.tmp-{}-0", std::process::id()));
     io(&tmp, std::fs::write(&tmp, serde_json::to_string_pretty(m)?))?;
     io(&p, std::fs::rename(&tmp, &p))
 }
