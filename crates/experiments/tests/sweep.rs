@@ -76,8 +76,8 @@ fn plan_ids_are_stable_and_change_with_every_field() {
     assert_eq!(p.runs[3].config.max_steps, Some(4000));
     let ids: std::collections::BTreeSet<&str> = p.runs.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids.len(), 6);
-    // stable: the same plan twice, and a pinned id (the hash of canonical JSON is the same on
-    // every platform; this value changes only with the preset, the sweep or the gprl version)
+    // stable: the same plan twice (the hash of canonical JSON is platform-independent: its
+    // pieces are pinned in the unit tests of sweep::plan)
     assert_eq!(plan(&smoke()).unwrap(), p);
     let pinned = &p.runs[0];
     assert_eq!(pinned.folder, format!("cartpole-random-s0-{}", pinned.id));
@@ -128,6 +128,27 @@ fn plan_ids_are_stable_and_change_with_every_field() {
             assert!((1e-4..=1e-2).contains(&d.learning_rate) && (16..=64).contains(&d.batch_size));
         }
     }
+}
+
+#[test]
+fn a_failing_run_is_reported_and_does_not_stop_the_sweep() {
+    // SAC cannot act on CartPole's discrete actions: the run fails when it starts.
+    let text = "name = \"fail\"\npresets = [\"cartpole-random\", \"pendulum-sac\"]\nseeds = 2\n\
+                [set]\nepisodes = 5\neval_episodes = 2\n\
+                [preset.\"pendulum-sac\".set]\nenv = \"CartPole-v1\"\n";
+    let p = plan(&SweepSpec::from_toml(text).unwrap()).unwrap();
+    let dir = tmp("fail");
+    let o = invoke(&dir, &p, Shard::default());
+    assert_eq!(counts(&o), (2, 0, 2), "{o:?}");
+    for (_, e) in &o.ends[2..] {
+        assert!(matches!(e, RunEnd::Failed { error } if !error.is_empty()), "{e:?}");
+    }
+    assert!(!dir.join("runs").join(&p.runs[2].folder).exists());
+    // the report covers the finished runs; the next invocation retries the failed ones only
+    let (report, _) = sweep_report(&dir, &p, None).unwrap().unwrap();
+    assert_eq!(report.runs.len(), 2);
+    assert_eq!(counts(&invoke(&dir, &p, Shard::default())), (0, 2, 2));
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
