@@ -141,7 +141,10 @@ fn a_failing_run_is_reported_and_does_not_stop_the_sweep() {
     let o = invoke(&dir, &p, Shard::default());
     assert_eq!(counts(&o), (2, 0, 2), "{o:?}");
     for (_, e) in &o.ends[2..] {
-        assert!(matches!(e, RunEnd::Failed { error } if !error.is_empty()), "{e:?}");
+        assert!(
+            matches!(e, RunEnd::Failed { error } if !error.is_empty()),
+            "{e:?}"
+        );
     }
     assert!(!dir.join("runs").join(&p.runs[2].folder).exists());
     // the report covers the finished runs; the next invocation retries the failed ones only
