@@ -279,7 +279,7 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
         not_started,
     });
     let report_dir = dir.join("report");
-    let (best, figures) = match sweep_report(&dir, &p, interrupted)? {
+    let (best, figures, report_path) = match sweep_report(&dir, &p, interrupted)? {
         Some((report, best)) => {
             let mut md = format!(
                 "Sweep {} ({} runs planned, {} finished).\n\n{}",
@@ -302,9 +302,9 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
                 super::rl_compare::write_report_files(tmp, &report, &md)
             })?;
             out.say(md.trim_end());
-            (best, figures)
+            (best, figures, Some(report_dir))
         }
-        None => (None, Vec::new()),
+        None => (None, Vec::new(), None),
     };
     for f in &failed {
         out.progress(format!(
@@ -343,7 +343,7 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
         "sweep": p.name, "out": dir, "backend": format!("{:?}", a.backend).to_lowercase(),
         "runs_planned": p.runs.len(), "runs_done": done, "runs_skipped": skipped,
         "runs_failed": failed.len(), "runs_other_shards": other_shards, "failed": failed,
-        "best": best, "report": report_dir, "figures": figures, "wall_s": wall,
+        "best": best, "report": report_path, "figures": figures, "wall_s": wall,
     }))
 }
 
@@ -410,6 +410,22 @@ fn run_ray(
         .map(|r| gprl_experiments::sweep::folder::run_state(dir, r))
         .collect();
     let todo: Vec<&PlannedRun> = pending(dir, p, shard);
+    if todo.is_empty() {
+        // Nothing to hand over: no driver, no cluster.
+        return Ok(p
+            .runs
+            .iter()
+            .zip(before)
+            .map(|(r, b)| {
+                let end = if b == RunState::Finished {
+                    RunEnd::Skipped
+                } else {
+                    RunEnd::OtherShard
+                };
+                (r.id.clone(), end)
+            })
+            .collect());
+    }
     let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
     let plan_file = dir.join("ray-plan.json");
     let doc = serde_json::json!({
