@@ -280,3 +280,115 @@ fn bad_sweeps_are_one_clear_error_and_lose_nothing() {
     let v = sweep_run(&s(&f), &dir, &[]);
     assert_eq!(counts(&v), (0, 2, 0));
 }
+
+/// A stand-in for the Python package's driver (`python -m gprl.sweep`), to check the CLI's side
+/// of the hand-off contract of docs/design/sweeps.md: it reads the plan file and, by
+/// `FAKE_MODE`, publishes each planned run's folder from a finished local sweep (`copy`, as the
+/// real driver publishes what a task returned), reports every run failed (`fail`), or stops
+/// with a fatal error (`error`).
+const FAKE_DRIVER: &str = r#"
+import json, os, shutil, sys
+
+
+def main():
+    args = sys.argv[1:]
+    assert args[0] == "run", args
+    plan = json.load(open(args[args.index("--plan") + 1]))
+    assert plan["format"] == 1 and plan["num_cpus_per_task"] == 1
+    mode = os.environ["FAKE_MODE"]
+    if mode == "error":
+        print(json.dumps({"event": "error", "error": "cannot reach the cluster at nowhere:1"}))
+        sys.exit(1)
+    done = failed = 0
+    for run in plan["runs"]:
+        if mode == "copy":
+            src = os.path.join(os.environ["FAKE_SOURCE"], "runs", run["folder"])
+            tmp = os.path.join(plan["runs_dir"], "." + run["folder"] + ".tmp-1-1")
+            shutil.copytree(src, tmp)
+            os.rename(tmp, os.path.join(plan["runs_dir"], run["folder"]))
+            print(json.dumps({"event": "run_done", "id": run["id"]}))
+            done += 1
+        else:
+            print("not an event line")
+            print(json.dumps({"event": "run_failed", "id": run["id"], "error": "worker said no"}))
+            failed += 1
+    print(json.dumps({"event": "end", "runs_done": done, "runs_failed": failed, "interrupted": False}))
+
+
+if __name__ == "__main__":
+    main()
+"#;
+
+#[test]
+fn the_ray_hand_off_follows_its_contract() {
+    if !Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        eprintln!("skipped: no python3");
+        return;
+    }
+    let pkg = tmp("fakepkg");
+    std::fs::create_dir_all(pkg.join("gprl")).unwrap();
+    std::fs::write(pkg.join("gprl/__init__.py"), "").unwrap();
+    std::fs::write(pkg.join("gprl/sweep.py"), FAKE_DRIVER).unwrap();
+    let local = tmp("ray-source");
+    assert_eq!(counts(&sweep_run("smoke", &local, &[])), (6, 0, 0));
+    let dir = tmp("ray");
+    let d = s(&dir);
+    let run = |mode: &str| {
+        gprl_env(
+            &[
+                "sweep",
+                "run",
+                "smoke",
+                "--backend",
+                "ray",
+                "--out",
+                &d,
+                "--json",
+                "-q",
+            ],
+            &[
+                ("GPRL_PYTHON", "python3"),
+                ("PYTHONPATH", &s(&pkg)),
+                ("FAKE_MODE", mode),
+                ("FAKE_SOURCE", &s(&local)),
+            ],
+        )
+    };
+    // a fatal driver error is one error line, nothing finished lost
+    let (code, out, err) = run("error");
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        last_json(&out)["error"]
+            .as_str()
+            .unwrap()
+            .contains("the Ray driver stopped: cannot reach the cluster at nowhere:1"),
+        "{out}"
+    );
+    // failed runs are counted with their errors
+    let (code, out, err) = run("fail");
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert_eq!(counts(&v), (0, 0, 6), "{v}");
+    assert_eq!(v["failed"][0]["error"], "worker said no");
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("ray-plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["runs"].as_array().unwrap().len(), 6);
+    // runs published by the driver count as done, the report is the local backend's
+    let (code, out, err) = run("copy");
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert_eq!(counts(&v), (6, 0, 0), "{v}");
+    assert_eq!(v["backend"], "ray");
+    let a = std::fs::read_to_string(dir.join("report/report.json")).unwrap();
+    let b = std::fs::read_to_string(local.join("report/report.json")).unwrap();
+    let rows = |t: &str| serde_json::from_str::<serde_json::Value>(t).unwrap()["runs"].clone();
+    assert_eq!(rows(&a), rows(&b));
+    // and a second invocation hands nothing over
+    let (code, out, _) = run("error");
+    assert_eq!(code, 0);
+    assert_eq!(counts(&last_json(&out)), (0, 6, 0));
+}
