@@ -21,7 +21,9 @@
 //! - Policy heads: [`TanhGaussian`] (`tanh_gaussian`: the tanh-squashed diagonal Gaussian of
 //!   soft actor-critic with its log-likelihood correction, SB3's `SquashedDiagGaussian` and
 //!   `TanhBijector`) and [`StateDependentNoise`] (`gsde`: generalized state-dependent
-//!   exploration, Raffin et al. 2021), each with its reverse pass.
+//!   exploration, Raffin et al. 2021), each with its reverse pass; [`StationaryHead`]
+//!   (`stationary`: CSIL's `hetstattri` head — triangle-wave stationary features, a mean and a
+//!   heteroscedastic std; Watson et al. 2023, Meronen et al. 2021).
 //! - [`Adam`], [`clip_grad_norm`] and [`polyak_update`] (`adam`, Kingma & Ba 2015 with
 //!   `torch.optim.Adam` semantics; target-network averaging), [`smooth_l1`] and [`mse`] (`loss`).
 //! - [`NnError`] (`error`): shape mismatches and invalid configurations are returned, never
@@ -77,6 +79,7 @@ pub mod linear;
 pub mod loss;
 pub mod mlp;
 pub mod penalty;
+pub mod stationary;
 pub mod tanh_gaussian;
 
 pub use activation::Activation;
@@ -90,4 +93,5 @@ pub use linear::Linear;
 pub use loss::{mse, smooth_l1};
 pub use mlp::{Cache, LayerSpec, Mlp};
 pub use penalty::GradientPenalty;
+pub use stationary::{StationaryCache, StationaryHead, StationaryShape};
 pub use tanh_gaussian::{SquashedSample, TanhGaussian};
