@@ -58,6 +58,21 @@ pub enum ImitationError {
         /// The accepted names.
         expected: String,
     },
+    /// A demonstration file that cannot be read, written or used (names the file and the field,
+    /// episode and step at fault).
+    #[error("demonstrations {path}: {why}")]
+    Demos {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// An expert that cannot act (a missing or mismatched checkpoint, a planner error).
+    #[error("expert: {0}")]
+    Expert(String),
+    /// A network or optimiser error (shapes, divergence).
+    #[error("network: {0}")]
+    Network(String),
 }
 
 /// `Result` with [`ImitationError`].

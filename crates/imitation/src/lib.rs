@@ -6,7 +6,8 @@
 //! google-deepmind/csil. CSIL clones the demonstrator with KL-regularised behaviour cloning,
 //! turns the cloned policy into a reward, `α log(π_BC(a | s) / p(a | s))`, for which that policy
 //! is soft-optimal (the "coherent" reward), and then runs entropy-regularised RL on that reward.
-//! The continuous version (stationary heteroscedastic policies, SAC as the RL engine) comes next.
+//! The continuous version ([`continuous`], on demonstrations from [`demos`]) clones with the
+//! stationary heteroscedastic policy and runs soft RL on SAC's losses.
 //!
 //! Tour:
 //!
@@ -18,6 +19,8 @@
 //!   episodes), [`tabular::bc`] and [`tabular::csil`], the baselines [`tabular::classifier`],
 //!   [`tabular::meirl`], [`tabular::gail`], [`tabular::iqlearn`] and [`tabular::ppil`], and
 //!   [`tabular::table`] (the method × setting table, `gprl imitate --tabular`).
+//! - [`demos`]: the demonstration file format and recording from experts (MPC, SAC actors).
+//! - [`continuous`]: continuous CSIL, BC and IQ-Learn agents (`gprl imitate --method`).
 //! - [`ImitationError`] (`error`): one typed error enum; [`Result`].
 //!
 //! ```
@@ -41,6 +44,8 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod continuous;
+pub mod demos;
 pub mod error;
 pub mod tabular;
 

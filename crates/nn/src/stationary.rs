@@ -63,9 +63,7 @@ impl StationaryShape {
         if self.inputs == 0 || self.actions == 0 || self.features < 2 || self.features % 2 != 0 {
             return Err(NnError::Invalid {
                 what: "stationary head shape",
-                why: format!(
-                    "{self:?}: inputs and actions must be >= 1, features even and >= 2"
-                ),
+                why: format!("{self:?}: inputs and actions must be >= 1, features even and >= 2"),
             });
         }
         Ok(())
@@ -151,7 +149,11 @@ impl<T: Float> StationaryHead<T> {
     /// Check the parameter vector against the shape (a deserialised head).
     pub fn validate(&self) -> Result<()> {
         self.shape.validate()?;
-        check_len("stationary head params", self.num_params(), self.params.len())
+        check_len(
+            "stationary head params",
+            self.num_params(),
+            self.params.len(),
+        )
     }
 
     /// Forward `[batch, k]` inputs: features, means and stds into `cache`.
@@ -296,8 +298,8 @@ impl<T: Float> StationaryHead<T> {
                 }
             }
             for j in 0..h {
-                dz[j] = (c.slope[b * f + j] * c.dphi[j] + c.slope[b * f + h + j] * c.dphi[h + j])
-                    * inv;
+                dz[j] =
+                    (c.slope[b * f + j] * c.dphi[j] + c.slope[b * f + h + j] * c.dphi[h + j]) * inv;
             }
             for i in 0..k {
                 let xs = c.xs[b * k + i];

@@ -20,7 +20,11 @@ fn triangle_wave_is_the_references() {
     // tri(0) = 0, slope +1.1107; period 2π; tri(π/2) = 1.1107 π/2; tri(π) = 0 with slope −1.1107.
     let (t0, s0) = triangle(0.0);
     assert_eq!((t0, s0), (0.0, 1.1107207345));
-    assert!((triangle(std::f64::consts::FRAC_PI_2).0 - 1.1107207345 * std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert!(
+        (triangle(std::f64::consts::FRAC_PI_2).0 - 1.1107207345 * std::f64::consts::FRAC_PI_2)
+            .abs()
+            < 1e-12
+    );
     assert!(triangle(std::f64::consts::PI - 1e-9).0.abs() < 1e-8);
     assert_eq!(triangle(std::f64::consts::PI + 0.1).1, -1.1107207345);
     for x in [-7.3, -1.0, 0.4, 2.9, 11.0] {
@@ -71,9 +75,15 @@ fn head_gradients_match_finite_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let h = head(&mut rng);
     let batch = 4;
-    let x: Vec<f64> = (0..batch * 3).map(|_| rng.random_range(-2.0..2.0)).collect();
-    let wm: Vec<f64> = (0..batch * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let ws: Vec<f64> = (0..batch * 2).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let x: Vec<f64> = (0..batch * 3)
+        .map(|_| rng.random_range(-2.0..2.0))
+        .collect();
+    let wm: Vec<f64> = (0..batch * 2)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    let ws: Vec<f64> = (0..batch * 2)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
     let mut c = StationaryCache::default();
     h.forward(&x, batch, &mut c).unwrap();
     // std in (0, √0.75)
@@ -115,12 +125,14 @@ fn head_gradients_match_finite_differences() {
     let mut g2 = vec![0.0; h.num_params()];
     let mut gx2 = vec![0.0; x.len()];
     h.forward(&x, batch, &mut c).unwrap();
-    h.backward(&mut c, &zero, &ws, false, &mut g2, &mut gx2).unwrap();
+    h.backward(&mut c, &zero, &ws, false, &mut g2, &mut gx2)
+        .unwrap();
     let n = h.num_params();
     assert!(g2[..n - 128].iter().all(|v| *v == 0.0));
     assert!(gx2.iter().all(|v| *v == 0.0));
     let mut g3 = vec![0.0; n];
-    h.backward(&mut c, &zero, &ws, true, &mut g3, &mut gx2).unwrap();
+    h.backward(&mut c, &zero, &ws, true, &mut g3, &mut gx2)
+        .unwrap();
     for i in n - 128..n {
         assert!((g2[i] - g3[i]).abs() < 1e-15);
     }

@@ -1,0 +1,9 @@
+//! Demonstrations for continuous-action imitation: the file format ([`format`]) and recording
+//! them from gprl's experts ([`record`]: MPC on the true model for Pendulum, trained SAC actors
+//! for MountainCarContinuous and LunarLanderContinuous).
+
+pub mod format;
+pub mod record;
+
+pub use format::{DemoTransitions, Demonstrations, Episode};
+pub use record::{record, Expert, MpcExpert, SacActorExpert, SacActorFile};
