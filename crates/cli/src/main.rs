@@ -61,8 +61,12 @@ enum Command {
     Presets,
     /// Run a comparison suite and write its table, JSON and plots.
     Compare(commands::compare::CompareArgs),
-    /// Imitation learning: the tabular CSIL experiment (--tabular) and its baselines.
+    /// Imitation learning: the tabular CSIL experiment (--tabular) and its baselines; continuous
+    /// CSIL, BC and IQ-Learn from demonstrations (--method).
     Imitate(commands::imitate::ImitateArgs),
+    /// Demonstrations for continuous imitation: record them from an expert.
+    #[command(subcommand)]
+    Demos(commands::demos::DemosCommand),
 }
 
 fn main() {
@@ -109,6 +113,7 @@ fn main() {
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
         Some(Command::Imitate(a)) => commands::imitate::run(a, out),
+        Some(Command::Demos(c)) => commands::demos::run(c, out),
     };
     interrupt::hold_if_exiting();
     if let Err(e) = result {

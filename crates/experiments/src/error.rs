@@ -57,6 +57,9 @@ pub enum ExpError {
     /// From the RL crate (agents, the training loop).
     #[error(transparent)]
     Rl(#[from] gprl_rl::RlError),
+    /// From the imitation crate (demonstrations, the imitation agents).
+    #[error(transparent)]
+    Imitation(#[from] gprl_imitation::ImitationError),
     /// From the control crate (planners, MPC, black-box optimisation).
     #[error(transparent)]
     Control(#[from] gprl_control::ControlError),

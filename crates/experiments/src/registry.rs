@@ -2,14 +2,15 @@
 //! with how to build it for an environment, validate its hyperparameters and label it in the
 //! tables.
 //!
-//! The registry sits above the agent crates (`gprl-rl` today: random, DQN, GP-Q, SAC; the imitation crate's agents join
-//! it the same way), so that `gprl train` / `gprl eval` can build — and, through
+//! The registry sits above the agent crates (`gprl-rl`: random, DQN, GP-Q, SAC; `gprl-imitation`:
+//! the continuous imitation agents, CSIL, BC and IQ-Learn), so that `gprl train` / `gprl eval` can build — and, through
 //! [`gprl_rl::agent::Agent::load`], reload from a run folder — any agent, while the agent crates
 //! stay plain libraries that know nothing of each other. Adding an agent is one variant here
 //! plus its arms in [`AgentConfig::validate`], [`AgentConfig::label`] and [`build_agent`].
 
 use crate::error::Result;
 use gprl_envs::Env;
+use gprl_imitation::continuous::{ImitationAgent, ImitationConfig, Method as ImitationMethod};
 use gprl_rl::agent::Agent;
 use gprl_rl::dqn::{Dqn, DqnConfig};
 use gprl_rl::gpq::{GpqAgent, GpqConfig};
@@ -30,6 +31,8 @@ pub enum AgentConfig {
     Gpq(GpqConfig),
     /// Soft actor-critic (SB3 semantics; continuous actions).
     Sac(SacConfig),
+    /// Continuous imitation from demonstrations (CSIL, BC, IQ-Learn; `gprl imitate --method`).
+    Imitation(ImitationConfig),
 }
 
 impl AgentConfig {
@@ -40,6 +43,7 @@ impl AgentConfig {
             AgentConfig::Dqn(c) => Ok(c.validate()?),
             AgentConfig::Gpq(c) => Ok(c.validate()?),
             AgentConfig::Sac(c) => Ok(c.validate()?),
+            AgentConfig::Imitation(c) => Ok(c.validate()?),
         }
     }
 
@@ -52,6 +56,11 @@ impl AgentConfig {
             AgentConfig::Gpq(g) => g.label(),
             AgentConfig::Sac(c) if c.use_sde => "SAC (gSDE)".into(),
             AgentConfig::Sac(_) => "SAC".into(),
+            AgentConfig::Imitation(c) => match c.method {
+                ImitationMethod::Csil => "CSIL".into(),
+                ImitationMethod::Bc => "BC".into(),
+                ImitationMethod::Iqlearn => "IQ-Learn".into(),
+            },
         }
     }
 }
@@ -67,6 +76,9 @@ pub fn build_agent(cfg: &AgentConfig, run_seed: u64, env: &mut dyn Env) -> Resul
         AgentConfig::Dqn(d) => Box::new(Dqn::new(d.clone(), obs_dim, &aspace, seed)?),
         AgentConfig::Gpq(g) => Box::new(GpqAgent::new(g.clone(), obs_dim, &aspace, seed)?),
         AgentConfig::Sac(c) => Box::new(Sac::new(c.clone(), obs_dim, &aspace, seed)?),
+        AgentConfig::Imitation(c) => {
+            Box::new(ImitationAgent::new(c.clone(), obs_dim, &aspace, seed)?)
+        }
     })
 }
 

@@ -321,6 +321,7 @@ fn read_checkpoint(p: &Path, cfg: &RunConfig) -> Result<Checkpoint> {
         crate::registry::AgentConfig::Dqn(_) => "dqn",
         crate::registry::AgentConfig::Gpq(_) => "gpq",
         crate::registry::AgentConfig::Sac(_) => "sac",
+        crate::registry::AgentConfig::Imitation(_) => "imitation",
     };
     match ck.agent.get("agent").and_then(|a| a.as_str()) {
         Some(got) if got == want => {}

@@ -411,7 +411,7 @@ pub fn compare_interruptible(
     // GP runs are the longest: start them first.
     jobs.sort_by_key(|(_, c)| match c.agent {
         AgentConfig::Gpq(_) => 0,
-        AgentConfig::Sac(_) => 1,
+        AgentConfig::Sac(_) | AgentConfig::Imitation(_) => 1,
         AgentConfig::Dqn(_) => 1,
         AgentConfig::Random {} => 2,
     });

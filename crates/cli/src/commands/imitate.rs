@@ -2,13 +2,19 @@
 //! (`--tabular`): every method of the reference notebook on the 10 × 10 grid world, the method ×
 //! setting table of returns beside the reference values.
 //!
-//! The continuous methods will join as `--method csil|bc|iqlearn --env ENV --demos FILE --seed S
-//! --out RUN` (fields of [`ImitateArgs`] that conflict with `--tabular`).
+//! The continuous methods: `--method csil|bc|iqlearn --env ENV --demos FILE --seed S --out RUN
+//! [--steps N]` trains one of `gprl_imitation::continuous`'s agents through gprl's training loop
+//! into a run folder (config.toml, checkpoint.json, episodes.csv, updates.csv, summary.json) that
+//! `gprl eval --run RUN` evaluates like `gprl train`'s.
 
 use anyhow::{bail, Result};
 use clap::Args;
+use gprl_experiments::config::{AgentConfig, RunConfig};
+use gprl_imitation::continuous::{ImitationConfig, Method as ContinuousMethod};
+use gprl_imitation::demos::Demonstrations;
 use gprl_imitation::tabular::demos::DemoRng;
 use gprl_imitation::tabular::{tabular_table, Method, Setting, TabularConfig, TabularTable};
+use std::path::PathBuf;
 
 use crate::output::Out;
 
@@ -27,13 +33,43 @@ pub struct ImitateArgs {
     /// or chacha8 (the generator of the rest of gprl).
     #[arg(long, default_value = "threefry", value_parser = ["threefry", "chacha8"], requires = "tabular")]
     pub demo_rng: String,
+    /// Continuous imitation method: csil, bc or iqlearn.
+    #[arg(long, conflicts_with = "tabular", requires_all = ["env", "demos", "out"])]
+    pub method: Option<String>,
+    /// Environment of the continuous methods (the demonstrations' env).
+    #[arg(long)]
+    pub env: Option<String>,
+    /// Demonstration file (gprl demos record).
+    #[arg(long)]
+    pub demos: Option<PathBuf>,
+    /// Use only the first N demonstrated episodes (default: all).
+    #[arg(long)]
+    pub n_demos: Option<usize>,
+    /// The run folder to write (must not exist or be empty).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Online env steps (CSIL and IQ-Learn; BC runs one evaluation-length rollout budget).
+    #[arg(long, default_value_t = 30_000)]
+    pub steps: u64,
+    /// BC pretraining steps (default 10 000).
+    #[arg(long)]
+    pub bc_steps: Option<usize>,
+    /// Env steps before the first online update (default 1 000).
+    #[arg(long)]
+    pub learning_starts: Option<u64>,
+    /// CSIL's negative reward (minimum-time tasks, e.g. MountainCarContinuous).
+    #[arg(long)]
+    pub negative_reward: bool,
 }
 
 /// `gprl imitate`.
 pub fn run(args: ImitateArgs, out: Out) -> Result<()> {
+    if args.method.is_some() {
+        return run_continuous(args, out);
+    }
     if !args.tabular {
         bail!(
-            "gprl imitate: only --tabular exists yet (the tabular CSIL experiment: gprl imitate --tabular [--json] [--seed S]); the continuous methods (--method csil|bc|iqlearn --env ENV --demos FILE) are not implemented yet"
+            "gprl imitate: pass --tabular (the tabular CSIL experiment) or --method csil|bc|iqlearn --env ENV --demos FILE --seed S --out RUN"
         );
     }
     let cfg = TabularConfig {
@@ -101,4 +137,68 @@ fn report(t: &TabularTable, out: Out) -> Result<()> {
         obj.insert("experiment".into(), "tabular-csil".into());
     }
     out.summary(&summary)
+}
+
+/// `gprl imitate --method ...`: validate the demonstrations against the env, build the run config
+/// and train it into the run folder.
+fn run_continuous(a: ImitateArgs, out: Out) -> Result<()> {
+    let method = ContinuousMethod::parse(a.method.as_deref().unwrap_or_default())?;
+    let (Some(env), Some(demos), Some(dir)) = (a.env.clone(), a.demos.clone(), a.out.clone())
+    else {
+        bail!("--method needs --env, --demos and --out");
+    };
+    let d = Demonstrations::read(&demos)?;
+    let e = gprl_envs::make(&env)?;
+    let (low, high) = match e.action_space() {
+        gprl_envs::Space::Box { low, high } => (low, high),
+        _ => bail!("{env} has discrete actions; continuous imitation needs a Box action space"),
+    };
+    d.check_env(&env, e.observation_space().dim(), &low, &high)
+        .map_err(|why| gprl_imitation::ImitationError::Demos {
+            path: demos.display().to_string(),
+            why,
+        })?;
+    if let Some(n) = a.n_demos {
+        if n == 0 || n > d.episodes.len() {
+            bail!(
+                "--n-demos {n}: the file holds {} episodes (1..={} allowed)",
+                d.episodes.len(),
+                d.episodes.len()
+            );
+        }
+    }
+    let mut cfg = ImitationConfig::new(method, &demos.display().to_string());
+    cfg.n_demos = a.n_demos;
+    cfg.negative_reward = a.negative_reward;
+    if let Some(s) = a.bc_steps {
+        cfg.bc.steps = s;
+    }
+    if let Some(s) = a.learning_starts {
+        cfg.learning_starts = s;
+    }
+    // BC learns nothing online: at most 1 000 env steps record its behaviour.
+    let steps = if method == ContinuousMethod::Bc {
+        a.steps.clamp(1, 1_000)
+    } else {
+        a.steps.max(1)
+    };
+    let name = format!(
+        "{}-{}",
+        env.to_lowercase().split('-').next().unwrap_or("env"),
+        method.name()
+    );
+    let run = RunConfig {
+        name,
+        env: env.clone(),
+        seed: a.seed,
+        episodes: steps,
+        max_steps: Some(steps),
+        eval_episodes: 10,
+        normalize: None,
+        solve_check: None,
+        agent: AgentConfig::Imitation(cfg),
+    };
+    run.validate()?;
+    crate::commands::rl::train_config(&run, &dir, out)?;
+    Ok(())
 }

@@ -2,6 +2,7 @@
 pub mod compare;
 pub mod control;
 pub mod default;
+pub mod demos;
 pub mod env;
 pub mod gp;
 pub mod imitate;

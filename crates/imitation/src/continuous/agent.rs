@@ -19,7 +19,7 @@ use super::csil::update::{csil_step, StepConfig};
 use super::iqlearn::update::iqlearn_step;
 use super::nets::{Minibatch, Nets, PolicyAdam, Work};
 use super::policy::{PolicyPass, StationaryPolicy};
-use crate::demos::format::{scale, unscale};
+use crate::demos::format::{scale, unscale, ACTION_MARGIN};
 use crate::demos::{DemoTransitions, Demonstrations};
 use crate::error::ImitationError;
 use gprl_envs::{Action, Obs, Space, Vector};
@@ -280,7 +280,10 @@ impl Agent for ImitationAgent {
         let scaled: Vec<f32> = a
             .iter()
             .enumerate()
-            .map(|(j, x)| scale(*x, self.low[j], self.high[j]).clamp(-1.0, 1.0) as f32)
+            .map(|(j, x)| {
+                let edge = 1.0 - ACTION_MARGIN;
+                scale(*x, self.low[j], self.high[j]).clamp(-edge, edge) as f32
+            })
             .collect();
         self.buffer.push(
             &t.obs.to_vec(),

@@ -116,7 +116,7 @@ impl ImitationConfig {
             ent_coef: 0.01,
             batch_size: 256,
             learning_starts: 1_000,
-            buffer_size: 1_000_000,
+            buffer_size: 100_000,
             negative_reward: false,
             grad_penalty: 1.0,
             kl_scale: 1.0,

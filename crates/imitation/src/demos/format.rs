@@ -77,7 +77,8 @@ pub struct Demonstrations {
     pub episodes: Vec<Episode>,
 }
 
-/// SARSA transitions of a demonstration set, flat `f32` rows, actions rescaled to `[−1, 1]`.
+/// SARSA transitions of a demonstration set, flat `f32` rows, actions rescaled to `[−1, 1]`
+/// (and kept [`ACTION_MARGIN`] inside it).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DemoTransitions {
     /// `[n, obs_dim]`.
@@ -108,6 +109,11 @@ impl DemoTransitions {
         self.rewards.is_empty()
     }
 }
+
+/// How far inside `[−1, 1]` the scaled actions of the learners are kept (`|a| ≤ 1 − 1e-3`):
+/// the squashed Gaussian puts no mass on `±1`, and experts that saturate (MPC, clipped to the
+/// bounds) would otherwise give `atanh(±(1 − 1.2e-7)) ≈ ±8.3` and log-likelihoods of −100 and less.
+pub const ACTION_MARGIN: f64 = 1e-3;
 
 /// `low + ½ (a + 1)(high − low)` (SB3 `unscale_action`).
 pub fn unscale(a: f64, low: f64, high: f64) -> f64 {
