@@ -72,7 +72,10 @@ fn imitate_without_tabular_is_a_one_line_error() {
     assert_eq!(code, 1);
     let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error")).collect();
     assert_eq!(errors.len(), 1, "{err}");
-    assert!(errors[0].contains("--tabular") && errors[0].contains("--method"), "{err}");
+    assert!(
+        errors[0].contains("--tabular") && errors[0].contains("--method"),
+        "{err}"
+    );
     let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
     assert!(v["error"].as_str().unwrap().contains("--tabular"));
     // An unknown generator is a usage error.

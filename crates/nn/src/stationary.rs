@@ -20,6 +20,9 @@
 //! features inside the variance are stop-gradiented). The tanh squash and the Gaussian's
 //! likelihood are [`crate::TanhGaussian`]'s, on `ln σ`.
 
+// Index loops mirror the formulas (rows, features, action dimensions).
+#![allow(clippy::needless_range_loop)]
+
 use crate::error::check_len;
 use crate::{Float, NnError, Result};
 use rand::Rng;
@@ -264,7 +267,6 @@ impl<T: Float> StationaryHead<T> {
         let h = f / 2;
         let inv = T::from_f64(1.0 / (f as f64).sqrt());
         let s0 = T::from_f64(PRIOR_VARIANCE.sqrt());
-        let two = T::from_f64(2.0);
         grad.iter_mut().for_each(|g| *g = T::ZERO);
         c.dphi.clear();
         c.dphi.resize(f, T::ZERO);
@@ -314,7 +316,6 @@ impl<T: Float> StationaryHead<T> {
                 grad_input[b * k + i] = dxs * p[ls0 + i].exp();
             }
         }
-        let _ = two;
         Ok(())
     }
 }

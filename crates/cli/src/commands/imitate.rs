@@ -60,6 +60,12 @@ pub struct ImitateArgs {
     /// CSIL's negative reward (minimum-time tasks, e.g. MountainCarContinuous).
     #[arg(long)]
     pub negative_reward: bool,
+    /// Fixed entropy coefficient β of the online phase (default 0.01).
+    #[arg(long)]
+    pub ent_coef: Option<f64>,
+    /// CSIL's reward refinement SGD learning rate (default 1e-3; 0 keeps π_R = π_BC).
+    #[arg(long)]
+    pub reward_lr: Option<f64>,
 }
 
 /// `gprl imitate`.
@@ -175,6 +181,12 @@ fn run_continuous(a: ImitateArgs, out: Out) -> Result<()> {
     }
     if let Some(s) = a.learning_starts {
         cfg.learning_starts = s;
+    }
+    if let Some(v) = a.ent_coef {
+        cfg.ent_coef = v;
+    }
+    if let Some(v) = a.reward_lr {
+        cfg.reward_lr = v;
     }
     // BC learns nothing online: at most 1 000 env steps record its behaviour.
     let steps = if method == ContinuousMethod::Bc {

@@ -141,7 +141,6 @@ impl ImitationConfig {
         for (f, v) in [
             ("actor_lr", self.actor_lr),
             ("critic_lr", self.critic_lr),
-            ("reward_lr", self.reward_lr),
             ("critic_pretrain_lr", self.critic_pretrain_lr),
             ("bc.learning_rate", self.bc.learning_rate),
         ] {
