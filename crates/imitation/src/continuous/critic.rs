@@ -59,6 +59,7 @@ pub struct PenaltyWork {
 }
 
 /// `P = √(mean_b ‖∂Q/∂a‖²)` at `(obs, actions)`; adds `scale · ∂P/∂θ` into `grad`.
+#[allow(clippy::too_many_arguments)]
 pub fn action_gradient_penalty(
     net: &Mlp,
     obs: &[f32],

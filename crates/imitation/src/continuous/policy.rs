@@ -255,6 +255,7 @@ impl<T: Float> StationaryPolicy<T> {
     /// derivatives with respect to μ, σ and a (`pass.dlp_*`). `u = atanh(clamp(a, ±(1 − eps)))`
     /// as [`TanhGaussian::log_prob`]; `∂/∂a = −(u − μ)/σ² · du/da + 2a/(1 − a² + ϵ)` (0 through
     /// `u` where the clamp is active).
+    #[allow(clippy::needless_range_loop)]
     pub fn log_prob(
         &self,
         obs: &[T],

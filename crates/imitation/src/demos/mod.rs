@@ -1,5 +1,5 @@
-//! Demonstrations for continuous-action imitation: the file format ([`format`]) and recording
-//! them from gprl's experts ([`record`]: MPC on the true model for Pendulum, trained SAC actors
+//! Demonstrations for continuous-action imitation: the file format ([`mod@format`]) and recording
+//! them from gprl's experts ([`mod@record`]: MPC on the true model for Pendulum, trained SAC actors
 //! for MountainCarContinuous and LunarLanderContinuous).
 
 pub mod format;
