@@ -266,7 +266,7 @@ fn demonstrations_round_trip_and_derive_sarsa_tuples() {
     let e = d.write(&p).unwrap_err();
     assert!(e.to_string().contains("refusing to overwrite"), "{e}");
     let t = d.transitions();
-    assert_eq!(t.actions, vec![0.999, -0.5]);
+    assert_eq!(t.actions, vec![0.999f32, -0.5]);
     assert_eq!(t.next_actions, vec![-0.5, -0.5]);
     assert_eq!(t.dones, vec![0.0, 0.0]);
     let _ = std::fs::remove_dir_all(&dir);

@@ -357,8 +357,9 @@ impl Demonstrations {
         };
         let sc = |row: &[f64], out: &mut Vec<f32>| {
             for (j, a) in row.iter().enumerate() {
+                let edge = 1.0 - ACTION_MARGIN;
                 out.push(
-                    scale(*a, self.action_low[j], self.action_high[j]).clamp(-1.0, 1.0) as f32,
+                    scale(*a, self.action_low[j], self.action_high[j]).clamp(-edge, edge) as f32,
                 );
             }
         };
