@@ -63,6 +63,9 @@ pub struct ImitateArgs {
     /// Fixed entropy coefficient β of the online phase (default 0.01).
     #[arg(long)]
     pub ent_coef: Option<f64>,
+    /// Actor Adam learning rate of the online phase (default 3e-4).
+    #[arg(long)]
+    pub actor_lr: Option<f64>,
     /// CSIL's reward refinement SGD learning rate (default 1e-3; 0 keeps π_R = π_BC).
     #[arg(long)]
     pub reward_lr: Option<f64>,
@@ -184,6 +187,9 @@ fn run_continuous(a: ImitateArgs, out: Out) -> Result<()> {
     }
     if let Some(v) = a.ent_coef {
         cfg.ent_coef = v;
+    }
+    if let Some(v) = a.actor_lr {
+        cfg.actor_lr = v;
     }
     if let Some(v) = a.reward_lr {
         cfg.reward_lr = v;
