@@ -7,7 +7,8 @@
 
 use crate::vector::VecEnvError;
 use gprl_envs::EnvError;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use gprl_experiments::ExpError;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 pyo3::create_exception!(
@@ -51,6 +52,20 @@ pub(super) fn vec_err(e: VecEnvError) -> PyErr {
             ..
         }
         | VecEnvError::NeedsReset => ResetNeededError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// An experiments-crate error (a run, a sweep's run folder) as a Python exception, by kind: the
+/// file system → `OSError`; a run that failed while running (the RL, control, GP or env crate:
+/// divergence, an agent that does not fit the environment) → `RuntimeError`; everything about
+/// its input (configs, JSON, presets, folders, version or id mismatches) → `ValueError`.
+pub(super) fn exp_err(e: ExpError) -> PyErr {
+    match &e {
+        ExpError::Io { .. } => PyOSError::new_err(e.to_string()),
+        ExpError::Rl(_) | ExpError::Control(_) | ExpError::Gp(_) | ExpError::Env(_) => {
+            PyRuntimeError::new_err(e.to_string())
+        }
         _ => PyValueError::new_err(e.to_string()),
     }
 }

@@ -6,6 +6,7 @@ mod convert;
 mod env;
 mod errors;
 mod gp;
+mod sweep;
 mod vector;
 
 use pyo3::prelude::*;
@@ -20,5 +21,6 @@ fn _gprl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gp::register(m)?;
     control::register(m)?;
     agents::register(m)?;
+    sweep::register(m)?;
     Ok(())
 }
