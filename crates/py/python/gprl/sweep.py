@@ -150,7 +150,9 @@ def _check_reachable(address: Optional[str], timeout_s: float = 5.0) -> None:
         ) from None
 
 
-def _connect(ray: Any, address: Optional[str], quiet: bool) -> None:
+def _connect(
+    ray: Any, address: Optional[str], quiet: bool, runtime_env: Optional[dict[str, Any]]
+) -> None:
     import logging
 
     _check_reachable(address)
@@ -158,6 +160,9 @@ def _connect(ray: Any, address: Optional[str], quiet: bool) -> None:
         "logging_level": logging.WARNING if quiet else logging.INFO,
         "log_to_driver": not quiet,
     }
+    if runtime_env is not None:
+        # the job's runtime_env (local folders are uploaded only at the job level)
+        kwargs["runtime_env"] = runtime_env
     if address in (None, ""):
         if os.environ.get("RAY_ADDRESS"):
             kwargs["address"] = os.environ["RAY_ADDRESS"]
@@ -285,15 +290,10 @@ def run(
     done = failed = 0
     interrupted = False
     try:
-        _connect(ray, address, quiet)
-        opts: dict[str, Any] = {
-            "num_cpus": num_cpus,
-            "max_retries": max_retries,
-            "retry_exceptions": False,
-        }
-        if runtime_env is not None:
-            opts["runtime_env"] = runtime_env
-        task = ray.remote(**opts)(run_task)
+        _connect(ray, address, quiet, runtime_env)
+        task = ray.remote(num_cpus=num_cpus, max_retries=max_retries, retry_exceptions=False)(
+            run_task
+        )
         pending: dict[Any, dict[str, Any]] = {}
         for r in runs:
             pending[task.remote(json.dumps(r))] = r
@@ -395,6 +395,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     except KeyboardInterrupt:
         emit({"event": "end", "runs_done": 0, "runs_failed": 0, "interrupted": True})
         return EXIT_INTERRUPTED
+    except Exception as e:  # anything unforeseen is still one error line, not a traceback
+        emit({"event": "error", "error": one_line(f"{type(e).__name__}: {e}")})
+        return 1
 
 
 if __name__ == "__main__":

@@ -109,6 +109,7 @@ class Cluster:
 
     def __init__(self, tmp: Path, num_cpus: int = 2) -> None:
         self.port = _free_port()
+        self.temp_dir = tmp
         self.address = f"127.0.0.1:{self.port}"
         ray_cli = Path(sys.executable).with_name("ray")
         cmd = [str(ray_cli)] if ray_cli.exists() else [sys.executable, "-m", "ray.scripts.scripts"]
@@ -345,10 +346,13 @@ def test_the_driver_reports_a_failing_run_and_goes_on(cluster, gprl_bin, tmp_pat
     plan["runs"][1]["id"] = "0123456789abcdef"
     plan_file = tmp_path / "plan.json"
     plan_file.write_text(json.dumps(plan))
+    env = _ray_env()
+    # and ship the package through runtime_env, as for a remote cluster
+    env["GPRL_RAY_RUNTIME_ENV"] = "ship"
     drv = subprocess.run(
         [sys.executable, "-m", "gprl.sweep", "run", "--plan", str(plan_file), "--address",
          cluster.address, "--quiet"],
-        env=_ray_env(),
+        env=env,
         capture_output=True,
         text=True,
         timeout=180,
@@ -360,6 +364,9 @@ def test_the_driver_reports_a_failing_run_and_goes_on(cluster, gprl_bin, tmp_pat
     assert "does not match the run's config" in failed[0]["error"], failed
     assert events[-1] == {"event": "end", "runs_done": 2, "runs_failed": 1, "interrupted": False}
     assert len(list(runs_dir.iterdir())) == 2
+    # the workers imported the copy Ray unpacked from the runtime_env's py_modules
+    shipped = list(cluster.temp_dir.glob("session_*/runtime_resources/py_modules_files/*/gprl/sweep.py"))
+    assert shipped, sorted(str(p) for p in cluster.temp_dir.glob("session_*/runtime_resources/*/*"))
 
 
 @needs_ray
