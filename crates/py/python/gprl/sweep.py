@@ -20,7 +20,8 @@ finished and never writes a report.
 
 **Where the runs go.** ``--address auto`` (or ``HOST:PORT`` of a cluster's head, or
 ``ray://HOST:10001`` through Ray Client) connects to a running cluster; no address starts a
-private local Ray instance on the loopback address (``$RAY_ADDRESS`` is honoured when set).
+private local Ray instance on the loopback address (``$RAY_ADDRESS`` is honoured when set), as
+does ``--address local``.
 
 **How the package reaches the workers.** On a cluster on this machine (a loopback address or
 ``auto``) the workers run the interpreter that started the cluster, which has the installed
@@ -163,8 +164,8 @@ def _connect(
     if runtime_env is not None:
         # the job's runtime_env (local folders are uploaded only at the job level)
         kwargs["runtime_env"] = runtime_env
-    if address in (None, ""):
-        if os.environ.get("RAY_ADDRESS"):
+    if address in (None, "", "local"):
+        if address != "local" and os.environ.get("RAY_ADDRESS"):
             kwargs["address"] = os.environ["RAY_ADDRESS"]
         else:
             # a private local instance, on the loopback address only
@@ -268,9 +269,8 @@ def run(
     runtime_env = runtime_env_for(address)
     from gprl import _gprl
 
-    if address in (None, "") and not os.environ.get("RAY_ADDRESS") or (
-        address not in (None, "", "auto", "local") and _is_local_address(address)
-    ):
+    private = address == "local" or (address in (None, "") and not os.environ.get("RAY_ADDRESS"))
+    if private or (address not in (None, "", "auto", "local") and _is_local_address(address)):
         # A cluster on this machine: keep Ray on the loopback address (recent Ray turns
         # 127.0.0.1 into the machine's outward address unless multi-node clusters are off).
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
