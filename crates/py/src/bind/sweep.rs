@@ -18,7 +18,8 @@ use super::errors::exp_err;
 /// file-system errors.
 #[pyfunction]
 fn run_planned_json(py: Python<'_>, planned: &str) -> PyResult<String> {
-    py.detach(|| local::run_planned_json(planned)).map_err(exp_err)
+    py.detach(|| local::run_planned_json(planned))
+        .map_err(exp_err)
 }
 
 /// Publish a run folder from the JSON [`run_planned_json`] returned, under `runs_dir`
