@@ -274,6 +274,9 @@ def run(
         # A cluster on this machine: keep Ray on the loopback address (recent Ray turns
         # 127.0.0.1 into the machine's outward address unless multi-node clusters are off).
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    if private:
+        # the instance this driver starts sends no usage statistics
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     try:
         import ray
     except ImportError as e:
