@@ -42,6 +42,8 @@ def main() -> None:
     args = ap.parse_args()
 
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    # keep Ray on 127.0.0.1 (Ray 2.6x rewrites a loopback node address otherwise; sweeps.md)
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
     import logging
 
     import ray
@@ -91,13 +93,16 @@ def main() -> None:
                 t = time.perf_counter()
                 out2 = ray.get(rtask.remote(s))
                 remote.append(time.perf_counter() - t)
-                assert json.loads(out2)["files"]["checkpoint.json"] == json.loads(out)["files"]["checkpoint.json"]
+                same = json.loads(out2)["files"]["checkpoint.json"] == json.loads(out)["files"]["checkpoint.json"]
+                assert same, "a Ray task must give the in-process run's checkpoint"
         diff = [b - a for a, b in zip(local, remote)]
+        ms = lambda x: f"{1e3 * x:.1f}"  # noqa: E731
         print(
-            f"{len(local)} planned runs ({args.plan}): in process median {1e3 * statistics.median(local):.1f} ms, "
-            f"as a Ray task median {1e3 * statistics.median(remote):.1f} ms; "
-            f"overhead median {1e3 * statistics.median(diff):.1f} ms "
-            f"(min {1e3 * min(diff):.1f}, max {1e3 * max(diff):.1f}); results {min(sizes) // 1024}-{max(sizes) // 1024} kB"
+            f"{len(local)} planned runs ({args.plan}): in process median "
+            f"{ms(statistics.median(local))} ms, as a Ray task median "
+            f"{ms(statistics.median(remote))} ms; overhead median {ms(statistics.median(diff))} ms "
+            f"(min {ms(min(diff))}, max {ms(max(diff))}); "
+            f"results {min(sizes) // 1024}-{max(sizes) // 1024} kB"
         )
     ray.shutdown()
 
