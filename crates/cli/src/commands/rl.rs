@@ -234,7 +234,11 @@ fn interrupted_run_message(s: &RunSummary, stage: Interrupt, dir: &std::path::Pa
             s.train_wall_s,
             s.train_episodes,
             lost = if dir_has_resume_point {
-                format!("nothing: gprl train --resume {dir} continues from the last resume point")
+                format!(
+                    "only the training since the last resume point (saved every --resume-every \
+                     seconds), which gprl train --resume {dir} redoes bit for bit before it \
+                     goes on"
+                )
             } else {
                 "the unfinished episode, the rest of the training and the evaluation \
                  (training cannot be resumed: no resume point was saved)"
