@@ -139,11 +139,15 @@ fn train_config_with(
     resume_every_s: f64,
 ) -> Result<gprl_experiments::results::RunSummary> {
     out.progress(format!(
-        "training {} on {} (seed {}, {} episodes) -> {}",
+        "training {} on {} (seed {}, {}) -> {}",
         cfg.agent_label(),
         cfg.env,
         cfg.seed,
-        cfg.episodes,
+        match cfg.max_steps {
+            Some(m) if m <= cfg.episodes => format!("{m} steps"),
+            Some(m) => format!("{} episodes or {m} steps", cfg.episodes),
+            None => format!("{} episodes", cfg.episodes),
+        },
         dir.display()
     ));
     let pb = if out.quiet {
