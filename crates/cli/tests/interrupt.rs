@@ -106,6 +106,18 @@ fn wait_for(child: &mut Child, limit: Duration, what: &str, mut cond: impl FnMut
     }
 }
 
+/// Poll the child's stderr until a line contains `needle` (or panic after 300 s); the lines read.
+fn wait_for_line(child: &mut Child, rx: &mpsc::Receiver<String>, needle: &str) -> Vec<String> {
+    let mut seen = Vec::new();
+    wait_for(child, Duration::from_secs(300), needle, || {
+        while let Ok(l) = rx.try_recv() {
+            seen.push(l);
+        }
+        seen.iter().any(|l| l.contains(needle))
+    });
+    seen
+}
+
 fn temp_entries(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -212,18 +224,7 @@ fn sigterm_during_compare_keeps_finished_runs_and_abandons_those_in_flight() {
         ],
         &root,
     );
-    let mut seen = Vec::new();
-    wait_for(
-        &mut child,
-        Duration::from_secs(300),
-        "the random run",
-        || {
-            while let Ok(l) = rx.try_recv() {
-                seen.push(l);
-            }
-            seen.iter().any(|l| l.contains("done: cartpole-random"))
-        },
-    );
+    let seen = wait_for_line(&mut child, &rx, "done: cartpole-random");
     signal(&child, "-TERM");
     let (code, _, err) = finish(child, &rx, Duration::from_secs(120));
     assert_eq!(code, Some(130), "stderr: {seen:?} {err:?}");
@@ -434,18 +435,7 @@ fn sigint_during_a_sweep_keeps_finished_runs_and_the_next_invocation_keeps_them(
         "out/sw",
     ];
     let (mut child, rx) = start(&args, &root);
-    let mut seen = Vec::new();
-    wait_for(
-        &mut child,
-        Duration::from_secs(300),
-        "the random run",
-        || {
-            while let Ok(l) = rx.try_recv() {
-                seen.push(l);
-            }
-            seen.iter().any(|l| l.contains("done: cartpole-random"))
-        },
-    );
+    let seen = wait_for_line(&mut child, &rx, "done: cartpole-random");
     signal(&child, "-INT");
     let (code, _, err) = finish(child, &rx, Duration::from_secs(120));
     assert_eq!(code, Some(130), "stderr: {seen:?} {err:?}");

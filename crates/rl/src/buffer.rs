@@ -204,7 +204,7 @@ impl ContinuousReplayBuffer {
                 s.capacity, s.obs_dim, s.act_dim, self.capacity, self.obs_dim, self.act_dim
             ));
         }
-        if s.pos >= s.capacity.max(1) && !(s.pos == 0 && s.full) {
+        if s.pos >= s.capacity {
             return bad(format!(
                 "has position {} past capacity {}",
                 s.pos, s.capacity
