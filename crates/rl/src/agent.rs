@@ -90,6 +90,11 @@ pub trait Agent: Send {
     fn save_training(&self) -> Result<Option<serde_json::Value>> {
         Ok(None)
     }
+    /// Whether [`Agent::save_training`] returns a state (checked before a resumable run starts,
+    /// without serialising anything).
+    fn can_resume(&self) -> bool {
+        false
+    }
     /// Restore what [`Agent::save_training`] wrote into an agent built from the same config.
     fn load_training(&mut self, _state: &serde_json::Value) -> Result<()> {
         Err(crate::error::RlError::Checkpoint(format!(

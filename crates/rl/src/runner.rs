@@ -387,7 +387,7 @@ pub fn train_agent_resumable(
     let mut best_state: Option<(serde_json::Value, Option<RunningMeanStd>)> = None;
     let mut first_episode = 0u64;
     let mut wall_before = 0.0f64; // training seconds of the run before this process
-    if resume.sink.is_some() && agent.save_training()?.is_none() {
+    if resume.sink.is_some() && !agent.can_resume() {
         return Err(crate::RlError::Checkpoint(format!(
             "{} cannot save a resumable training state",
             agent.name()

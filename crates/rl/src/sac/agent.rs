@@ -376,6 +376,10 @@ impl Agent for Sac {
         self.save_training_state().map(Some)
     }
 
+    fn can_resume(&self) -> bool {
+        true
+    }
+
     fn load_training(&mut self, state: &serde_json::Value) -> Result<()> {
         self.load_training_state(state)
     }
