@@ -1,0 +1,40 @@
+//! Typed errors of the model-based RL crate.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `gprl-mbrl`.
+#[derive(Debug, Error)]
+pub enum MbrlError {
+    /// A configuration field out of its valid range.
+    #[error("invalid config: {field} = {value} ({reason})")]
+    InvalidConfig {
+        /// The field.
+        field: &'static str,
+        /// Its value, formatted.
+        value: String,
+        /// The valid range.
+        reason: &'static str,
+    },
+    /// An array whose length does not match.
+    #[error("{what}: expected {expected} values, got {got}")]
+    ShapeMismatch {
+        /// What the array holds.
+        what: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        got: usize,
+    },
+    /// An error of the models crate.
+    #[error(transparent)]
+    Model(#[from] gprl_models::ModelError),
+    /// An error of the control crate (planners).
+    #[error(transparent)]
+    Control(#[from] gprl_control::ControlError),
+    /// An error of the environments crate.
+    #[error(transparent)]
+    Env(#[from] gprl_envs::EnvError),
+}
+
+/// `Result` with [`MbrlError`].
+pub type Result<T> = std::result::Result<T, MbrlError>;
