@@ -14,11 +14,15 @@
 
 pub mod data;
 pub mod effective_dim;
+pub mod ensemble;
 pub mod error;
+pub mod gp_dynamics;
 pub mod model;
 pub mod sim;
 
 pub use data::{Encoding, Transitions};
+pub use ensemble::{Ensemble, EnsembleConfig};
 pub use error::{ModelError, Result};
+pub use gp_dynamics::{GpDynamics, GpDynamicsConfig};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
 pub use sim::Simulator;

@@ -1,0 +1,286 @@
+//! PILCO-style Gaussian-process dynamics: one exact GP per output dimension on state
+//! differences, with posterior function samples by random Fourier features and the pathwise
+//! (decoupled) update.
+//!
+//! - **Model** (Deisenroth & Rasmussen 2011, "PILCO: A model-based and data-efficient approach to
+//!   policy search", ICML; Deisenroth, Fox & Rasmussen 2015, TPAMI): independent GPs
+//!   `Δ_o = s'_o − s_o ~ GP(0, k_o)`, `o = 1…d_s`, on the encoded inputs
+//!   `x = [non-angle states, sin θ, cos θ, a]` ([`crate::data::Encoding`]), each with a scaled
+//!   squared-exponential ARD kernel `k_o(x, x') = s_o² exp(−½ Σ_d (x_d − x'_d)² / ℓ_{o,d}²)` and
+//!   Gaussian noise `σ_o²`. Inputs and targets are standardised (per column) inside the model.
+//!   Hyperparameters maximise the log marginal likelihood (gprl-gp's
+//!   [`gprl_gp::ExactGp::fit`], L-BFGS).
+//! - **Large data**: above [`GpDynamicsConfig::max_points`] transitions the GPs are fitted on a
+//!   uniformly random subset of that size (subset of data; Rasmussen & Williams 2006, §8.3.3).
+//! - **Predict**: per output the GP predictive mean and variance of `y` (noise included); the
+//!   covariance across outputs is diagonal, as in PILCO. `s' = s + Δ` (angle entries are not
+//!   re-wrapped).
+//! - **Posterior function samples** (Wilson, Borovitskiy, Terenin, Mostowsky & Deisenroth 2020,
+//!   "Efficiently sampling functions from Gaussian process posteriors", ICML, eq. 13, the
+//!   "decoupled" sampler): a prior draw by random Fourier features (Rahimi & Recht 2007),
+//!   `f̃(x) = Σ_i w_i φ_i(x)`, `φ_i(x) = √(2 s²/F) cos(ω_iᵀ (x/ℓ) + b_i)`, `ω_i ~ N(0, I)`,
+//!   `b_i ~ U(0, 2π)`, `w_i ~ N(0, 1)`, plus the exact pathwise update
+//!   `f(x) = f̃(x) + Σ_j v_j k(x, x_j)`, `v = (K + σ² I)⁻¹ (y − f̃(X) − ε)`, `ε ~ N(0, σ² I)`.
+//!   One sample is one deterministic function (the same input always gives the same output),
+//!   so rollouts on it are consistent. Each sample draws its own features, so its mean and
+//!   variance at any point equal the exact posterior's in expectation over samples (the RFF
+//!   kernel is unbiased), whatever `F`.
+//! - **Effective dimension**: `d̃ = Σ_o Tr{(K_o + σ_o² I)⁻¹ K_o}` with the fitted *prior* kernel
+//!   `K_o` on the (standardised) inputs of the data given (an `O(N³)` dense computation).
+//!
+//! The mean model and the samples share the fitted state through an [`Arc`], predict batches
+//! row by row without allocating (a per-thread scratch buffer holds the encoded input), and
+//! cost `O(d_s (N + F) D)` per row.
+
+mod config;
+mod fit;
+mod predict;
+mod sample;
+
+use std::sync::Arc;
+
+use gprl_gp::linalg::Cholesky;
+use rand_chacha::ChaCha8Rng;
+
+pub use config::GpDynamicsConfig;
+pub(crate) use config::invalid as config_invalid;
+
+use crate::data::{check_finite, check_len, Transitions};
+use crate::error::{ModelError, Result};
+use crate::model::{BoxedStateModel, DynamicsModel, FitSummary};
+
+/// PILCO-style GP dynamics model; see the module docs.
+#[derive(Clone, Debug)]
+pub struct GpDynamics {
+    config: GpDynamicsConfig,
+    fitted: Option<Arc<GpFit>>,
+}
+
+/// The fitted state of one output GP (standardised units).
+#[derive(Clone, Debug)]
+pub(crate) struct OutputGp {
+    /// ARD lengthscales `ℓ` (`D`).
+    pub(crate) lengthscales: Vec<f64>,
+    /// Kernel variance `s²`.
+    pub(crate) signal_var: f64,
+    /// Noise variance `σ²`.
+    pub(crate) noise_var: f64,
+    /// Training inputs divided by the lengthscales, `[M, D]`.
+    pub(crate) xl: Vec<f64>,
+    /// Standardised targets `[M]`.
+    pub(crate) y: Vec<f64>,
+    /// `(K + σ² I)⁻¹ y`.
+    pub(crate) alpha: Vec<f64>,
+    /// Cholesky factor of `K + σ² I`.
+    pub(crate) chol: Cholesky,
+}
+
+/// Everything a fitted model, its mean model and its samples share.
+#[derive(Clone, Debug)]
+pub(crate) struct GpFit {
+    pub(crate) x_scale: Standardiser,
+    pub(crate) y_scale: Standardiser,
+    /// Training points `M`.
+    pub(crate) m: usize,
+    /// Input width `D`.
+    pub(crate) dim: usize,
+    pub(crate) outputs: Vec<OutputGp>,
+    pub(crate) encoding: crate::data::Encoding,
+}
+
+impl GpDynamics {
+    /// An unfitted model; errors if `config` is invalid ([`GpDynamicsConfig::validate`]).
+    pub fn new(config: GpDynamicsConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            fitted: None,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &GpDynamicsConfig {
+        &self.config
+    }
+
+    /// Whether [`DynamicsModel::fit`] has succeeded.
+    pub fn is_fitted(&self) -> bool {
+        self.fitted.is_some()
+    }
+
+    /// Number of training points the GPs hold (at most `max_points`; 0 before a fit).
+    pub fn n_train(&self) -> usize {
+        self.fitted.as_ref().map_or(0, |f| f.m)
+    }
+
+    /// Fitted hyperparameters of output `o` in standardised units:
+    /// `(lengthscales, kernel variance, noise variance)`; `None` before a fit or for `o ≥ d_s`.
+    pub fn hyperparameters(&self, o: usize) -> Option<(Vec<f64>, f64, f64)> {
+        let g = self.fitted.as_ref()?.outputs.get(o)?;
+        Some((g.lengthscales.clone(), g.signal_var, g.noise_var))
+    }
+
+    fn fitted(&self) -> Result<&Arc<GpFit>> {
+        self.fitted
+            .as_ref()
+            .ok_or(ModelError::NotFitted { model: "gp" })
+    }
+}
+
+impl DynamicsModel for GpDynamics {
+    fn name(&self) -> &'static str {
+        "gp"
+    }
+
+    fn state_dim(&self) -> usize {
+        self.config.encoding.state_dim
+    }
+
+    fn action_dim(&self) -> usize {
+        self.config.encoding.action_dim
+    }
+
+    fn fit(&mut self, data: &Transitions, rng: &mut ChaCha8Rng) -> Result<FitSummary> {
+        let (fit, summary) = fit::fit(&self.config, data, rng)?;
+        self.fitted = Some(Arc::new(fit));
+        Ok(summary)
+    }
+
+    fn predict(
+        &self,
+        states: &[f64],
+        actions: &[f64],
+        mean: &mut [f64],
+        cov: &mut [f64],
+    ) -> Result<()> {
+        let f = self.fitted()?;
+        check_predict_args(&f.encoding, states, actions, mean, cov)?;
+        predict::predict(f, states, actions, mean, cov)
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng) -> Result<BoxedStateModel> {
+        let f = self.fitted()?;
+        Ok(Box::new(sample::GpFunction::sample(
+            f,
+            self.config.num_features,
+            rng,
+        )))
+    }
+
+    fn mean_model(&self) -> Result<BoxedStateModel> {
+        Ok(Box::new(sample::GpFunction::mean(self.fitted()?)))
+    }
+
+    fn effective_dim(&self, data: &Transitions) -> Result<f64> {
+        let f = self.fitted()?;
+        check_data_dims(&f.encoding, data)?;
+        data.validate()?;
+        predict::effective_dim(f, data)
+    }
+
+    fn noise_var(&self) -> Vec<f64> {
+        match &self.fitted {
+            None => vec![0.0; self.state_dim()],
+            Some(f) => f
+                .outputs
+                .iter()
+                .zip(&f.y_scale.std)
+                .map(|(g, s)| g.noise_var * s * s)
+                .collect(),
+        }
+    }
+}
+
+/// Per-column standardisation `z = (x − mean) / std` (a column with `std < 1e-12` keeps
+/// `std = 1`).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Standardiser {
+    pub(crate) mean: Vec<f64>,
+    pub(crate) std: Vec<f64>,
+}
+
+impl Standardiser {
+    /// Column means and (population) standard deviations of `x` (`[N, dim]`, `N ≥ 1`).
+    pub(crate) fn fit(x: &[f64], dim: usize) -> Self {
+        let n = (x.len() / dim.max(1)).max(1) as f64;
+        let mut mean = vec![0.0; dim];
+        let mut var = vec![0.0; dim];
+        for row in x.chunks_exact(dim) {
+            for (m, v) in mean.iter_mut().zip(row) {
+                *m += v / n;
+            }
+        }
+        for row in x.chunks_exact(dim) {
+            for ((s, v), m) in var.iter_mut().zip(row).zip(&mean) {
+                *s += (v - m) * (v - m) / n;
+            }
+        }
+        let std = var
+            .into_iter()
+            .map(|v| if v.sqrt() > 1e-12 { v.sqrt() } else { 1.0 })
+            .collect();
+        Self { mean, std }
+    }
+
+    /// Standardise one row in place.
+    #[inline]
+    pub(crate) fn apply(&self, row: &mut [f64]) {
+        for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
+            *v = (*v - m) / s;
+        }
+    }
+
+    /// Standardise every row of `x` (`[N, dim]`) in place.
+    pub(crate) fn apply_rows(&self, x: &mut [f64]) {
+        for row in x.chunks_exact_mut(self.mean.len()) {
+            self.apply(row);
+        }
+    }
+}
+
+/// Shapes of a [`DynamicsModel::predict`] call and finite inputs.
+pub(crate) fn check_predict_args(
+    enc: &crate::data::Encoding,
+    states: &[f64],
+    actions: &[f64],
+    mean: &[f64],
+    cov: &[f64],
+) -> Result<usize> {
+    let (ds, da) = (enc.state_dim, enc.action_dim);
+    let k = states.len() / ds;
+    check_len("states [K, d_s]", k * ds, states.len())?;
+    check_len("actions [K, d_a]", k * da, actions.len())?;
+    check_len("mean [K, d_s]", k * ds, mean.len())?;
+    check_len("cov [K, d_s, d_s]", k * ds * ds, cov.len())?;
+    check_finite("states", states)?;
+    check_finite("actions", actions)?;
+    Ok(k)
+}
+
+/// Dimensions of a data set against the encoding.
+pub(crate) fn check_data_dims(enc: &crate::data::Encoding, data: &Transitions) -> Result<()> {
+    check_len("data state_dim", enc.state_dim, data.state_dim)?;
+    check_len("data action_dim", enc.action_dim, data.action_dim)
+}
+
+/// Shapes of a [`gprl_control::dynamics::StateModel::predict`] call; returns `K`.
+pub(crate) fn check_state_model_args(
+    ds: usize,
+    da: usize,
+    states: &[f64],
+    actions: &[f64],
+    next: &[f64],
+) -> gprl_control::Result<usize> {
+    let k = states.len() / ds;
+    let check = |op: &'static str, expected: usize, got: usize| {
+        if expected == got {
+            Ok(())
+        } else {
+            Err(gprl_control::ControlError::ShapeMismatch { op, expected, got })
+        }
+    };
+    check("states [K, d_s]", k * ds, states.len())?;
+    check("actions [K, d_a]", k * da, actions.len())?;
+    check("next [K, d_s]", k * ds, next.len())?;
+    Ok(k)
+}
