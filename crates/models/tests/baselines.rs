@@ -28,12 +28,8 @@ fn pendulum(n: usize, seed: u64) -> Transitions {
         let th2 = th + dt * om2;
         let e1: f64 = rng.sample(StandardNormal);
         let e2: f64 = rng.sample(StandardNormal);
-        t.push(
-            &[th, om],
-            &[u],
-            &[th2 + NOISE_SD * e1, om2 + NOISE_SD * e2],
-        )
-        .unwrap();
+        t.push(&[th, om], &[u], &[th2 + NOISE_SD * e1, om2 + NOISE_SD * e2])
+            .unwrap();
     }
     t
 }
@@ -74,7 +70,10 @@ fn rmse_and_coverage(model: &dyn DynamicsModel, test: &Transitions) -> (f64, f64
             }
         }
     }
-    ((se / (k * ds) as f64).sqrt(), inside as f64 / (k * ds) as f64)
+    (
+        (se / (k * ds) as f64).sqrt(),
+        inside as f64 / (k * ds) as f64,
+    )
 }
 
 fn sample_next(m: &dyn gprl_control::dynamics::StateModel, s: &[f64], a: &[f64]) -> Vec<f64> {
@@ -92,8 +91,11 @@ fn gp_fits_the_pendulum_and_is_calibrated() {
     let summary = gp.fit(&train, &mut rng).unwrap();
     assert!(summary.objective.is_finite() && summary.iterations > 0);
     let (rmse, cover) = rmse_and_coverage(&gp, &test);
-    eprintln!("gp: rmse {rmse:.5}, coverage {cover:.3}, noise {:?}", gp.noise_var());
-    assert!(rmse < 0.02, "rmse {rmse}");
+    eprintln!(
+        "gp: rmse {rmse:.5}, coverage {cover:.3}, noise {:?}",
+        gp.noise_var()
+    );
+    assert!(rmse < 0.01, "rmse {rmse}");
     assert!((0.8..=1.0).contains(&cover), "coverage {cover}");
     // the mean model agrees with predict's mean
     let mm = gp.mean_model().unwrap();
@@ -107,7 +109,10 @@ fn gp_fits_the_pendulum_and_is_calibrated() {
     }
     let d = gp.effective_dim(&train).unwrap();
     eprintln!("gp: d̃ = {d:.3}");
-    assert!(d.is_finite() && d >= 0.0 && d <= 2.0 * train.len() as f64, "{d}");
+    assert!(
+        d.is_finite() && d >= 0.0 && d <= 2.0 * train.len() as f64,
+        "{d}"
+    );
 }
 
 #[test]
@@ -198,7 +203,7 @@ fn ensemble_fits_the_pendulum_and_is_calibrated() {
         summary.iterations,
         ens.noise_var()
     );
-    assert!(rmse < 0.05, "rmse {rmse}");
+    assert!(rmse < 0.02, "rmse {rmse}");
     assert!((0.8..=1.0).contains(&cover), "coverage {cover}");
     let d = ens.effective_dim(&train).unwrap();
     eprintln!("ensemble: d̃ = {d:.3}");
@@ -235,7 +240,11 @@ fn ensemble_samples_are_members_consistent_and_seeded() {
         .collect();
     assert!(members.contains(&y1));
     assert!(a.member(5).is_none());
-    let mean = sample_next(a.mean_model().unwrap().as_ref(), &test.states, &test.actions);
+    let mean = sample_next(
+        a.mean_model().unwrap().as_ref(),
+        &test.states,
+        &test.actions,
+    );
     for (i, (m, p)) in mean.iter().zip(&ma).enumerate() {
         let avg = members.iter().map(|y| y[i]).sum::<f64>() / 5.0;
         assert!((m - avg).abs() < 1e-12 && (m - p).abs() < 1e-12);
@@ -250,10 +259,8 @@ fn bad_inputs_are_typed_errors() {
     let train = pendulum(20, 15);
     let mut cfg = ensemble_config();
     cfg.epochs = 2;
-    let models: Vec<Box<dyn DynamicsModel>> = vec![
-        Box::new(gp_model()),
-        Box::new(Ensemble::new(cfg).unwrap()),
-    ];
+    let models: Vec<Box<dyn DynamicsModel>> =
+        vec![Box::new(gp_model()), Box::new(Ensemble::new(cfg).unwrap())];
     for mut m in models {
         let rng = &mut ChaCha8Rng::seed_from_u64(0);
         let (mut mean, mut cov) = (vec![0.0; 2], vec![0.0; 4]);
@@ -271,7 +278,10 @@ fn bad_inputs_are_typed_errors() {
         // NaN (pushed behind the data set's back)
         let mut bad = train.clone();
         bad.states[3] = f64::NAN;
-        assert!(matches!(m.fit(&bad, rng), Err(ModelError::NonFinite { .. })));
+        assert!(matches!(
+            m.fit(&bad, rng),
+            Err(ModelError::NonFinite { .. })
+        ));
         // wrong dimensions and ragged arrays
         assert!(matches!(
             m.fit(&Transitions::new(3, 1), rng),
@@ -279,7 +289,10 @@ fn bad_inputs_are_typed_errors() {
         ));
         let mut ragged = train.clone();
         ragged.actions.pop();
-        assert!(matches!(m.fit(&ragged, rng), Err(ModelError::ShapeMismatch { .. })));
+        assert!(matches!(
+            m.fit(&ragged, rng),
+            Err(ModelError::ShapeMismatch { .. })
+        ));
 
         m.fit(&train, rng).unwrap();
         assert!(matches!(
@@ -310,8 +323,50 @@ fn bad_inputs_are_typed_errors() {
     // configurations
     let mut c = GpDynamicsConfig::new(encoding());
     c.num_features = 0;
-    assert!(matches!(GpDynamics::new(c), Err(ModelError::InvalidConfig { .. })));
+    assert!(matches!(
+        GpDynamics::new(c),
+        Err(ModelError::InvalidConfig { .. })
+    ));
     let mut c = ensemble_config();
     c.holdout_ratio = 1.5;
-    assert!(matches!(Ensemble::new(c), Err(ModelError::InvalidConfig { .. })));
+    assert!(matches!(
+        Ensemble::new(c),
+        Err(ModelError::InvalidConfig { .. })
+    ));
+}
+
+/// Throughput of the planners' hot path (`StateModel::predict` on `K = 256` rows), for the
+/// design note: `cargo test -p gprl-models --test baselines -- --ignored --nocapture`.
+#[test]
+#[ignore = "timing probe"]
+fn hot_path_timing() {
+    let train = pendulum(500, 21);
+    let batch = pendulum(256, 22);
+    let mut gp = gp_model();
+    gp.fit(&train, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let mut cfg = EnsembleConfig::new(encoding());
+    cfg.epochs = 5;
+    let mut ens = Ensemble::new(cfg).unwrap();
+    ens.fit(&train, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let models: [(&str, &dyn DynamicsModel); 2] =
+        [("gp (N=500, F=512)", &gp), ("ensemble 3x200", &ens)];
+    for (name, m) in models {
+        for (kind, f) in [
+            (
+                "sample",
+                m.sample(&mut ChaCha8Rng::seed_from_u64(1)).unwrap(),
+            ),
+            ("mean", m.mean_model().unwrap()),
+        ] {
+            let (mut next, mut r) = (vec![0.0; 512], vec![0.0; 256]);
+            let reps = 20;
+            let t = std::time::Instant::now();
+            for _ in 0..reps {
+                f.predict(&batch.states, &batch.actions, &mut next, &mut r)
+                    .unwrap();
+            }
+            let us = t.elapsed().as_secs_f64() * 1e6 / (reps * 256) as f64;
+            eprintln!("{name} {kind}: {us:.2} µs per row");
+        }
+    }
 }

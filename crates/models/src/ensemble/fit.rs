@@ -36,7 +36,11 @@ pub(super) fn fit(
     data.validate()?;
     let n = data.len();
     if n == 0 {
-        return Err(invalid("data", "0 transitions", "needs at least one transition"));
+        return Err(invalid(
+            "data",
+            "0 transitions",
+            "needs at least one transition",
+        ));
     }
     let (d, ds) = (enc.input_dim(), enc.state_dim);
     let mut x = enc.encode_batch(&data.states, &data.actions);
@@ -50,10 +54,20 @@ pub(super) fn fit(
     let mut perm: Vec<usize> = (0..n).collect();
     perm.shuffle(rng);
     let n_hold = (cfg.holdout_ratio * n as f64).floor() as usize;
-    let n_hold = if n_hold >= 1 && n - n_hold >= 1 { n_hold } else { 0 };
+    let n_hold = if n_hold >= 1 && n - n_hold >= 1 {
+        n_hold
+    } else {
+        0
+    };
     let (hold, train) = perm.split_at(n_hold);
-    let hold_x: Vec<f64> = hold.iter().flat_map(|&i| x[i * d..(i + 1) * d].to_vec()).collect();
-    let hold_y: Vec<f64> = hold.iter().flat_map(|&i| y[i * ds..(i + 1) * ds].to_vec()).collect();
+    let hold_x: Vec<f64> = hold
+        .iter()
+        .flat_map(|&i| x[i * d..(i + 1) * d].to_vec())
+        .collect();
+    let hold_y: Vec<f64> = hold
+        .iter()
+        .flat_map(|&i| y[i * ds..(i + 1) * ds].to_vec())
+        .collect();
 
     let mut specs: Vec<LayerSpec> = cfg
         .hidden

@@ -62,8 +62,11 @@ pub(super) fn inputs(f: &EnsembleFit, states: &[f64], actions: &[f64]) -> Vec<f6
     x
 }
 
-/// Every member's means and log-variances on `x`: `([E][K·d_s], [E][K·d_s])`.
-fn all_members(f: &EnsembleFit, x: &[f64], k: usize) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+/// Per member, `K · d_s` means and `K · d_s` log-variances.
+type MemberOutputs = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// Every member's means and log-variances on `x`.
+fn all_members(f: &EnsembleFit, x: &[f64], k: usize) -> Result<MemberOutputs> {
     let ds = f.encoding.state_dim;
     let mut cache = Cache::default();
     let mut mus = Vec::with_capacity(f.members.len());

@@ -73,7 +73,11 @@ impl StateModel for MemberModel {
             s.acc.resize(k * ds, 0.0);
             for c in 0..k {
                 let x = &mut s.x[c * d..(c + 1) * d];
-                enc.encode(&states[c * ds..(c + 1) * ds], &actions[c * da..(c + 1) * da], x);
+                enc.encode(
+                    &states[c * ds..(c + 1) * ds],
+                    &actions[c * da..(c + 1) * da],
+                    x,
+                );
                 f.x_scale.apply(x);
             }
             for m in members {

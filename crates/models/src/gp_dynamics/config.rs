@@ -57,7 +57,11 @@ impl GpDynamicsConfig {
             ("init_lengthscale", self.init_lengthscale),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(field, &v.to_string(), "must be positive and finite"));
+                return Err(invalid(
+                    field,
+                    &v.to_string(),
+                    "must be positive and finite",
+                ));
             }
         }
         self.gp_fit.validate()?;

@@ -27,7 +27,11 @@ pub(super) fn fit(
     check_data_dims(enc, data)?;
     data.validate()?;
     if data.is_empty() {
-        return Err(invalid("data", "0 transitions", "needs at least one transition"));
+        return Err(invalid(
+            "data",
+            "0 transitions",
+            "needs at least one transition",
+        ));
     }
     let data = if data.len() > cfg.max_points {
         let mut idx = rand::seq::index::sample(rng, data.len(), cfg.max_points).into_vec();
@@ -58,13 +62,24 @@ pub(super) fn fit(
         if !report.objective.is_finite() {
             return Err(ModelError::Diverged {
                 model: "gp",
-                detail: format!("output {o}: negative log marginal likelihood {}", report.objective),
+                detail: format!(
+                    "output {o}: negative log marginal likelihood {}",
+                    report.objective
+                ),
             });
         }
         summary.objective += report.objective;
         summary.iterations += report.iters;
         let (lengthscales, signal_var, noise_var) = se_hyperparameters(&gp.spec())?;
-        outputs.push(output_gp(&x, m, d, yo, lengthscales, signal_var, noise_var)?);
+        outputs.push(output_gp(
+            &x,
+            m,
+            d,
+            yo,
+            lengthscales,
+            signal_var,
+            noise_var,
+        )?);
     }
     summary.seconds = start.elapsed().as_secs_f64();
     let fit = GpFit {
@@ -80,7 +95,9 @@ pub(super) fn fit(
 
 /// `(ℓ, s², σ²)` of a `Scale(SquaredExponential)` spec with a Gaussian likelihood.
 fn se_hyperparameters(spec: &ExactGpSpec) -> Result<(Vec<f64>, f64, f64)> {
-    let LikelihoodSpec::Gaussian { variance: noise, .. } = spec.likelihood;
+    let LikelihoodSpec::Gaussian {
+        variance: noise, ..
+    } = spec.likelihood;
     match &spec.kernel {
         KernelSpec::Scale { variance, inner } => match inner.as_ref() {
             KernelSpec::SquaredExponential {
@@ -121,7 +138,10 @@ pub(super) fn output_gp(
     }
     let chol = Cholesky::factor(k.as_ref()).map_err(|_| ModelError::NotPositiveDefinite {
         what: "GP dynamics K + σ² I",
-        jitter: gprl_gp::linalg::JITTER_LADDER.last().copied().unwrap_or(0.0),
+        jitter: gprl_gp::linalg::JITTER_LADDER
+            .last()
+            .copied()
+            .unwrap_or(0.0),
     })?;
     let alpha = chol.solve_vec(&y);
     Ok(OutputGp {

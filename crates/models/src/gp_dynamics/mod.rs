@@ -42,8 +42,8 @@ use std::sync::Arc;
 use gprl_gp::linalg::Cholesky;
 use rand_chacha::ChaCha8Rng;
 
-pub use config::GpDynamicsConfig;
 pub(crate) use config::invalid as config_invalid;
+pub use config::GpDynamicsConfig;
 
 use crate::data::{check_finite, check_len, Transitions};
 use crate::error::{ModelError, Result};

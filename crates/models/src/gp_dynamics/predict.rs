@@ -82,7 +82,11 @@ pub(super) fn effective_dim(f: &GpFit, data: &Transitions) -> Result<f64> {
         }
         for i in 0..n {
             for j in 0..=i {
-                let v = se(&xl[i * d..(i + 1) * d], &xl[j * d..(j + 1) * d], g.signal_var);
+                let v = se(
+                    &xl[i * d..(i + 1) * d],
+                    &xl[j * d..(j + 1) * d],
+                    g.signal_var,
+                );
                 c[i * n + j] = v;
                 c[j * n + i] = v;
             }

@@ -86,12 +86,11 @@ impl GpFunction {
         for g in &fit.outputs {
             let rff = Rff::draw(d, features, g.signal_var, rng);
             let sd = g.noise_var.sqrt();
-            let r: Vec<f64> = g
-                .xl
-                .chunks_exact(d)
-                .zip(&g.y)
-                .map(|(xl, y)| y - rff.eval(xl) - sd * rng.sample::<f64, _>(StandardNormal))
-                .collect();
+            let r: Vec<f64> =
+                g.xl.chunks_exact(d)
+                    .zip(&g.y)
+                    .map(|(xl, y)| y - rff.eval(xl) - sd * rng.sample::<f64, _>(StandardNormal))
+                    .collect();
             weights.push(g.chol.solve_vec(&r));
             prior.push(Some(rff));
         }
