@@ -213,35 +213,9 @@ fn step(
     let m = &mut t.member;
     let ds = m.max_lv.len();
     let out = m.net.forward(bx, b, cache)?;
-    dout.clear();
-    dout.resize(b * 2 * ds, 0.0);
     let mut dmax = vec![0.0; ds];
     let mut dmin = vec![0.0; ds];
-    let scale = 1.0 / (b * ds) as f64;
-    let mut loss = 0.0;
-    for r in 0..b {
-        for o in 0..ds {
-            let mu = out[r * 2 * ds + o];
-            let raw = out[r * 2 * ds + ds + o];
-            let (mx, mn) = (m.max_lv[o], m.min_lv[o]);
-            let u = mx - raw;
-            let l1 = mx - softplus(u);
-            let lv = mn + softplus(l1 - mn);
-            let e = mu - by[r * ds + o];
-            let inv = (-lv).exp();
-            loss += scale * (e * e * inv + lv);
-            dout[r * 2 * ds + o] = scale * 2.0 * e * inv;
-            let g_lv = scale * (1.0 - e * e * inv);
-            // lv = mn + sp(l1 − mn): ∂lv/∂l1 = σ(l1 − mn), ∂lv/∂mn = 1 − σ(l1 − mn);
-            // l1 = mx − sp(mx − raw): ∂l1/∂raw = σ(u), ∂l1/∂mx = 1 − σ(u).
-            let s2 = sigmoid(l1 - mn);
-            let s1 = sigmoid(u);
-            let g_l1 = g_lv * s2;
-            dout[r * 2 * ds + ds + o] = g_l1 * s1;
-            dmax[o] += g_l1 * (1.0 - s1);
-            dmin[o] += g_lv * (1.0 - s2);
-        }
-    }
+    let mut loss = gaussian_nll(out, by, &m.max_lv, &m.min_lv, dout, &mut dmax, &mut dmin);
     let c = cfg.logvar_bound_coef;
     loss += c * (m.max_lv.iter().sum::<f64>() - m.min_lv.iter().sum::<f64>());
     grad.clear();
@@ -263,4 +237,89 @@ fn step(
     m.max_lv.copy_from_slice(&lv_params[..ds]);
     m.min_lv.copy_from_slice(&lv_params[ds..]);
     Ok(loss)
+}
+
+/// PETS' loss `mean_{n,o} [(μ − y)² e^{−lv} + lv]` of network outputs `out` (`[B, 2 d_s]`:
+/// means, raw log-variances) against `y` (`[B, d_s]`) under the soft bounds `max`, `min`, and
+/// its gradients: `dout` (`[B, 2 d_s]`, overwritten), `dmax` and `dmin` (`[d_s]`, overwritten).
+pub(super) fn gaussian_nll(
+    out: &[f64],
+    y: &[f64],
+    max: &[f64],
+    min: &[f64],
+    dout: &mut Vec<f64>,
+    dmax: &mut [f64],
+    dmin: &mut [f64],
+) -> f64 {
+    let ds = max.len();
+    let b = y.len() / ds;
+    dout.clear();
+    dout.resize(b * 2 * ds, 0.0);
+    dmax.iter_mut().for_each(|g| *g = 0.0);
+    dmin.iter_mut().for_each(|g| *g = 0.0);
+    let scale = 1.0 / (b * ds) as f64;
+    let mut loss = 0.0;
+    for r in 0..b {
+        for o in 0..ds {
+            let mu = out[r * 2 * ds + o];
+            let raw = out[r * 2 * ds + ds + o];
+            let (mx, mn) = (max[o], min[o]);
+            let u = mx - raw;
+            let l1 = mx - softplus(u);
+            let lv = mn + softplus(l1 - mn);
+            let e = mu - y[r * ds + o];
+            let inv = (-lv).exp();
+            loss += scale * (e * e * inv + lv);
+            dout[r * 2 * ds + o] = scale * 2.0 * e * inv;
+            let g_lv = scale * (1.0 - e * e * inv);
+            // lv = mn + sp(l1 − mn): ∂lv/∂l1 = σ(l1 − mn), ∂lv/∂mn = 1 − σ(l1 − mn);
+            // l1 = mx − sp(mx − raw): ∂l1/∂raw = σ(u), ∂l1/∂mx = 1 − σ(u).
+            let s2 = sigmoid(l1 - mn);
+            let s1 = sigmoid(u);
+            let g_l1 = g_lv * s2;
+            dout[r * 2 * ds + ds + o] = g_l1 * s1;
+            dmax[o] += g_l1 * (1.0 - s1);
+            dmin[o] += g_lv * (1.0 - s2);
+        }
+    }
+    loss
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The analytic gradients of the bounded Gaussian NLL against central differences.
+    #[test]
+    fn gaussian_nll_gradients_match_finite_differences() {
+        let out = [0.3, -0.2, 0.4, -3.0, 1.1, 0.0, -9.5, 0.7];
+        let y = [0.1, 0.5, 0.9, -0.4];
+        let (max, min) = ([0.5, 0.2], [-10.0, -8.0]);
+        let (mut dout, mut dmax, mut dmin) = (Vec::new(), [0.0; 2], [0.0; 2]);
+        gaussian_nll(&out, &y, &max, &min, &mut dout, &mut dmax, &mut dmin);
+        let f = |o: &[f64], mx: &[f64], mn: &[f64]| {
+            let (mut d, mut a, mut b) = (Vec::new(), [0.0; 2], [0.0; 2]);
+            gaussian_nll(o, &y, mx, mn, &mut d, &mut a, &mut b)
+        };
+        let h = 1e-6;
+        for i in 0..out.len() {
+            let (mut p, mut m) = (out, out);
+            p[i] += h;
+            m[i] -= h;
+            let fd = (f(&p, &max, &min) - f(&m, &max, &min)) / (2.0 * h);
+            assert!((fd - dout[i]).abs() < 1e-7, "out[{i}]: {fd} vs {}", dout[i]);
+        }
+        for o in 0..2 {
+            let (mut p, mut m) = (max, max);
+            p[o] += h;
+            m[o] -= h;
+            let fd = (f(&out, &p, &min) - f(&out, &m, &min)) / (2.0 * h);
+            assert!((fd - dmax[o]).abs() < 1e-7, "max[{o}]: {fd} vs {}", dmax[o]);
+            let (mut p, mut m) = (min, min);
+            p[o] += h;
+            m[o] -= h;
+            let fd = (f(&out, &max, &p) - f(&out, &max, &m)) / (2.0 * h);
+            assert!((fd - dmin[o]).abs() < 1e-7, "min[{o}]: {fd} vs {}", dmin[o]);
+        }
+    }
 }
