@@ -284,3 +284,79 @@ pub(crate) fn check_state_model_args(
     check("next [K, d_s]", k * ds, next.len())?;
     Ok(k)
 }
+
+#[cfg(test)]
+mod tests {
+    use gprl_gp::kernels::KernelSpec;
+    use gprl_gp::likelihood::{Gaussian, LikelihoodSpec};
+    use gprl_gp::linalg::Mat;
+    use gprl_gp::mean::MeanSpec;
+    use gprl_gp::{ExactGp, ExactGpSpec, GpModel};
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::data::Encoding;
+
+    /// The model's own posterior (SE kernel evaluated from the fitted hyperparameters, its
+    /// factor and `α`) equals gprl-gp's `ExactGp::predict_f` with the same parts and data.
+    #[test]
+    fn predictions_equal_gprl_gp_exact_posterior() {
+        let enc = Encoding::new(2, 1, &[0]).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut data = Transitions::new(2, 1);
+        for _ in 0..40 {
+            let (th, om, u) = (
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-1.0..1.0),
+            );
+            let om2: f64 = om + 0.05 * (-9.81 * f64::sin(th) + u);
+            data.push(&[th, om], &[u], &[th + 0.05 * om2, om2]).unwrap();
+        }
+        let mut cfg = GpDynamicsConfig::new(enc.clone());
+        cfg.gp_fit.iters = 30;
+        let mut gp = GpDynamics::new(cfg).unwrap();
+        gp.fit(&data, &mut rng).unwrap();
+        let f = gp.fitted().unwrap().clone();
+        let (n, d) = (data.len(), enc.input_dim());
+        let mut x = enc.encode_batch(&data.states, &data.actions);
+        f.x_scale.apply_rows(&mut x);
+        let mut y = enc.deltas(&data);
+        f.y_scale.apply_rows(&mut y);
+        let (ts, ta) = ([0.3, -0.5, 2.0, 1.0], [0.2, -0.7]);
+        let (mut mean, mut cov) = ([0.0; 4], [0.0; 8]);
+        gp.predict(&ts, &ta, &mut mean, &mut cov).unwrap();
+        let mut xs = enc.encode_batch(&ts, &ta);
+        f.x_scale.apply_rows(&mut xs);
+        for (o, g) in f.outputs.iter().enumerate() {
+            let spec = ExactGpSpec {
+                kernel: KernelSpec::Scale {
+                    variance: g.signal_var,
+                    inner: Box::new(KernelSpec::SquaredExponential {
+                        lengthscales: g.lengthscales.clone(),
+                        variance: None,
+                    }),
+                },
+                mean: MeanSpec::Zero,
+                likelihood: LikelihoodSpec::Gaussian {
+                    variance: g.noise_var,
+                    lower_bound: Gaussian::DEFAULT_LOWER_BOUND,
+                    trainable: true,
+                },
+            };
+            let yo: Vec<f64> = (0..n).map(|i| y[i * 2 + o]).collect();
+            let xm = Mat::from_fn(n, d, |i, j| x[i * d + j]);
+            let exact = ExactGp::from_spec(xm.as_ref(), &yo, &spec).unwrap();
+            let p = exact
+                .predict_f(Mat::from_fn(2, d, |i, j| xs[i * d + j]).as_ref())
+                .unwrap();
+            let (ym, ysd) = (f.y_scale.mean[o], f.y_scale.std[o]);
+            for c in 0..2 {
+                let mu = (mean[c * 2 + o] - ts[c * 2 + o] - ym) / ysd;
+                let var_f = cov[c * 4 + o * 2 + o] / (ysd * ysd) - g.noise_var;
+                assert!((mu - p.mean[c]).abs() < 1e-8, "{mu} vs {}", p.mean[c]);
+                assert!((var_f - p.var[c]).abs() < 1e-8, "{var_f} vs {}", p.var[c]);
+            }
+        }
+    }
+}
