@@ -16,9 +16,11 @@ pub mod data;
 pub mod effective_dim;
 pub mod error;
 pub mod model;
+pub mod nlm;
 pub mod sim;
 
 pub use data::{Encoding, Transitions};
 pub use error::{ModelError, Result};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
+pub use nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample};
 pub use sim::Simulator;
