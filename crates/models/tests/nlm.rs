@@ -326,6 +326,7 @@ fn fits_a_sine_with_calibrated_intervals() {
     }
     let rmse = (se / k as f64).sqrt();
     let coverage = covered as f64 / k as f64;
+    eprintln!("nlm sine: rmse {rmse:.4}, 95% coverage {coverage:.3}");
     assert!(rmse < 0.05, "rmse {rmse}");
     assert!(coverage >= 0.9, "coverage {coverage}");
     let nv = m.noise_var()[0];
@@ -589,6 +590,7 @@ fn fsvi_fits_a_sine_with_an_se_prior() {
         covered += usize::from((test.next[i] - mean[i]).abs() <= 1.96 * cov[i].sqrt());
     }
     let rmse = (se / k as f64).sqrt();
+    eprintln!("fsvi sine: rmse {rmse:.4}, 95% coverage {covered}/{k}");
     assert!(rmse < 0.2, "fsvi rmse {rmse}");
     assert!(covered as f64 / k as f64 > 0.8, "coverage {covered}/{k}");
     let dt = m.effective_dim(&data).unwrap();

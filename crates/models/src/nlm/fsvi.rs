@@ -279,10 +279,9 @@ pub fn fsvi_elbo(
         };
         // Likelihood gradients.
         let mut gl = Mat::<f64>::zeros(p, p);
-        for i in 0..nb {
-            let f = &batch.phi_b[i * p..(i + 1) * p];
-            for k in 0..p {
-                g.mu[j * p + k] += scale * beta * f[k] * e[i];
+        for (f, ei) in batch.phi_b.chunks_exact(p).zip(&e) {
+            for (gm, fk) in g.mu[j * p..(j + 1) * p].iter_mut().zip(f) {
+                *gm += scale * beta * fk * ei;
             }
         }
         // C Lᵀ = Φ_b Σ.
