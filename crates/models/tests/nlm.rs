@@ -293,7 +293,7 @@ fn sine_data(n: usize, seed: u64) -> Transitions {
 fn small_cfg() -> NlmConfig {
     NlmConfig {
         hidden: vec![32, 32],
-        iterations: 1500,
+        iterations: 800,
         lr: 5e-3,
         ..NlmConfig::default()
     }
@@ -301,7 +301,7 @@ fn small_cfg() -> NlmConfig {
 
 fn fitted_sine(seed: u64) -> NeuralLinear {
     let mut m = NeuralLinear::new(Encoding::new(1, 1, &[]).unwrap(), small_cfg()).unwrap();
-    m.fit(&sine_data(200, 10), &mut ChaCha8Rng::seed_from_u64(seed))
+    m.fit(&sine_data(400, 10), &mut ChaCha8Rng::seed_from_u64(seed))
         .unwrap();
     m
 }
@@ -309,7 +309,7 @@ fn fitted_sine(seed: u64) -> NeuralLinear {
 #[test]
 fn fits_a_sine_with_calibrated_intervals() {
     let m = fitted_sine(0);
-    let test = sine_data(300, 11);
+    let test = sine_data(1000, 11);
     let k = test.len();
     let mut mean = vec![0.0; k];
     let mut cov = vec![0.0; k];
@@ -326,7 +326,17 @@ fn fits_a_sine_with_calibrated_intervals() {
     }
     let rmse = (se / k as f64).sqrt();
     let coverage = covered as f64 / k as f64;
-    eprintln!("nlm sine: rmse {rmse:.4}, 95% coverage {coverage:.3}");
+    let oracle = (0..k)
+        .filter(|&i| {
+            let (s, a) = (test.states[i], test.actions[i]);
+            (test.next[i] - (s + s.sin() + 0.3 * a)).abs() <= 1.96 * 0.05
+        })
+        .count();
+    eprintln!("oracle coverage {oracle}/{k}");
+    eprintln!(
+        "nlm sine: rmse {rmse:.4}, 95% coverage {coverage:.3}, noise sd {:.4}",
+        m.noise_var()[0].sqrt()
+    );
     assert!(rmse < 0.05, "rmse {rmse}");
     assert!(coverage >= 0.9, "coverage {coverage}");
     let nv = m.noise_var()[0];
