@@ -613,3 +613,53 @@ fn fsvi_fits_a_sine_with_an_se_prior() {
         .unwrap();
     assert_eq!(a, b);
 }
+
+/// Two outputs, an angle: a damped pendulum `θ' = θ + 0.1 ω`, `ω' = ω + 0.1 (−sin θ + a)`.
+#[test]
+fn multi_output_with_an_angle_has_a_diagonal_covariance() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut data = Transitions::new(2, 1);
+    for _ in 0..300 {
+        let th: f64 = rng.random_range(-3.1..3.1);
+        let om: f64 = rng.random_range(-2.0..2.0);
+        let a: f64 = rng.random_range(-1.0..1.0);
+        let e: [f64; 2] = [
+            StandardNormal.sample(&mut rng),
+            StandardNormal.sample(&mut rng),
+        ];
+        let next = [
+            th + 0.1 * om + 0.01 * e[0],
+            om + 0.1 * (a - th.sin()) + 0.01 * e[1],
+        ];
+        data.push(&[th, om], &[a], &next).unwrap();
+    }
+    let cfg = NlmConfig {
+        hidden: vec![32, 32],
+        iterations: 600,
+        lr: 5e-3,
+        ..NlmConfig::default()
+    };
+    let mut m = NeuralLinear::new(Encoding::new(2, 1, &[0]).unwrap(), cfg).unwrap();
+    m.fit(&data, &mut rng).unwrap();
+    let (la, lb) = m.log_alpha_beta().unwrap();
+    assert_eq!((la.len(), lb.len()), (2, 2));
+    let states = [0.5, 1.0, -2.0, -0.5];
+    let actions = [0.3, -0.7];
+    let (mut mean, mut cov) = ([0.0; 4], [0.0; 8]);
+    m.predict(&states, &actions, &mut mean, &mut cov).unwrap();
+    for k in 0..2 {
+        let (th, om, a) = (states[2 * k], states[2 * k + 1], actions[k]);
+        assert!((mean[2 * k] - (th + 0.1 * om)).abs() < 0.02, "{mean:?}");
+        assert!(
+            (mean[2 * k + 1] - (om + 0.1 * (a - th.sin()))).abs() < 0.02,
+            "{mean:?}"
+        );
+        let c = &cov[4 * k..4 * k + 4];
+        assert_eq!((c[1], c[2]), (0.0, 0.0));
+        assert!(c[0] > 0.0 && c[3] > 0.0);
+    }
+    let nv = m.noise_var();
+    assert!(nv.iter().all(|v| *v > 0.0 && *v < 1e-3), "{nv:?}");
+    let dt = m.effective_dim(&data).unwrap();
+    assert!(dt > 2.0 && dt <= 2.0 * 33.0, "{dt}");
+}

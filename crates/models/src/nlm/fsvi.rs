@@ -391,6 +391,17 @@ impl FsviNeuralLinear {
         Ok(self.fitted()?.sample(rng))
     }
 
+    /// Residual fit: as [`super::NeuralLinear::fit_residual`], to `Δ − base_delta`
+    /// (`[N, d_s]`); the [`FunctionPrior`] is then a prior on the residual.
+    pub fn fit_residual(
+        &mut self,
+        data: &Transitions,
+        base_delta: &[f64],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<FitSummary> {
+        self.fit_impl(data, Some(base_delta), rng)
+    }
+
     /// Draw the measurement points (raw `(s, a)` rows, `[M, d_s + d_a]`).
     fn measurement_points(&self, data: &Transitions, rng: &mut ChaCha8Rng, out: &mut Vec<f64>) {
         let (ds, da) = (self.encoding.state_dim, self.encoding.action_dim);
@@ -416,9 +427,14 @@ impl FsviNeuralLinear {
         }
     }
 
-    fn fit_impl(&mut self, data: &Transitions, rng: &mut ChaCha8Rng) -> Result<FitSummary> {
+    fn fit_impl(
+        &mut self,
+        data: &Transitions,
+        base_delta: Option<&[f64]>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<FitSummary> {
         let t0 = Instant::now();
-        let prep = prepare(&self.encoding, data, None)?;
+        let prep = prepare(&self.encoding, data, base_delta)?;
         let (n, d, dx) = (prep.n, self.encoding.state_dim, self.encoding.input_dim());
         let (ds, da) = (self.encoding.state_dim, self.encoding.action_dim);
         let cfg = self.cfg.clone();
@@ -569,7 +585,7 @@ impl DynamicsModel for FsviNeuralLinear {
     /// Re-initialises and fits; the objective is the negative ELBO per data point of the last
     /// step (a stochastic estimate: fresh measurement points every step).
     fn fit(&mut self, data: &Transitions, rng: &mut ChaCha8Rng) -> Result<FitSummary> {
-        self.fit_impl(data, rng)
+        self.fit_impl(data, None, rng)
     }
     fn predict(
         &self,
