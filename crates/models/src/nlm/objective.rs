@@ -285,6 +285,9 @@ pub fn gram(phi: &[f64], n: usize, p: usize) -> Mat<f64> {
 /// `= Σ_j (P − α_j Tr A_j⁻¹)`, `A_j = α_j I + β_j ΦᵀΦ`.
 pub fn prior_effective_dim(g: &Mat<f64>, log_alpha: &[f64], log_beta: &[f64]) -> Result<f64> {
     let p = g.nrows();
+    if log_alpha.len() != 1 {
+        check("log_alpha [1 or D]", log_beta.len(), log_alpha.len())?;
+    }
     let mut total = 0.0;
     for (j, lb) in log_beta.iter().enumerate() {
         let alpha = log_alpha[alpha_idx(log_alpha, j)].exp();
