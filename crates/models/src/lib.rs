@@ -16,9 +16,13 @@ pub mod data;
 pub mod effective_dim;
 pub mod error;
 pub mod model;
+pub mod nominal;
 pub mod sim;
+pub mod sim2gp;
 
 pub use data::{Encoding, Transitions};
 pub use error::{ModelError, Result};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
+pub use nominal::Nominal;
 pub use sim::Simulator;
+pub use sim2gp::{GpView, LaplacePosterior, SampleKind, Sim2Gp, Sim2GpConfig};
