@@ -252,7 +252,7 @@ fn laplace_posterior_is_the_closed_form_linear_gaussian_posterior() {
     let p0 = [1.0 / 0.49, 1.0 / 0.16, 1.0 / 2.25];
     let theta0 = [0.5, 0.0, 1.0];
     let mut h = vec![0.0; 9];
-    let mut b = vec![0.0; 3];
+    let mut b = [0.0; 3];
     for i in 0..data.len() {
         let (s, a, n) = data.row(i);
         let m = LinearSim::a_matrix(s, a);
@@ -399,9 +399,9 @@ fn map_recovers_the_true_parameters_of_the_pendulum() {
     let mut model = Sim2Gp::new(sim.clone(), Sim2GpConfig::default()).unwrap();
     model.fit(&data, &mut rng()).unwrap();
     let post = model.posterior().unwrap();
-    for i in 0..2 {
+    for (i, t) in truth.iter().enumerate() {
         let phi_sd = post.cov[i * 2 + i].sqrt();
-        let z = (post.phi_map[i] - truth[i].ln()) / phi_sd;
+        let z = (post.phi_map[i] - t.ln()) / phi_sd;
         assert!(z.abs() < 5.0, "param {i}: θ {:?}, z {z}", post.theta_map);
     }
     for v in model.noise_var() {

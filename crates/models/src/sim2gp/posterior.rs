@@ -163,6 +163,14 @@ pub(crate) fn predict(
                 block[r * ds + c] = v + if r == c { post.noise_var[r] } else { 0.0 };
             }
         }
+        // exactly symmetric (the two triangles differ by rounding otherwise)
+        for r in 0..ds {
+            for c in 0..r {
+                let v = 0.5 * (block[r * ds + c] + block[c * ds + r]);
+                block[r * ds + c] = v;
+                block[c * ds + r] = v;
+            }
+        }
     }
     Ok(())
 }
