@@ -18,11 +18,17 @@ pub mod ensemble;
 pub mod error;
 pub mod gp_dynamics;
 pub mod model;
+pub mod nlm;
+pub mod nominal;
 pub mod sim;
+pub mod sim2gp;
 
 pub use data::{Encoding, Transitions};
 pub use ensemble::{Ensemble, EnsembleConfig};
 pub use error::{ModelError, Result};
 pub use gp_dynamics::{GpDynamics, GpDynamicsConfig};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
+pub use nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample};
+pub use nominal::Nominal;
 pub use sim::Simulator;
+pub use sim2gp::{GpView, LaplacePosterior, SampleKind, Sim2Gp, Sim2GpConfig};
