@@ -10,4 +10,5 @@ fi
 "$venv/bin/pip" install -q --upgrade pip
 "$venv/bin/pip" install -q numpy scipy scikit-learn "gymnasium[box2d,classic-control]>=1.0" pygame
 "$venv/bin/pip" install -q torch gpytorch pytorch-mppi stable-baselines3
+"$venv/bin/pip" install -q "gymnasium[mujoco]" matplotlib
 "$venv/bin/python" -c "import gymnasium, sklearn, torch, gpytorch; print('venv ok', gymnasium.__version__, torch.__version__, gpytorch.__version__)"

@@ -514,9 +514,20 @@ impl Planner {
     pub fn warm_start(&mut self, model: &dyn Dynamics) -> Result<Vec<IterStats>> {
         let mut log = Vec::with_capacity(self.cfg.warmstart_iters);
         for i in 0..self.cfg.warmstart_iters {
-            log.extend(self.run_iters_from(model, i, 1)?);
+            log.extend(self.warm_start_iteration(model, i)?);
         }
         Ok(log)
+    }
+
+    /// Warm-start iteration `i` alone (what [`Planner::warm_start`] runs for
+    /// `i = 0 … warmstart_iters − 1`), for callers that must answer between iterations (Ctrl-C in
+    /// the Python package).
+    pub fn warm_start_iteration(
+        &mut self,
+        model: &dyn Dynamics,
+        i: usize,
+    ) -> Result<Option<IterStats>> {
+        self.run_iters_from(model, i, 1)
     }
 
     /// One control step on `model` (the dynamics at the plant's current state): time shift

@@ -6,6 +6,7 @@ mod convert;
 mod env;
 mod errors;
 mod gp;
+mod planner;
 mod sweep;
 mod vector;
 
@@ -20,6 +21,7 @@ fn _gprl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     vector::register(m)?;
     gp::register(m)?;
     control::register(m)?;
+    planner::register(m)?;
     agents::register(m)?;
     sweep::register(m)?;
     Ok(())
