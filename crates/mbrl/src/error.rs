@@ -25,6 +25,20 @@ pub enum MbrlError {
         /// The length it has.
         got: usize,
     },
+    /// An iteration (the Riccati recursion of a sampled system) that did not converge.
+    #[error("{what} did not converge in {iterations} iterations")]
+    NoConvergence {
+        /// What was iterated.
+        what: &'static str,
+        /// Iterations run.
+        iterations: usize,
+    },
+    /// A matrix that must be symmetric positive definite is not.
+    #[error("{what} is not positive definite")]
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: &'static str,
+    },
     /// An error of the models crate.
     #[error(transparent)]
     Model(#[from] gprl_models::ModelError),

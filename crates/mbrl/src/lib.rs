@@ -2,7 +2,29 @@
 //! "(More) efficient reinforcement learning via posterior sampling"), K-sample PSRL, the
 //! certainty-equivalent mean model, and posterior sampling active learning (PSAL), planning
 //! with the control crate's planners on models from `gprl-models`.
+//!
+//! - [`tabular`]: PSRL on finite-horizon tabular MDPs (Dirichlet / Gaussian posteriors,
+//!   backward induction), regret against the true optimum.
+//! - [`lq`]: PSRL on linear-quadratic systems (Abbasi-Yadkori & Szepesvári 2015; Ouyang,
+//!   Gagrani & Jain 2017): Bayesian linear regression on `Θ = [A B]`, the discrete algebraic
+//!   Riccati equation, regret against the true system's optimal LQR.
+//! - [`config`], [`planning`], [`run`]: the deep loop — [`run::run_mbrl`] on any
+//!   [`gprl_models::DynamicsModel`] and plant ([`gprl_envs::Env`]) with the strategies of
+//!   [`config::Strategy`] (PSRL, K-PSRL, mean model, PSAL), MPC by [`gprl_control::mpc::Planner`].
+//!
+//! See `docs/design/psrl.md` for the strategies, the PSAL objective and how episodes are
+//! counted.
+#![warn(missing_docs)]
+#![allow(clippy::needless_range_loop)]
 
+pub mod config;
 pub mod error;
+pub mod linalg;
+pub mod lq;
+pub mod planning;
+pub mod run;
+pub mod tabular;
 
+pub use config::{MbrlConfig, PsalObjective, Strategy};
 pub use error::{MbrlError, Result};
+pub use run::{run_mbrl, EpisodeRecord, HeldOutError, MbrlRun, RunHooks};
