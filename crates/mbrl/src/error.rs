@@ -33,6 +33,14 @@ pub enum MbrlError {
         /// Iterations run.
         iterations: usize,
     },
+    /// A simulated trajectory that went non-finite (a gain that destabilises the true system).
+    #[error("{what} diverged (non-finite state at step {step})")]
+    Diverged {
+        /// What diverged.
+        what: &'static str,
+        /// The step.
+        step: usize,
+    },
     /// A matrix that must be symmetric positive definite is not.
     #[error("{what} is not positive definite")]
     NotPositiveDefinite {

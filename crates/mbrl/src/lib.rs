@@ -27,4 +27,4 @@ pub mod tabular;
 
 pub use config::{MbrlConfig, PsalObjective, Strategy};
 pub use error::{MbrlError, Result};
-pub use run::{run_mbrl, EpisodeRecord, HeldOutError, MbrlRun, RunHooks};
+pub use run::{held_out_error, run_mbrl, EpisodeRecord, HeldOutError, MbrlRun, Phase, RunHooks};

@@ -271,3 +271,65 @@ impl BatchStep for PsalDynamics<'_> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gprl_control::dynamics::StateModel;
+
+    /// `s' = 0.9 s + a` on one state.
+    struct Lin;
+    impl StateModel for Lin {
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn action_dim(&self) -> usize {
+            1
+        }
+        fn predict(
+            &self,
+            s: &[f64],
+            a: &[f64],
+            next: &mut [f64],
+            _r: &mut [f64],
+        ) -> ControlResult<()> {
+            for ((s, a), n) in s.iter().zip(a).zip(next.iter_mut()) {
+                *n = 0.9 * s + a;
+            }
+            Ok(())
+        }
+    }
+    struct NegSq;
+    impl RewardFn for NegSq {
+        fn reward(&self, s: &[f64], _a: &[f64], _n: &[f64]) -> f64 {
+            -s[0] * s[0]
+        }
+    }
+
+    #[test]
+    fn k_copies_of_one_model_cost_what_the_model_costs() {
+        let (lo, hi) = ([-1.0], [1.0]);
+        let one: Vec<BoxedStateModel> = vec![Box::new(Lin)];
+        let three: Vec<BoxedStateModel> = vec![Box::new(Lin), Box::new(Lin), Box::new(Lin)];
+        let samples = [0.1, -0.2, 0.3, 0.5, 0.5, -1.0];
+        let v = VectorDynamics::new(&Lin, Reward::Known(&NegSq), &lo, &hi, 0.1, vec![1.0])
+            .unwrap()
+            .with_steps_left(2);
+        let mut want = [0.0; 2];
+        v.rollout_costs(&samples, &mut want).unwrap();
+        for models in [&one, &three] {
+            let k = KSampleDynamics::new(models, &NegSq, &lo, &hi, 0.1, vec![1.0])
+                .unwrap()
+                .with_steps_left(2);
+            let mut got = [0.0; 2];
+            k.rollout_costs(&samples, &mut got).unwrap();
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() <= 1e-12 * w.abs(), "{got:?} vs {want:?}");
+            }
+            if models.len() == 1 {
+                assert_eq!(got, want, "K = 1 is bit for bit");
+            }
+        }
+        assert!(KSampleDynamics::new(&[], &NegSq, &lo, &hi, 0.1, vec![1.0]).is_err());
+    }
+}

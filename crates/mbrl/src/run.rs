@@ -105,11 +105,17 @@ pub struct MbrlRun {
     pub episodes_to_solve: Option<usize>,
 }
 
+/// A solved predicate over an episode's states (`[length + 1][d_s]`).
+pub type SolvedFn<'a> = &'a dyn Fn(&[Vec<f64>]) -> bool;
+
+/// An action source of [`act`]: the plant and the step index to an action.
+type PolicyFn<'a> = &'a mut dyn FnMut(&dyn Env, usize) -> Result<Vec<f64>>;
+
 /// Optional hooks of [`run_mbrl`]; `RunHooks::default()` has none.
 #[derive(Default)]
 pub struct RunHooks<'a> {
     /// Whether an episode's states (`[length + 1][d_s]`) solve the task.
-    pub solved: Option<&'a dyn Fn(&[Vec<f64>]) -> bool>,
+    pub solved: Option<SolvedFn<'a>>,
     /// Held-out transitions for [`EpisodeRecord::model_error`].
     pub held_out: Option<&'a Transitions>,
     /// Called with every episode's record as soon as it is complete.
@@ -323,7 +329,7 @@ fn act(
     steps: usize,
     data: &mut Transitions,
     rec: &mut EpisodeRecord,
-    policy: &mut dyn FnMut(&dyn Env, usize) -> Result<Vec<f64>>,
+    policy: PolicyFn<'_>,
 ) -> Result<()> {
     for t in 0..steps {
         let a = policy(&*plant, t)?;

@@ -67,11 +67,14 @@ fn riccati_matches_the_scalar_closed_form() {
 fn lq_psrl_regret_is_sublinear() {
     let sys = double_integrator();
     let (steps, seeds) = (3000, 10);
+    // 50 steps of white-noise excitation first (`warmup_steps`), then Thompson sampling every 10
+    // steps.
     let mut mean = vec![0.0; steps];
     let mut failed = 0;
     for seed in 0..seeds {
         let mut cfg = LqPsrlConfig::new(steps, EpisodeSchedule::Fixed { len: 10 }, seed);
         cfg.x0 = Some(vec![1.0, 0.0]);
+        cfg.warmup_steps = 50;
         let run = run_lq_psrl(&sys, &cfg).unwrap();
         assert_eq!(run.cumulative_regret.len(), steps);
         assert_eq!(run.realised_regret.len(), steps);
@@ -80,15 +83,24 @@ fn lq_psrl_regret_is_sublinear() {
             *m += r / seeds as f64;
         }
     }
-    let t: Vec<f64> = (steps / 10..steps).map(|i| (i + 1) as f64).collect();
-    let s = log_log_slope(&t, &mean[steps / 10..]);
-    assert!(
-        s < 0.75,
-        "slope {s}, regret at T/10 {} and T {}, failed samples {failed}",
-        mean[steps / 10],
-        mean[steps - 1]
+    // The warm-up's regret (open-loop excitation) is a constant offset that would flatten the
+    // slope by itself: fit the regret accrued after it, against the steps since it ended.
+    let warm = 50;
+    let post: Vec<f64> = mean.iter().map(|r| r - mean[warm - 1]).collect();
+    let t: Vec<f64> = (steps / 10..steps).map(|i| (i + 1 - warm) as f64).collect();
+    let s = log_log_slope(&t, &post[steps / 10..]);
+    eprintln!(
+        "LQ PSRL: slope {s:.3}; regret of the warm-up {:.3}, after it: at T/10 {:.4}, T/2 {:.4}, \
+         T {:.4}; failed draws {failed}",
+        mean[warm - 1],
+        post[steps / 10 - 1],
+        post[steps / 2 - 1],
+        post[steps - 1]
     );
-    assert!(mean[steps - 1] > 0.0);
+    assert!(s < 0.75, "slope {s}");
+    assert!(post[steps - 1] > 0.0);
+    // Decelerating: the second half adds less than the first.
+    assert!(post[steps - 1] - post[steps / 2 - 1] < post[steps / 2 - 1]);
 }
 
 #[test]

@@ -33,8 +33,17 @@ fn psrl_regret_is_sublinear_on_river_swim_and_beats_epsilon_greedy() {
     let mdp = TabularMdp::river_swim(6, 20, 0.1);
     let psrl = mean_curve(&mdp, TabularAgent::Psrl, 400, 5);
     let s = slope(&psrl);
+    eprintln!(
+        "RiverSwim PSRL: slope {s:.3}, regret after 400 episodes {:.3}",
+        psrl[399]
+    );
     assert!(s < 0.75, "log-log slope {s}, final regret {}", psrl[399]);
     let eps = mean_curve(&mdp, TabularAgent::EpsilonGreedy { epsilon: 0.1 }, 400, 5);
+    eprintln!(
+        "RiverSwim ε-greedy: slope {:.3}, regret {:.3}",
+        slope(&eps),
+        eps[399]
+    );
     assert!(
         psrl[399] < eps[399],
         "PSRL {} vs ε-greedy {}",
@@ -49,6 +58,10 @@ fn psrl_regret_is_sublinear_on_a_random_mdp() {
     let mdp = TabularMdp::random(8, 3, 10, 0.1, &mut rng);
     let psrl = mean_curve(&mdp, TabularAgent::Psrl, 600, 5);
     let s = slope(&psrl);
+    eprintln!(
+        "random MDP PSRL: slope {s:.3}, regret after 600 episodes {:.3}",
+        psrl[599]
+    );
     assert!(s < 0.75, "log-log slope {s}, final regret {}", psrl[599]);
 }
 

@@ -65,9 +65,8 @@ impl LqSystem {
             });
         }
         let all = [&self.a, &self.b, &self.q, &self.r];
-        if !all.iter().all(|v| v.iter().all(|x| x.is_finite()))
-            || !(self.noise_var >= 0.0 && self.noise_var.is_finite())
-        {
+        let finite = all.iter().all(|v| v.iter().all(|x| x.is_finite()));
+        if !(finite && self.noise_var >= 0.0 && self.noise_var.is_finite()) {
             return Err(MbrlError::InvalidConfig {
                 field: "LqSystem",
                 value: "entries".into(),
@@ -162,19 +161,37 @@ impl LqSystem {
     /// from the known state `x0`: the mean `μ_{t+1} = (A − BK) μ_t` and covariance
     /// `Σ_{t+1} = (A − BK) Σ_t (A − BK)ᵀ + σ² I` propagated exactly.
     pub fn expected_stage_costs(&self, k: &[f64], x0: &[f64], steps: usize) -> Vec<f64> {
-        let n = self.n;
+        self.expected_stage_costs_dithered(k, x0, steps, 0.0)
+    }
+
+    /// [`LqSystem::expected_stage_costs`] of the dithered policy `u = −K x + e`,
+    /// `e ~ N(0, input_var I)` independent of everything: the covariance gains
+    /// `input_var B Bᵀ` per step and every stage cost `input_var tr R`.
+    pub fn expected_stage_costs_dithered(
+        &self,
+        k: &[f64],
+        x0: &[f64],
+        steps: usize,
+        input_var: f64,
+    ) -> Vec<f64> {
+        let (n, m) = (self.n, self.m);
         let l = self.closed_loop(k);
         let lt = transpose(&l, n, n);
         let c = self.closed_loop_cost(k);
+        let bbt = matmul(&self.b, &transpose(&self.b, n, m), n, m, n);
+        let input_cost = input_var * trace(&self.r, m);
         let mut mu = x0.to_vec();
         let mut sig = vec![0.0; n * n];
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
             let cm = matmul(&c, &mu, n, n, 1);
             let mean_part: f64 = mu.iter().zip(&cm).map(|(a, b)| a * b).sum();
-            out.push(mean_part + trace(&matmul(&c, &sig, n, n, n), n));
+            out.push(mean_part + trace(&matmul(&c, &sig, n, n, n), n) + input_cost);
             mu = matmul(&l, &mu, n, n, 1);
             sig = matmul(&matmul(&l, &sig, n, n, n), &lt, n, n, n);
+            for i in 0..n * n {
+                sig[i] += input_var * bbt[i];
+            }
             for i in 0..n {
                 sig[i * n + i] += self.noise_var;
             }

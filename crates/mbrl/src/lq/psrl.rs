@@ -11,6 +11,13 @@
 //! one step longer than the previous one, or when `det Λ` has doubled since the episode began
 //! (the posterior covariance determinant halved).
 //!
+//! Warm-up (optional, `warmup_steps`): before the first sample, `u = e`, `e ~ N(0, warmup_input_var
+//! I)` (open loop, white-noise excitation), as certainty-equivalence and Thompson-sampling LQ
+//! experiments commonly start; without it the first draws come from the prior alone, and a prior
+//! draw's gain can destabilise the true system for a whole episode. Optionally
+//! (`max_gain_norm`), draws whose gain has a larger Frobenius norm are rejected (a simple form of
+//! the rejection onto an admissible set of Abeille & Lazaric 2017).
+//!
 //! Regret: the expected stage costs of the gain `K̃_k` played in episode `k` from the episode's
 //! start state `x_k`, minus the expected stage costs of the true optimal gain `K*` from the same
 //! `x_k` over the same steps (both exact, by mean / covariance propagation on the true system).
@@ -218,6 +225,17 @@ pub struct LqPsrlConfig {
     /// Initial state (`None`: zero).
     #[serde(default)]
     pub x0: Option<Vec<f64>>,
+    /// Steps of white-noise excitation `u ~ N(0, warmup_input_var I)` before the first sample
+    /// (default 0). They count as one episode (gain zero) in the regret.
+    #[serde(default)]
+    pub warmup_steps: usize,
+    /// Input variance of the warm-up (default 1).
+    #[serde(default = "LqPsrlConfig::d_one")]
+    pub warmup_input_var: f64,
+    /// Reject draws whose gain's Frobenius norm exceeds this (counted as failed draws; `None`:
+    /// no bound).
+    #[serde(default)]
+    pub max_gain_norm: Option<f64>,
     /// Seed.
     pub seed: u64,
 }
@@ -232,8 +250,15 @@ impl LqPsrlConfig {
             prior_mean: None,
             max_resample: 10,
             x0: None,
+            warmup_steps: 0,
+            warmup_input_var: 1.0,
+            max_gain_norm: None,
             seed,
         }
+    }
+
+    fn d_one() -> f64 {
+        1.0
     }
 
     /// Range checks.
@@ -253,6 +278,18 @@ impl LqPsrlConfig {
         }
         if self.max_resample == 0 {
             return bad("max_resample", "0".into(), "must be at least 1");
+        }
+        if !(self.warmup_input_var >= 0.0 && self.warmup_input_var.is_finite()) {
+            return bad(
+                "warmup_input_var",
+                self.warmup_input_var.to_string(),
+                "must be finite and ≥ 0",
+            );
+        }
+        if let Some(g) = self.max_gain_norm {
+            if g.is_nan() || g <= 0.0 {
+                return bad("max_gain_norm", g.to_string(), "must be positive");
+            }
         }
         if !(self.prior_precision > 0.0 && self.prior_precision.is_finite()) {
             return bad(
@@ -322,29 +359,41 @@ pub fn run_lq_psrl(sys: &LqSystem, cfg: &LqPsrlConfig) -> Result<LqRun> {
     let mut gain = vec![0.0; m * n];
     let (mut cum, mut real) = (0.0, 0.0);
     let (mut t, mut prev_len) = (0usize, 0usize);
+    let input_std = cfg.warmup_input_var.sqrt();
     while t < cfg.steps {
-        // Sample Θ̃ and solve its Riccati equation.
-        let mut found = false;
-        for _ in 0..cfg.max_resample {
-            let theta = blr.sample(&mut rng)?;
-            if let Ok(ric) = dare(&sys.with_theta(&theta), 1e-10, 10_000) {
-                gain = ric.k;
-                found = true;
-                break;
+        let warmup = t == 0 && cfg.warmup_steps > 0;
+        if !warmup {
+            // Sample Θ̃ and solve its Riccati equation.
+            let mut found = false;
+            for _ in 0..cfg.max_resample {
+                let theta = blr.sample(&mut rng)?;
+                if let Ok(ric) = dare(&sys.with_theta(&theta), 1e-10, 10_000) {
+                    let norm = ric.k.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    if cfg.max_gain_norm.is_none_or(|g| norm <= g) {
+                        gain = ric.k;
+                        found = true;
+                        break;
+                    }
+                }
             }
+            out.failed_samples += usize::from(!found);
         }
-        out.failed_samples += usize::from(!found);
         out.episode_starts.push(t);
         out.gains.push(gain.clone());
         let start_logdet = blr.log_det_precision()?;
         let max_len = match cfg.schedule {
+            _ if warmup => cfg.warmup_steps,
             EpisodeSchedule::Fixed { len } => len,
             EpisodeSchedule::Tsde => prev_len + 1,
         };
+        let dither = if warmup { input_std } else { 0.0 };
         let x_start = x.clone();
         let mut len = 0;
         while t < cfg.steps && len < max_len {
-            let u: Vec<f64> = matmul(&gain, &x, m, n, 1).iter().map(|v| -v).collect();
+            let u: Vec<f64> = matmul(&gain, &x, m, n, 1)
+                .iter()
+                .map(|v| -v + dither * rng.sample::<f64, _>(StandardNormal))
+                .collect();
             let qx = matmul(&sys.q, &x, n, n, 1);
             let ru = matmul(&sys.r, &u, m, m, 1);
             let cost: f64 = x.iter().zip(&qx).map(|(a, b)| a * b).sum::<f64>()
@@ -357,26 +406,35 @@ pub fn run_lq_psrl(sys: &LqSystem, cfg: &LqPsrlConfig) -> Result<LqRun> {
                 let w: f64 = rng.sample(StandardNormal);
                 next[i] += bu[i] + noise_std * w;
             }
+            if !next.iter().chain(&u).all(|v| v.is_finite()) {
+                return Err(MbrlError::Diverged {
+                    what: "LQ closed loop on the true system",
+                    step: t,
+                });
+            }
             blr.push(&z, &next);
             real += cost - j_star;
             out.realised_regret.push(real);
             x = next;
             t += 1;
             len += 1;
-            if cfg.schedule == EpisodeSchedule::Tsde
+            if !warmup
+                && cfg.schedule == EpisodeSchedule::Tsde
                 && blr.log_det_precision()? > start_logdet + std::f64::consts::LN_2
             {
                 break;
             }
         }
         // Expected regret of this episode's gain against K* from the same start state.
-        let played = sys.expected_stage_costs(&gain, &x_start, len);
+        let played = sys.expected_stage_costs_dithered(&gain, &x_start, len, dither * dither);
         let best = sys.expected_stage_costs(&star.k, &x_start, len);
         for (c, b) in played.iter().zip(&best) {
             cum += c - b;
             out.cumulative_regret.push(cum);
         }
-        prev_len = len;
+        if !warmup {
+            prev_len = len;
+        }
     }
     Ok(out)
 }

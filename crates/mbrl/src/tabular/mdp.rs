@@ -87,9 +87,8 @@ impl TabularMdp {
         if !is_dist(&self.init) {
             return bad("init", format!("{:?}", self.init), "must be a distribution");
         }
-        if !(self.reward_std >= 0.0 && self.reward_std.is_finite())
-            || !self.r.iter().all(|x| x.is_finite())
-        {
+        let finite = self.r.iter().all(|x| x.is_finite());
+        if !(finite && self.reward_std >= 0.0 && self.reward_std.is_finite()) {
             return bad(
                 "reward",
                 self.reward_std.to_string(),
