@@ -246,7 +246,10 @@ pub fn run_mbrl(
             rec.model_error = last_error.clone();
             let m: &dyn DynamicsModel = &*model;
             let tic = Instant::now();
-            let steps = cfg.episode_steps;
+            // The plant's own time limit (a `TimeLimit` wrapper) caps the planning horizon too.
+            let steps = cfg
+                .episode_steps
+                .min(plant.max_episode_steps().unwrap_or(usize::MAX));
             match &cfg.strategy {
                 Strategy::Psrl => {
                     let sample = m.sample(&mut rng)?;

@@ -15,4 +15,6 @@ pub mod mdp;
 pub mod psrl;
 
 pub use mdp::{Solution, TabularMdp};
-pub use psrl::{run_tabular, TabularAgent, TabularConfig, TabularPosterior, TabularRun};
+pub use psrl::{
+    run_tabular, RewardPrior, TabularAgent, TabularConfig, TabularPosterior, TabularRun,
+};

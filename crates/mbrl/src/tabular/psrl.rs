@@ -1,16 +1,20 @@
 //! PSRL on a tabular MDP (Osband, Russo & Van Roy 2013) and an ε-greedy certainty-equivalent
 //! baseline, with the regret of each episode measured against the true optimal value.
 //!
-//! Prior: each transition row `P(· | s, a) ~ Dirichlet(α₀ 1)`; each mean reward
-//! `R(s, a) ~ N(μ₀, 1/τ₀)` with the reward noise variance `σ_r²` known (the conjugate
-//! Normal–Normal update: precision `τ₀ + n/σ_r²`, mean `(τ₀ μ₀ + Σ r / σ_r²) / precision`).
+//! Prior: each transition row `P(· | s, a) ~ Dirichlet(α₀ 1)`; each mean reward either
+//! ([`RewardPrior::KnownVariance`]) `R(s, a) ~ N(μ₀, 1/τ₀)` with the reward noise variance `σ_r²`
+//! known (the conjugate Normal–Normal update: precision `τ₀ + n/σ_r²`, mean
+//! `(τ₀ μ₀ + Σ r / σ_r²) / precision`), or ([`RewardPrior::NormalGamma`]) with the noise
+//! precision `λ` unknown, `λ ~ Gamma(a₀, b₀)`, `R | λ ~ N(μ₀, 1/(τ₀ λ))` (the conjugate
+//! Normal–Gamma update: `τ_n = τ₀ + n`, `μ_n = (τ₀ μ₀ + Σ r)/τ_n`, `a_n = a₀ + n/2`,
+//! `b_n = b₀ + ½ Σ (r − r̄)² + τ₀ n (r̄ − μ₀)² / (2 τ_n)`).
 //!
 //! Regret of episode `k` is the expected one, `V*_0(ρ) − V^{π_k}_0(ρ)` in the true MDP, for the
 //! policy `π_k` followed in that episode (no sampling noise from the episode's own rollout).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
+use rand_distr::{Distribution, Gamma, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::mdp::{dirichlet, TabularMdp};
@@ -33,12 +37,16 @@ pub struct TabularPosterior {
     pub tau0: f64,
     /// Known reward noise variance `σ_r²`.
     pub reward_var: f64,
+    /// The reward prior.
+    pub reward_prior: RewardPrior,
     /// Transition counts `[S, A, S]`.
     pub counts: Vec<f64>,
     /// Visits `[S, A]`.
     pub visits: Vec<f64>,
     /// Reward sums `[S, A]`.
     pub reward_sum: Vec<f64>,
+    /// Reward sums of squares `[S, A]`.
+    pub reward_sq_sum: Vec<f64>,
     /// Initial distribution (known; the regret is over the dynamics and rewards).
     pub init: Vec<f64>,
 }
@@ -61,9 +69,11 @@ impl TabularPosterior {
             mu0: cfg.mu0,
             tau0: cfg.tau0,
             reward_var: cfg.reward_var,
+            reward_prior: cfg.reward_prior,
             counts: vec![0.0; sa * n_states],
             visits: vec![0.0; sa],
             reward_sum: vec![0.0; sa],
+            reward_sq_sum: vec![0.0; sa],
             init,
         }
     }
@@ -74,16 +84,58 @@ impl TabularPosterior {
         self.counts[i * self.n_states + next] += 1.0;
         self.visits[i] += 1.0;
         self.reward_sum[i] += r;
+        self.reward_sq_sum[i] += r * r;
     }
 
-    /// Posterior mean and variance of `R(s, a)`.
+    /// Posterior mean and variance of `R(s, a)` under the known-variance prior (under the
+    /// Normal–Gamma prior: the mean `μ_n` and `b_n / (a_n τ_n)`, the variance's scale).
     pub fn reward_posterior(&self, s: usize, a: usize) -> (f64, f64) {
         let i = s * self.n_actions + a;
-        let prec = self.tau0 + self.visits[i] / self.reward_var;
-        (
-            (self.tau0 * self.mu0 + self.reward_sum[i] / self.reward_var) / prec,
-            1.0 / prec,
-        )
+        match self.reward_prior {
+            RewardPrior::KnownVariance => {
+                let prec = self.tau0 + self.visits[i] / self.reward_var;
+                (
+                    (self.tau0 * self.mu0 + self.reward_sum[i] / self.reward_var) / prec,
+                    1.0 / prec,
+                )
+            }
+            RewardPrior::NormalGamma { .. } => {
+                let (mu, tau, a_n, b_n) = self.normal_gamma(i);
+                (mu, b_n / (a_n * tau))
+            }
+        }
+    }
+
+    /// `(μ_n, τ_n, a_n, b_n)` of row `i` under the Normal–Gamma prior.
+    fn normal_gamma(&self, i: usize) -> (f64, f64, f64, f64) {
+        let RewardPrior::NormalGamma { shape, rate } = self.reward_prior else {
+            return (self.mu0, self.tau0, 1.0, 1.0);
+        };
+        let n = self.visits[i];
+        let tau = self.tau0 + n;
+        let mu = (self.tau0 * self.mu0 + self.reward_sum[i]) / tau;
+        let mean = if n > 0.0 { self.reward_sum[i] / n } else { 0.0 };
+        let ss = (self.reward_sq_sum[i] - n * mean * mean).max(0.0);
+        let b = rate + 0.5 * ss + self.tau0 * n * (mean - self.mu0).powi(2) / (2.0 * tau);
+        (mu, tau, shape + 0.5 * n, b)
+    }
+
+    fn sample_reward(&self, i: usize, rng: &mut ChaCha8Rng) -> f64 {
+        let z: f64 = rng.sample(StandardNormal);
+        match self.reward_prior {
+            RewardPrior::KnownVariance => {
+                let (m, v) = self.reward_posterior(i / self.n_actions, i % self.n_actions);
+                m + v.sqrt() * z
+            }
+            RewardPrior::NormalGamma { .. } => {
+                let (mu, tau, a_n, b_n) = self.normal_gamma(i);
+                let lambda = Gamma::new(a_n, 1.0 / b_n)
+                    .map(|g| g.sample(rng))
+                    .unwrap_or(1.0)
+                    .max(1e-300);
+                mu + z / (tau * lambda).sqrt()
+            }
+        }
     }
 
     /// One MDP from the posterior (transition rows from their Dirichlets, mean rewards from
@@ -98,9 +150,7 @@ impl TabularPosterior {
                 .map(|c| c + self.alpha0)
                 .collect();
             p.extend(dirichlet(&alpha, rng));
-            let (m, v) = self.reward_posterior(i / a_n, i % a_n);
-            let z: f64 = rng.sample(StandardNormal);
-            r.push(m + v.sqrt() * z);
+            r.push(self.sample_reward(i, rng));
         }
         self.mdp(p, r)
     }
@@ -132,6 +182,22 @@ impl TabularPosterior {
     }
 }
 
+/// The prior on the mean rewards.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum RewardPrior {
+    /// `N(μ₀, 1/τ₀)` with the noise variance `reward_var` known.
+    #[default]
+    KnownVariance,
+    /// Normal–Gamma: noise precision `λ ~ Gamma(shape, rate)`, mean `N(μ₀, 1/(τ₀ λ))`.
+    NormalGamma {
+        /// Gamma shape `a₀`.
+        shape: f64,
+        /// Gamma rate `b₀`.
+        rate: f64,
+    },
+}
+
 /// Which agent [`run_tabular`] runs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
@@ -160,8 +226,11 @@ pub struct TabularConfig {
     pub mu0: f64,
     /// Prior precision of a mean reward `τ₀`.
     pub tau0: f64,
-    /// Known reward noise variance `σ_r²` the agent assumes.
+    /// Known reward noise variance `σ_r²` the agent assumes (known-variance prior).
     pub reward_var: f64,
+    /// The reward prior (default: known variance).
+    #[serde(default)]
+    pub reward_prior: RewardPrior,
     /// Seed of the agent's and the MDP's randomness.
     pub seed: u64,
 }
@@ -176,6 +245,7 @@ impl TabularConfig {
             mu0: 0.0,
             tau0: 1.0,
             reward_var: 1.0,
+            reward_prior: RewardPrior::KnownVariance,
             seed,
         }
     }
@@ -199,6 +269,13 @@ impl TabularConfig {
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 return bad(f, v, "must be positive and finite");
+            }
+        }
+        if let RewardPrior::NormalGamma { shape, rate } = self.reward_prior {
+            for (f, v) in [("reward_prior.shape", shape), ("reward_prior.rate", rate)] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return bad(f, v, "must be positive and finite");
+                }
             }
         }
         if !self.mu0.is_finite() {
