@@ -209,3 +209,43 @@ fn bad_configs_are_typed_errors() {
     assert_eq!(min.refit_every, 1);
     assert_eq!(min.strategy, Strategy::KPsrl { k: 4 });
 }
+
+/// Gymnasium's Pendulum cost on `state() = (θ, θ̇)`: `−(norm(θ)² + 0.1 θ̇² + 0.001 u²)`.
+struct PendulumReward;
+
+impl gprl_control::dynamics::RewardFn for PendulumReward {
+    fn reward(&self, s: &[f64], a: &[f64], _next: &[f64]) -> f64 {
+        let th = (s[0] + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        -(th * th + 0.1 * s[1] * s[1] + 0.001 * a[0] * a[0])
+    }
+}
+
+#[test]
+fn the_loop_drives_a_registered_env_through_its_time_limit() {
+    // Pendulum-v1 with its 200-step TimeLimit; a linear model is wrong for it, so only the
+    // plumbing is checked: lengths, state layout, records, the time limit capping the episode.
+    let mut plant = gprl_envs::make("Pendulum-v1").unwrap();
+    let mut model = LinearModel::new(2, 1, 1e-2, 1.0);
+    let mut p = planner();
+    p.horizon = 10;
+    let mut cfg = MbrlConfig::new(1, 250, Strategy::KPsrl { k: 2 }, p);
+    cfg.seed = 3;
+    let r = run_mbrl(
+        &mut *plant,
+        &mut model,
+        &PendulumReward,
+        &cfg,
+        RunHooks::default(),
+    )
+    .unwrap();
+    assert_eq!(r.episodes.len(), 2);
+    for e in &r.episodes {
+        assert_eq!(e.length, 200, "the TimeLimit ends the episode");
+        assert_eq!(e.states.len(), 201);
+        assert!(e.states.iter().all(|s| s.len() == 2));
+        assert!(e.episode_return.is_finite() && e.episode_return < 0.0);
+    }
+    assert_eq!(r.episodes[1].data_size, 200);
+    assert_eq!(r.model, "linear-blr");
+}
