@@ -8,7 +8,8 @@
 //! - [`classic`]: `CartPole-v1`, `Acrobot-v1`, `MountainCar-v0`, `MountainCarContinuous-v0`,
 //!   `Pendulum-v1` (ported expression by expression, float32 where Gymnasium is float32, the
 //!   starting states of `reset(seed)` drawn from NumPy's PCG64 stream via [`np_random`]), and
-//!   `CartPoleSwingUp-v0` (continuous swing-up with dm_control's reward, for MPC).
+//!   `CartPoleSwingUp-v0` (continuous swing-up with dm_control's reward, for MPC) and
+//!   `QubeSwingUp-v0` (the Quanser Qube-Servo 2 Furuta-pendulum swing-up).
 //! - [`lunar_lander`]: `LunarLander-v3` on Box2D 2.3.0 (the C++ source Gymnasium runs, vendored).
 //! - [`wrappers`]: time limit, SB3-style running observation normalisation, episode statistics.
 //! - [`render`]: the shared drawing canvas and the GIF writer; [`mod@rollout`] and [`mod@policy`]: seeded

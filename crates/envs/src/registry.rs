@@ -2,7 +2,7 @@
 //! (`gymnasium/envs/__init__.py`).
 
 use crate::classic::{
-    Acrobot, CartPole, CartPoleSwingUp, ContinuousMountainCar, MountainCar, Pendulum,
+    Acrobot, CartPole, CartPoleSwingUp, ContinuousMountainCar, MountainCar, Pendulum, QubeSwingUp,
 };
 use crate::core::{Action, Env, Obs, Space, Step};
 use crate::error::{EnvError, Result};
@@ -134,6 +134,12 @@ fn entries() -> Vec<Entry> {
             gymnasium: false,
             build: || boxed(CartPoleSwingUp::default()),
         },
+        Entry {
+            name: "QubeSwingUp-v0",
+            max_episode_steps: 250,
+            gymnasium: false,
+            build: || boxed(QubeSwingUp::default()),
+        },
     ]
 }
 
@@ -150,7 +156,8 @@ pub fn make_unwrapped(name: &str) -> Result<Box<dyn Env>> {
 
 /// `gymnasium.make(name)`: the env wrapped in [`TimeLimit`] with the registered limit
 /// (CartPole-v1 500, Acrobot-v1 500, MountainCar-v0 200, MountainCarContinuous-v0 999,
-/// Pendulum-v1 200, LunarLander-v3 1000, LunarLanderContinuous-v3 1000, CartPoleSwingUp-v0 500).
+/// Pendulum-v1 200, LunarLander-v3 1000, LunarLanderContinuous-v3 1000, CartPoleSwingUp-v0 500,
+/// QubeSwingUp-v0 250).
 /// Errors with [`EnvError::UnknownEnv`] on an unknown name.
 pub fn make(name: &str) -> Result<Box<dyn Env>> {
     let entry = find(name)?;

@@ -10,13 +10,14 @@ use gprl_envs::{
 };
 use rand::SeedableRng;
 
-const CLASSIC: [&str; 6] = [
+const CLASSIC: [&str; 7] = [
     "CartPole-v1",
     "Acrobot-v1",
     "MountainCar-v0",
     "MountainCarContinuous-v0",
     "Pendulum-v1",
     "CartPoleSwingUp-v0",
+    "QubeSwingUp-v0",
 ];
 
 /// One episode with the seeded random policy, as (obs bits, reward bits, flags) per step.
@@ -65,6 +66,7 @@ fn registry_lists_names_spaces_and_limits() {
         ("LunarLander-v3", 1000),
         ("LunarLanderContinuous-v3", 1000),
         ("CartPoleSwingUp-v0", 500),
+        ("QubeSwingUp-v0", 250),
     ];
     for (name, limit) in want {
         let info = all

@@ -1,5 +1,6 @@
 //! Gymnasium's classic-control environments (`gymnasium/envs/classic_control/*.py`, Gymnasium 1.x),
-//! ported expression by expression, and a continuous cart-pole swing-up for MPC.
+//! ported expression by expression, a continuous cart-pole swing-up for MPC, and the Quanser
+//! Qube-Servo 2 (Furuta pendulum) swing-up.
 //!
 //! What "faithful" means here, and is tested against fixtures written by `tools/env_fixtures.py`:
 //! the same constants, integrator, reward, termination and clipping; observations rounded to
@@ -19,6 +20,7 @@ pub mod cartpole_swingup;
 pub mod continuous_mountain_car;
 pub mod mountain_car;
 pub mod pendulum;
+pub mod qube_swingup;
 
 pub use acrobot::Acrobot;
 pub use cartpole::CartPole;
@@ -26,6 +28,7 @@ pub use cartpole_swingup::{CartPoleSwingUp, CartPoleSwingUpConfig};
 pub use continuous_mountain_car::ContinuousMountainCar;
 pub use mountain_car::MountainCar;
 pub use pendulum::{Pendulum, PendulumConfig};
+pub use qube_swingup::{QubeParams, QubeSwingUp};
 
 use crate::error::{EnvError, Result};
 use crate::np_random::{NpRandom, RngState};

@@ -6,7 +6,7 @@ import pytest
 
 import gprl
 
-GYM_IDS = [n for n in gprl.env_names() if n != "CartPoleSwingUp-v0"]
+GYM_IDS = [n for n in gprl.env_names() if n not in ("CartPoleSwingUp-v0", "QubeSwingUp-v0")]
 ALL_IDS = gprl.env_names()
 
 
