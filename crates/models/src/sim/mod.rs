@@ -57,6 +57,7 @@ pub trait Simulator: Send + Sync {
     fn step(&self, theta: &[f64], s: &[f64], a: &[f64], next: &mut [f64]) -> Result<()>;
     /// `next = f_θ(s, a)` and its Jacobians (any of the three outputs may be empty slices when the
     /// caller does not need it).
+    #[allow(clippy::too_many_arguments)]
     fn step_jacobians(
         &self,
         theta: &[f64],
