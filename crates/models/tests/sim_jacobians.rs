@@ -461,3 +461,24 @@ fn dead_zone_and_coulomb_friction_behave_as_documented() {
         assert!(slow < fast, "{}: {slow} vs {fast}", p.id());
     }
 }
+
+#[test]
+fn the_real_furuta_plant_swings_up_at_5_volts() {
+    // An open-loop ±5 V square wave at 12 rad/s (switched off once the pendulum is above the
+    // horizontal) lifts the pendulum to within 18° of upright in about a second, dead zone and
+    // Coulomb friction included: the task is feasible under the voltage bound.
+    let mut p = Plant::furuta_swingup();
+    p.reset(Some(0)).unwrap();
+    let mut best: f64 = -1.0;
+    for t in 0..100 {
+        let s = p.state();
+        let u = if s[1].cos() > 0.0 {
+            0.0
+        } else {
+            5.0 * (12.0 * t as f64 * 0.02).sin().signum()
+        };
+        p.step(&Action::Continuous(Vector::from([u]))).unwrap();
+        best = best.max(p.state()[1].cos());
+    }
+    assert!(best > 0.95, "best cos α {best}");
+}

@@ -10,8 +10,10 @@
 //!   `M₁₁ = J_r + m_p L_r² + ¼ m_p L_p² sin² α`, `M₁₂ = ½ m_p L_p L_r cos α`,
 //!   `M₂₂ = J_p + ¼ m_p L_p²`, motor torque `τ = k_t (V − k_m θ̇) / R_m`. Constants
 //!   ([`QubeParams::default`], Quanser's): `R_m = 8.4` Ω, `k_t = k_m = 0.042`, `m_r = 0.095` kg,
-//!   `L_r = 0.085` m, `J_r = m_r L_r²/12`, `D_r = 0.0015` N·m·s/rad, `m_p = 0.024` kg,
-//!   `L_p = 0.129` m, `J_p = m_p L_p²/12`, `D_p = 0.0005` N·m·s/rad, `g = 9.81`. The voltage is
+//!   `L_r = 0.085` m, `J_r = m_r L_r²/12`, `m_p = 0.024` kg, `L_p = 0.129` m,
+//!   `J_p = m_p L_p²/12`, `g = 9.81`; the dampings `D_r = 5e-6`, `D_p = 1e-6` N·m·s/rad are
+//!   those identified on a real Qube by Muratore et al. (SimuRLacra's `QQubeSwingUpSim`;
+//!   Quanser's data-sheet 0.0015 / 0.0005 damp the pendulum too much to swing it up at ±5 V). The voltage is
 //!   held over the step (`dt = 0.02` s, 50 Hz) and integrated by 4 classical RK4 substeps of
 //!   5 ms. These are the equations of gprl-models' `Furuta` simulator, written here in plain
 //!   f64 (the envs crate does not depend on the models crate; a test there checks that both
@@ -57,9 +59,9 @@ pub const MAX_VOLTAGE: f64 = 5.0;
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct QubeParams {
-    /// Arm viscous damping `D_r` (N·m·s/rad), default 0.0015.
+    /// Arm viscous damping `D_r` (N·m·s/rad), default 5e-6.
     pub arm_damping: f64,
-    /// Pendulum viscous damping `D_p` (N·m·s/rad), default 0.0005.
+    /// Pendulum viscous damping `D_p` (N·m·s/rad), default 1e-6.
     pub pendulum_damping: f64,
     /// Pendulum mass `m_p` (kg), default 0.024.
     pub pendulum_mass: f64,
@@ -72,8 +74,8 @@ pub struct QubeParams {
 impl Default for QubeParams {
     fn default() -> Self {
         Self {
-            arm_damping: 0.0015,
-            pendulum_damping: 0.0005,
+            arm_damping: 5e-6,
+            pendulum_damping: 1e-6,
             pendulum_mass: 0.024,
             pendulum_length: 0.129,
             motor_resistance: 8.4,

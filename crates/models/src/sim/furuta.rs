@@ -23,6 +23,8 @@
 //! the arm's centre); the `/3` (a rod about its end) of some codes would roughly double the
 //! arm-side inertia. The arm parameters `m_r`, `L_r`, `J_r` and the motor constants `k_t`, `k_m`
 //! are fixed: they are measured precisely on the real device, while the damping coefficients
+//! (nominal: the values identified on a real Qube by Muratore et al.'s SimuRLacra, see
+//! [`Furuta::NOMINAL`], not Quanser's 300–500 times larger data-sheet values)
 //! are hard to identify, the pendulum's mass and length set its energy and period (what
 //! swing-up depends on), and the winding resistance drifts with temperature by tens of percent
 //! (and scales both the drive torque and the back-EMF damping). Control step `dt = 0.02` s
@@ -101,11 +103,16 @@ impl Furuta {
         "pendulum_length",
         "motor_resistance",
     ];
-    /// Quanser's Qube-Servo 2 values: `D_r = 0.0015` N·m·s/rad, `D_p = 0.0005` N·m·s/rad,
-    /// `m_p = 0.024` kg, `L_p = 0.129` m, `R_m = 8.4` Ω.
-    pub const NOMINAL: [f64; 5] = [0.0015, 0.0005, 0.024, 0.129, 8.4];
+    /// The nominal values: the dampings identified on a real Qube-Servo 2 by Muratore et al.
+    /// (SimuRLacra's `QQubeSwingUpSim`: `D_r = 5e-6`, `D_p = 1e-6` N·m·s/rad), Quanser's
+    /// `m_p = 0.024` kg, `L_p = 0.129` m, `R_m = 8.4` Ω. Quanser's data-sheet dampings
+    /// ([`Furuta::QUANSER_DAMPING`]) are 300–500 times larger; with them the pendulum is so
+    /// damped that ±5 V cannot swing it up (open-loop resonant square waves reach less than 90°).
+    pub const NOMINAL: [f64; 5] = [5e-6, 1e-6, 0.024, 0.129, 8.4];
+    /// Quanser's data-sheet dampings `(D_r, D_p) = (0.0015, 0.0005)` N·m·s/rad.
+    pub const QUANSER_DAMPING: [f64; 2] = [0.0015, 0.0005];
 
-    /// The simulator at Quanser's values [`Furuta::NOMINAL`].
+    /// The simulator at [`Furuta::NOMINAL`].
     pub fn new() -> Self {
         Self::with_params(Self::NOMINAL)
     }

@@ -16,7 +16,7 @@
 //! |---|---|---|---|---|
 //! | [`Plant::pendulum_swingup`] (m, l, b, k) | (1, 1, 0, 1) | (1.3, 0.8, 0.05, 0.8) | 0.1 N·m, 0.1 rad/s | 200 × 0.05 s |
 //! | [`Plant::cartpole_swingup`] (m_c, m_p, l, b) | (0.5, 0.5, 0.5, 0.1) | (0.7, 0.35, 0.6, 0.15) | 0.5 N, 0.05 m/s | 60 × 0.05 s |
-//! | [`Plant::furuta_swingup`] (D_r, D_p, m_p, L_p, R_m) | (0.0015, 0.0005, 0.024, 0.129, 8.4) | (0.00225, 0.00035, 0.0288, 0.1032, 10.92) | 0.001 N·m, 0.05 rad/s | 250 × 0.02 s |
+//! | [`Plant::furuta_swingup`] (D_r, D_p, m_p, L_p, R_m) | (5e-6, 1e-6, 0.024, 0.129, 8.4) | (7.5e-6, 7e-7, 0.0288, 0.1032, 10.92) | 0.001 N·m, 0.05 rad/s | 250 × 0.02 s |
 //!
 //! The pendulum's damping is 0 nominally, so its true value (0.05 N·m·s/rad) is an absolute
 //! offset, not a ratio; the other ratios are ×1.3 / ×0.8 (pendulum), ×1.4 / ×0.7 / ×1.2 / ×1.5
@@ -231,17 +231,15 @@ impl Plant {
         )
     }
 
-    /// The Qube-Servo 2 (Furuta) swing-up at true `θ = (0.00225, 0.00035, 0.0288, 0.1032,
-    /// 10.92)` (nominal Quanser's `(0.0015, 0.0005, 0.024, 0.129, 8.4)`), Coulomb friction
+    /// The Qube-Servo 2 (Furuta) swing-up at true `θ = (7.5e-6, 7e-7, 0.0288, 0.1032, 10.92)`
+    /// (nominal [`Furuta::NOMINAL`] `(5e-6, 1e-6, 0.024, 0.129, 8.4)`), Coulomb friction
     /// 0.001 N·m (`ε = 0.05` rad/s) on the arm, the dead zone, voltage in `[−5, 5]` V,
     /// `QubeSwingUp-v0`'s reward, 250 steps of 0.02 s (5 s) from hanging down.
     pub fn furuta_swingup() -> Self {
         Self::build(
             "FurutaPlant-v0",
             AnySimulator::Furuta(Furuta::new()),
-            AnySimulator::Furuta(Furuta::with_params([
-                0.00225, 0.00035, 0.0288, 0.1032, 10.92,
-            ])),
+            AnySimulator::Furuta(Furuta::with_params([7.5e-6, 7e-7, 0.0288, 0.1032, 10.92])),
             (0.001, 0.05),
             TaskReward::Furuta(FurutaReward),
             vec![0.0, std::f64::consts::PI, 0.0, 0.0],
