@@ -21,4 +21,4 @@ pub mod sim;
 pub use data::{Encoding, Transitions};
 pub use error::{ModelError, Result};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
-pub use sim::Simulator;
+pub use sim::{Plant, Simulator, SwingUpTask};
