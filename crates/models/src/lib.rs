@@ -30,5 +30,5 @@ pub use gp_dynamics::{GpDynamics, GpDynamicsConfig};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
 pub use nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample};
 pub use nominal::Nominal;
-pub use sim::Simulator;
+pub use sim::{Plant, Simulator, SwingUpTask};
 pub use sim2gp::{GpView, LaplacePosterior, SampleKind, Sim2Gp, Sim2GpConfig};
