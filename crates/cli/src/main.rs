@@ -64,6 +64,9 @@ enum Command {
     /// Imitation learning: the tabular CSIL experiment (--tabular) and its baselines; continuous
     /// CSIL, BC and IQ-Learn from demonstrations (--method).
     Imitate(commands::imitate::ImitateArgs),
+    /// Model-based RL: a Bayesian dynamics model (SIM2GP, NLM, GP, ensemble, ...) refitted every
+    /// episode and planned on by MPC, posterior sampling RL by default.
+    Mbrl(commands::mbrl::MbrlArgs),
     /// Sweeps: preset x seed x hyperparameter runs from a TOML file, resumable, locally or on Ray.
     #[command(subcommand)]
     Sweep(commands::sweep::SweepCommand),
@@ -116,6 +119,7 @@ fn main() {
         Some(Command::Eval(a)) => commands::rl::run_eval(a, out),
         Some(Command::Presets) => commands::rl::run_presets(out),
         Some(Command::Imitate(a)) => commands::imitate::run(a, out),
+        Some(Command::Mbrl(a)) => commands::mbrl::run(a, out),
         Some(Command::Sweep(c)) => commands::sweep::run(c, out),
         Some(Command::Demos(c)) => commands::demos::run(c, out),
     };

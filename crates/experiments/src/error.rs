@@ -95,6 +95,12 @@ pub enum ExpError {
     /// From the environments crate.
     #[error(transparent)]
     Env(#[from] gprl_envs::EnvError),
+    /// From the dynamics-model crate.
+    #[error(transparent)]
+    Model(#[from] gprl_models::ModelError),
+    /// From the model-based RL crate.
+    #[error(transparent)]
+    Mbrl(#[from] gprl_mbrl::MbrlError),
 }
 
 /// Result alias.

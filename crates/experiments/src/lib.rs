@@ -45,6 +45,7 @@ pub mod config;
 pub mod control_compare;
 pub mod energy;
 pub mod error;
+pub mod mbrl;
 pub mod presets;
 pub mod registry;
 pub mod results;

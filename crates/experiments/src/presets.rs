@@ -12,6 +12,15 @@ macro_rules! presets {
     };
 }
 
+macro_rules! mbrl_preset {
+    ($name:literal) => {
+        (
+            $name,
+            include_str!(concat!("../configs/mbrl/", $name, ".toml")),
+        )
+    };
+}
+
 presets!(
     "cartpole-gpq-svgp",
     "cartpole-gpq-svgp-refit",
@@ -37,6 +46,13 @@ presets!(
     "lunarlandercontinuous-sac",
     "lunarlandercontinuous-random",
 );
+
+/// (name, TOML text) of every model-based preset (`configs/mbrl/`, `gprl mbrl --preset`).
+pub const MBRL_PRESETS: &[(&str, &str)] = &[
+    mbrl_preset!("cartpole-swingup-sim2gp"),
+    mbrl_preset!("pendulum-swingup-sim2gp"),
+    mbrl_preset!("qube-swingup-sim2gp"),
+];
 
 /// The TOML text of preset `name`; [`ExpError::UnknownPreset`] lists the known ones.
 pub fn preset(name: &str) -> Result<&'static str> {
@@ -66,9 +82,35 @@ pub fn preset_config(name: &str) -> Result<RunConfig> {
     RunConfig::from_toml(preset(name)?)
 }
 
+/// Names of the model-based presets.
+pub fn list_mbrl_presets() -> Vec<&'static str> {
+    MBRL_PRESETS.iter().map(|(n, _)| *n).collect()
+}
+
+/// Parse and validate model-based preset `name`; a name ending in `.toml` is read as a file.
+pub fn mbrl_preset_config(name: &str) -> Result<crate::mbrl::MbrlRunConfig> {
+    if name.ends_with(".toml") {
+        let text = std::fs::read_to_string(name)
+            .map_err(|e| ExpError::io(std::path::Path::new(name), e))?;
+        return crate::mbrl::MbrlRunConfig::from_toml(&text);
+    }
+    let text = MBRL_PRESETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| ExpError::UnknownPreset {
+            name: name.to_string(),
+            known: list_mbrl_presets().join(", "),
+        })?;
+    crate::mbrl::MbrlRunConfig::from_toml(text)
+}
+
 /// The first comment line of a preset (its one-line description, for `gprl presets`).
 pub fn describe(name: &str) -> Result<&'static str> {
-    let t = preset(name)?;
+    let t = match MBRL_PRESETS.iter().find(|(n, _)| *n == name) {
+        Some((_, t)) => *t,
+        None => preset(name)?,
+    };
     Ok(t.lines()
         .next()
         .and_then(|l| l.strip_prefix("# "))
@@ -90,6 +132,19 @@ mod tests {
             preset("nope"),
             Err(ExpError::UnknownPreset { .. })
         ));
+    }
+
+    #[test]
+    fn every_mbrl_preset_parses_validates_and_is_named_after_its_file() {
+        for name in list_mbrl_presets() {
+            let cfg = mbrl_preset_config(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(cfg.name, name);
+            assert!(
+                !describe(name).unwrap().is_empty(),
+                "{name} has no description line"
+            );
+        }
+        assert!(mbrl_preset_config("no-such-preset").is_err());
     }
 
     #[test]

@@ -150,6 +150,12 @@ impl PendingRun {
     /// create its parent, remove stale temporary folders of dead processes of the same name and
     /// create the temporary folder with `config.toml` in it.
     pub fn create(dir: &Path, cfg: &RunConfig) -> Result<Self> {
+        Self::create_with_config(dir, &cfg.to_toml()?)
+    }
+
+    /// [`PendingRun::create`] for any kind of run: `config_toml` is written as the folder's
+    /// `config.toml` (e.g. a model-based run's configuration).
+    pub fn create_with_config(dir: &Path, config_toml: &str) -> Result<Self> {
         if dir.exists() {
             let non_empty = !dir.is_dir() || io(dir, std::fs::read_dir(dir))?.next().is_some();
             if non_empty {
@@ -185,7 +191,7 @@ impl PendingRun {
             replace: false,
         };
         let p = run.tmp.join("config.toml");
-        io(&p, std::fs::write(&p, cfg.to_toml()?))?;
+        io(&p, std::fs::write(&p, config_toml))?;
         Ok(run)
     }
 
@@ -247,14 +253,22 @@ impl PendingRun {
     /// checks, `summary.json`, `checkpoint.json`) and rename the temporary folder to the run
     /// folder. Errors if the run folder meanwhile became non-empty; the temporary folder is
     /// removed on every error. Returns the run folder.
-    pub fn finish(mut self, out: &TrainOutcome, summary: &RunSummary) -> Result<PathBuf> {
-        let tmp = self.tmp.clone();
-        for (name, text) in run_files(out, summary)? {
-            let p = tmp.join(name);
-            io(&p, std::fs::write(&p, text))?;
-        }
+    pub fn finish(self, out: &TrainOutcome, summary: &RunSummary) -> Result<PathBuf> {
+        let files = run_files(out, summary)?;
         if summary.interrupted.is_none() {
             self.drop_resume_point()?;
+        }
+        self.publish(&files)
+    }
+
+    /// Write `files` (name, contents) into the temporary folder and rename it to the run
+    /// folder (what [`PendingRun::finish`] does with a training run's files). Errors if the run
+    /// folder meanwhile became non-empty; the temporary folder is removed on every error.
+    pub fn publish<S: AsRef<str>>(mut self, files: &[(S, String)]) -> Result<PathBuf> {
+        let tmp = self.tmp.clone();
+        for (name, text) in files {
+            let p = tmp.join(name.as_ref());
+            io(&p, std::fs::write(&p, text))?;
         }
         let dir = self.dir.clone();
         if self.replace && dir.exists() {

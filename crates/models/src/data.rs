@@ -141,7 +141,7 @@ pub fn wrap_angle(x: f64) -> f64 {
 }
 
 /// How states become model inputs and targets: which state entries are angles.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Encoding {
     /// State dimension `d_s`.
     pub state_dim: usize,

@@ -20,8 +20,10 @@ pub mod gp_dynamics;
 pub mod model;
 pub mod nlm;
 pub mod nominal;
+pub mod residual;
 pub mod sim;
 pub mod sim2gp;
+pub mod spec;
 
 pub use data::{Encoding, Transitions};
 pub use ensemble::{Ensemble, EnsembleConfig};
@@ -30,5 +32,7 @@ pub use gp_dynamics::{GpDynamics, GpDynamicsConfig};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
 pub use nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample};
 pub use nominal::Nominal;
+pub use residual::{Residual, ResidualConfig};
 pub use sim::{Plant, Simulator, SwingUpTask};
 pub use sim2gp::{GpView, LaplacePosterior, SampleKind, Sim2Gp, Sim2GpConfig};
+pub use spec::ModelSpec;

@@ -289,7 +289,10 @@ fn nominal_pendulum_is_gymnasium_pendulum_v1() {
 
 #[test]
 fn rewards_and_solve_rules() {
-    let cp = CartPoleReward { pole_length: 0.5 };
+    let cp = CartPoleReward {
+        pole_length: 0.5,
+        width: 0.5,
+    };
     assert!((cp.reward(&[0.0; 4], &[0.0], &[0.0, 0.0, 0.0, 0.0]) - 1.0).abs() < 1e-15);
     assert!((cp.reward(&[0.0; 4], &[0.0], &[0.0, 0.0, PI, 0.0]) - (-2.0f64).exp()).abs() < 1e-12);
     assert!((FurutaReward.reward(&[0.0; 4], &[0.0], &[1.0, 0.0, 3.0, 0.0]) - 1.0).abs() < 1e-15);

@@ -6,6 +6,7 @@ pub mod demos;
 pub mod env;
 pub mod gp;
 pub mod imitate;
+pub mod mbrl;
 pub mod rl;
 pub mod rl_compare;
 pub mod step_function;

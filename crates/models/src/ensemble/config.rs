@@ -16,9 +16,14 @@ use crate::gp_dynamics::config_invalid as invalid;
 /// (gprl-nn has no SiLU / swish: its activations differentiate through their outputs, which
 /// SiLU's non-monotone shape does not allow; ELU is the closest smooth one it has), 200 epochs
 /// of minibatches of 32 with Adam at 1e-3, a 10 % holdout for early stopping with patience 20.
+///
+/// In a config file every field is optional (unknown keys are errors); the encoding is not
+/// read from files — it follows from the plant ([`crate::spec::ModelSpec::build`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct EnsembleConfig {
     /// How `(s, a)` become network inputs and `s'` becomes the target `Δ`.
+    #[serde(skip)]
     pub encoding: Encoding,
     /// Ensemble size `E` (default 5).
     pub members: usize,
@@ -49,6 +54,13 @@ pub struct EnsembleConfig {
     pub init_min_logvar: f64,
     /// Weight of the bound penalty `c (Σ max_logvar − Σ min_logvar)` (PETS: 0.01).
     pub logvar_bound_coef: f64,
+}
+
+impl Default for EnsembleConfig {
+    /// The defaults with an empty encoding (set it before use).
+    fn default() -> Self {
+        Self::new(Encoding::default())
+    }
 }
 
 impl EnsembleConfig {

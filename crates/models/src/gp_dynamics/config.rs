@@ -7,9 +7,14 @@ use crate::data::Encoding;
 use crate::error::{ModelError, Result};
 
 /// Settings of the PILCO-style GP dynamics model ([`super::GpDynamics`]).
+///
+/// In a config file every field is optional (unknown keys are errors); the encoding is not
+/// read from files — it follows from the plant ([`crate::spec::ModelSpec::build`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct GpDynamicsConfig {
     /// How `(s, a)` become GP inputs (angles as `(sin, cos)`) and `s'` becomes the target `Δ`.
+    #[serde(skip)]
     pub encoding: Encoding,
     /// Most training points per GP (default 500). Above it, `fit` keeps a uniformly random
     /// subset of `max_points` transitions (drawn from the fit's `rng`, without replacement) —
@@ -25,6 +30,13 @@ pub struct GpDynamicsConfig {
     /// The marginal-likelihood fit of each output GP (gprl-gp's L-BFGS; default 200 iterations,
     /// no restarts). Its `seed` is replaced by a draw from the fit's `rng`.
     pub gp_fit: ExactGpConfig,
+}
+
+impl Default for GpDynamicsConfig {
+    /// The defaults with an empty encoding (set it before use).
+    fn default() -> Self {
+        Self::new(Encoding::default())
+    }
 }
 
 impl GpDynamicsConfig {

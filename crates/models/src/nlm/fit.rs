@@ -251,6 +251,18 @@ impl NeuralLinear {
         }
     }
 
+    /// The features `φ(x)` (`[K, P]`) of the encoded, standardised inputs of a raw batch
+    /// (`states [K, d_s]`, `actions [K, d_a]`): the design matrix of the last layer.
+    pub fn features(&self, states: &[f64], actions: &[f64]) -> Result<Vec<f64>> {
+        self.fitted()?.pred.features_vec(states, actions)
+    }
+
+    /// The target scaler's standard deviation per output (`Δ_j = m_j + s_j · (standardised
+    /// Δ_j)`), so that `s_j φ` are the features in original units.
+    pub fn target_std(&self) -> Result<Vec<f64>> {
+        Ok(self.fitted()?.pred.target_scaler().std.clone())
+    }
+
     /// The weight posterior (standardised units).
     pub fn posterior(&self) -> Result<&Posterior> {
         Ok(&self.fitted()?.post)

@@ -225,6 +225,7 @@ impl Plant {
             (0.5, 0.05),
             TaskReward::CartPole(CartPoleReward {
                 pole_length: CartPole::MC_PILCO[2],
+                width: CartPoleReward::PILCO_WIDTH,
             }),
             vec![0.0, 0.0, std::f64::consts::PI, 0.0],
             60,

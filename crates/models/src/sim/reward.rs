@@ -90,16 +90,23 @@ impl SwingUpTask for PendulumReward {
     }
 }
 
-/// MC-PILCO's saturating cart-pole reward with tip geometry `pole_length` (see the module
-/// docs). State `(x, ẋ, φ, φ̇)`, `φ = 0` upright.
+/// The saturating cart-pole reward of PILCO and MC-PILCO, `exp(−d²/(2 σ_c²))` on the distance
+/// `d` of the pole tip from its upright position above the origin (see the module docs). State
+/// `(x, ẋ, φ, φ̇)`, `φ = 0` upright.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CartPoleReward {
-    /// The pole length `l` of the tip position, and the reward's width `ℓ = l` (m).
+    /// The pole length `l` of the tip position (m).
     pub pole_length: f64,
+    /// The reward's width `σ_c` (m): PILCO's cart-pole uses 0.25 m (Deisenroth & Rasmussen
+    /// 2011), narrow enough that the last 0.2 rad to upright still pays.
+    pub width: f64,
 }
 
 impl CartPoleReward {
-    /// The reward of a state (after the step): `exp(−d²/(2 l²))`.
+    /// PILCO's width, `σ_c = 0.25` m.
+    pub const PILCO_WIDTH: f64 = 0.25;
+
+    /// The reward of a state (after the step): `exp(−d²/(2 σ_c²))`.
     pub fn of_state(&self, s: &[f64]) -> f64 {
         if s.len() < 4 {
             return f64::NAN;
@@ -107,7 +114,7 @@ impl CartPoleReward {
         let l = self.pole_length;
         let dx = s[0] + l * s[2].sin();
         let dy = l * s[2].cos() - l;
-        (-(dx * dx + dy * dy) / (2.0 * l * l)).exp()
+        (-(dx * dx + dy * dy) / (2.0 * self.width * self.width)).exp()
     }
 }
 

@@ -84,7 +84,7 @@ pub enum SampleKind {
 
 /// Configuration of [`crate::sim2gp::Sim2Gp`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Sim2GpConfig {
     /// Prior mean `θ₀` in physical units (`d_θ` entries); `None`: the simulator's nominal
     /// parameters [`crate::sim::Simulator::params`].

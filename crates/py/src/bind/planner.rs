@@ -142,13 +142,19 @@ impl PyPlanner {
                 high.len()
             )));
         }
-        if low.iter().zip(&high).any(|(l, h)| !(l.is_finite() && h.is_finite() && l < h)) {
+        if low
+            .iter()
+            .zip(&high)
+            .any(|(l, h)| !(l.is_finite() && h.is_finite() && l < h))
+        {
             return Err(PyValueError::new_err(
                 "the action box must be finite with low < high",
             ));
         }
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(PyValueError::new_err(format!("dt must be positive, got {dt}")));
+            return Err(PyValueError::new_err(format!(
+                "dt must be positive, got {dt}"
+            )));
         }
         if cfg.threads != 1 {
             return Err(PyValueError::new_err(
@@ -224,7 +230,9 @@ fn smoothness(actions: Vec<f64>, d: usize, dt: f64) -> PyResult<f64> {
         )));
     }
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(PyValueError::new_err(format!("dt must be positive, got {dt}")));
+        return Err(PyValueError::new_err(format!(
+            "dt must be positive, got {dt}"
+        )));
     }
     Ok(gprl_control::metrics::smoothness(&actions, d, dt))
 }

@@ -1,0 +1,185 @@
+//! `gprl mbrl`: model-based RL on the plants of `gprl_models::sim` — a Bayesian dynamics model
+//! (SIM2GP, SIM2GP + NLM, NLM, GP, ensemble, nominal simulator) refitted every episode and
+//! planned on by the control crate's MPC (posterior sampling RL by default), into a run folder
+//! (config.toml, episodes.csv, bands.csv, run.json, summary.json).
+//!
+//! `gprl mbrl --preset NAME --seed S`, or `gprl mbrl --env PLANT --model M [--planner METHOD]
+//! [--strategy S] --episodes N` (the plant's SIM2GP preset with the model, planner and strategy
+//! replaced).
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use gprl_experiments::mbrl::{run_config, run_to_folder, MbrlRunConfig, MbrlSummary, PLANTS};
+use gprl_experiments::presets::{list_mbrl_presets, mbrl_preset_config};
+use gprl_mbrl::run::{EpisodeRecord, Phase};
+use gprl_mbrl::Strategy;
+use gprl_models::ModelSpec;
+use std::path::PathBuf;
+
+use crate::output::{refuse_non_empty_dir, Out};
+
+/// `gprl mbrl`.
+#[derive(Args, Debug)]
+pub struct MbrlArgs {
+    /// A model-based preset (`gprl presets` lists them) or a run file (`.toml`).
+    #[arg(long, conflicts_with = "env")]
+    pub preset: Option<String>,
+    /// The plant: pendulum-swingup, cartpole-swingup (MC-PILCO's cart-pole) or qube-swingup.
+    #[arg(long)]
+    pub env: Option<String>,
+    /// The dynamics model: sim2gp, sim2gp-nlm, nlm, gp, ensemble or nominal.
+    #[arg(long)]
+    pub model: Option<String>,
+    /// The planner: a method of the control crate (cem, icem, mppi, ais, reps, lbps, essps).
+    #[arg(long)]
+    pub planner: Option<String>,
+    /// How each episode's planning model comes from the posterior: psrl, mean, k-psrl, psal.
+    #[arg(long)]
+    pub strategy: Option<String>,
+    /// Posterior samples of k-psrl.
+    #[arg(long, default_value_t = 4)]
+    pub k: usize,
+    /// Model-based episodes (after the random one).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The real plant without the effects its simulator lacks (friction, dead zone).
+    #[arg(long)]
+    pub no_unmodelled_effects: bool,
+    /// Run folder to write (must not exist or be empty). Without it nothing is written.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn config(args: &MbrlArgs) -> Result<MbrlRunConfig> {
+    let mut cfg = match (&args.preset, &args.env) {
+        (Some(p), _) => mbrl_preset_config(p)?,
+        (None, Some(env)) => {
+            if !PLANTS.contains(&env.as_str()) {
+                bail!(
+                    "unknown plant `{env}` (expected one of: {})",
+                    PLANTS.join(", ")
+                );
+            }
+            let base = format!("{env}-sim2gp");
+            let mut cfg = mbrl_preset_config(&base)
+                .with_context(|| format!("the plant's base preset {base}"))?;
+            cfg.name = format!("{env}-{}", args.model.as_deref().unwrap_or("sim2gp"));
+            cfg
+        }
+        (None, None) => bail!(
+            "gprl mbrl: pass --preset NAME (one of: {}) or --env PLANT --model MODEL",
+            list_mbrl_presets().join(", ")
+        ),
+    };
+    if let Some(m) = &args.model {
+        cfg.model = ModelSpec::default_for(m)?;
+    }
+    if let Some(p) = &args.planner {
+        let method: gprl_control::Method = p.parse()?;
+        cfg.mbrl.planner.method = gprl_control::solver::MethodConfig::new(method);
+    }
+    if let Some(s) = &args.strategy {
+        cfg.mbrl.strategy = match s.as_str() {
+            "psrl" => Strategy::Psrl,
+            "mean" => Strategy::Mean,
+            "k-psrl" => Strategy::KPsrl { k: args.k },
+            "psal" => Strategy::Psal {
+                objective: Default::default(),
+                reward_weight: 0.0,
+            },
+            other => bail!("unknown strategy `{other}` (expected psrl, mean, k-psrl or psal)"),
+        };
+    }
+    if let Some(e) = args.episodes {
+        cfg.mbrl.episodes = e;
+    }
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if args.no_unmodelled_effects {
+        cfg.unmodelled_effects = false;
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// `gprl mbrl`.
+pub fn run(args: MbrlArgs, out: Out) -> Result<()> {
+    let cfg = config(&args)?;
+    if let Some(dir) = &args.out {
+        refuse_non_empty_dir(dir, "--out")?;
+    }
+    out.progress(format!(
+        "{}: {} on {}{}, {} with {} ({} model-based episodes after {} random), seed {}",
+        cfg.name,
+        cfg.model.name(),
+        cfg.plant,
+        if cfg.unmodelled_effects {
+            " (with friction and dead zone)"
+        } else {
+            ""
+        },
+        cfg.mbrl.strategy.name(),
+        cfg.mbrl.planner.method.method,
+        cfg.mbrl.episodes,
+        cfg.mbrl.random_episodes,
+        cfg.seed
+    ));
+    let mut progress = |e: &EpisodeRecord| {
+        let phase = match e.phase {
+            Phase::Random => "random",
+            Phase::Model => "model ",
+        };
+        let err = e
+            .model_error
+            .as_ref()
+            .map(|m| {
+                format!(
+                    ", held-out RMSE {:.4}, 95% coverage {:.2}",
+                    m.rmse, m.coverage95
+                )
+            })
+            .unwrap_or_default();
+        let dim = e
+            .effective_dim
+            .map(|d| format!(", d̃ {d:.2}"))
+            .unwrap_or_default();
+        out.progress(format!(
+            "episode {:>2} ({phase}): return {:>8.2}{}, {} transitions, fit {:.1} s, plan {:.1} s{dim}{err}",
+            e.episode,
+            e.episode_return,
+            if e.solved { " SOLVED" } else { "" },
+            e.data_size,
+            e.fit_seconds,
+            e.plan_seconds,
+        ));
+    };
+    let summary: MbrlSummary = match &args.out {
+        Some(dir) => {
+            let (o, dir) = run_to_folder(&cfg, dir, &mut progress)?;
+            out.progress(format!("wrote {}", dir.display()));
+            o.summary
+        }
+        None => run_config(&cfg, &mut progress)?.summary,
+    };
+    out.say(format!(
+        "episodes to solve: {} ({} model-based episodes; wall {:.1} s)",
+        summary
+            .episodes_to_solve
+            .map(|k| format!(
+                "{k} ({:.1} s of interaction)",
+                summary.interaction_s_to_solve.unwrap_or(0.0)
+            ))
+            .unwrap_or_else(|| "not solved".into()),
+        cfg.mbrl.episodes,
+        summary.wall_s
+    ));
+    let mut json = serde_json::to_value(&summary)?;
+    if let Some(dir) = &args.out {
+        json["run_dir"] = serde_json::Value::String(dir.display().to_string());
+    }
+    out.summary(&json)
+}
