@@ -1066,3 +1066,49 @@ fn gp_model_files_are_the_library_format_and_old_files_still_load() {
         "gprl-cli/gp-model/v7",
     );
 }
+
+/// `gprl mbrl`: a short seeded PSRL run on the pendulum swing-up writes its run folder and a JSON
+/// summary with the per-episode returns and `episodes_to_solve`; bad input is one line.
+#[test]
+fn mbrl_pendulum_swing_up_and_its_errors() {
+    let run = tmp("mbrl_pendulum");
+    let r = run.display().to_string();
+    let (code, out, err) = gprl(&[
+        "mbrl",
+        "--preset",
+        "pendulum-swingup-sim2gp",
+        "--episodes",
+        "1",
+        "--seed",
+        "0",
+        "--out",
+        &r,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    assert_eq!(v["returns"].as_array().unwrap().len(), 2, "{v}");
+    assert_eq!(v["episodes_to_solve"], 1, "the pendulum swings up in one episode: {v}");
+    assert_eq!(v["model"], "sim2gp");
+    for f in ["config.toml", "episodes.csv", "bands.csv", "run.json", "summary.json"] {
+        assert!(run.join(f).exists(), "{f}");
+    }
+    // The same seed gives the same returns.
+    let (_, out2, _) = gprl(&[
+        "mbrl", "--preset", "pendulum-swingup-sim2gp", "--episodes", "1", "--seed", "0", "--json",
+    ]);
+    assert_eq!(last_json(&out2)["returns"], v["returns"]);
+    // Errors: an existing run folder, an unknown plant, model, strategy; no plant at all.
+    assert_one_line_error(
+        &["mbrl", "--preset", "pendulum-swingup-sim2gp", "--out", &r],
+        "--out",
+    );
+    assert_one_line_error(&["mbrl", "--env", "moon-landing", "--model", "gp"], "unknown plant");
+    assert_one_line_error(&["mbrl", "--env", "pendulum-swingup", "--model", "gpt"], "unknown model");
+    assert_one_line_error(
+        &["mbrl", "--env", "pendulum-swingup", "--strategy", "greedy"],
+        "unknown strategy",
+    );
+    assert_one_line_error(&["mbrl"], "--preset");
+    assert_one_line_error(&["mbrl", "--preset", "no-such-preset"], "no-such-preset");
+}

@@ -50,6 +50,11 @@ presets!(
 /// (name, TOML text) of every model-based preset (`configs/mbrl/`, `gprl mbrl --preset`).
 pub const MBRL_PRESETS: &[(&str, &str)] = &[
     mbrl_preset!("cartpole-swingup-sim2gp"),
+    mbrl_preset!("cartpole-swingup-sim2gp-nlm"),
+    mbrl_preset!("cartpole-swingup-nlm"),
+    mbrl_preset!("cartpole-swingup-gp"),
+    mbrl_preset!("cartpole-swingup-ensemble"),
+    mbrl_preset!("cartpole-swingup-nominal"),
     mbrl_preset!("pendulum-swingup-sim2gp"),
     mbrl_preset!("qube-swingup-sim2gp"),
 ];

@@ -83,6 +83,11 @@ pub struct EpisodeRecord {
     pub effective_dim: Option<f64>,
     /// The model's error on the held-out set ([`RunHooks::held_out`]), after this episode's fit.
     pub model_error: Option<HeldOutError>,
+    /// The error of the model this episode planned on, on the episode's own transitions (held
+    /// out from its fit: the data it is about to be refitted on). `None` for random episodes
+    /// and for an unfitted model.
+    #[serde(default)]
+    pub episode_error: Option<HeldOutError>,
     /// Whether the solved predicate held on [`EpisodeRecord::states`] (false without one).
     pub solved: bool,
     /// M-steps of the planner that needed the jitter fallback.
@@ -218,6 +223,7 @@ pub fn run_mbrl(
             plan_seconds: 0.0,
             effective_dim: None,
             model_error: None,
+            episode_error: None,
             solved: false,
             planner_fallbacks: 0,
         };
@@ -244,6 +250,7 @@ pub fn run_mbrl(
             }
             rec.data_size = data.len();
             rec.model_error = last_error.clone();
+            let fitted_on = data.len();
             let m: &dyn DynamicsModel = &*model;
             let tic = Instant::now();
             // The plant's own time limit (a `TimeLimit` wrapper) caps the planning horizon too.
@@ -310,6 +317,10 @@ pub fn run_mbrl(
             // Planning time: the whole episode's wall time less the plant's steps (negligible
             // for a simulated plant; documented as planning).
             rec.plan_seconds = tic.elapsed().as_secs_f64();
+            if fitted_on > 0 && data.len() > fitted_on {
+                let new: Vec<usize> = (fitted_on..data.len()).collect();
+                rec.episode_error = Some(held_out_error(m, &data.select(&new))?);
+            }
         }
         if let Some(solved) = hooks.solved {
             rec.solved = solved(&rec.states);

@@ -22,7 +22,7 @@ fn transitions(plant: &Plant, n: usize, rate: f64, seed: u64) -> Transitions {
         let s: Vec<f64> = (0..sim.state_dim())
             .map(|i| {
                 if sim.angle_dims().contains(&i) {
-                    rng.random_range(-3.14..3.14)
+                    rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
                 } else {
                     rng.random_range(-rate..rate)
                 }

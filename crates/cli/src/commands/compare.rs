@@ -24,6 +24,9 @@ pub enum Suite {
     Mountaincarcontinuous,
     /// LunarLanderContinuous-v3: SAC (RL-Zoo preset) against random.
     Lunarlandercontinuous,
+    /// Model-based RL: the cart-pole swing-up with SIM2GP, SIM2GP + NLM, NLM, GP, ensemble and
+    /// the nominal simulator, the same planner (PSRL).
+    Mbrl,
 }
 
 /// `gprl compare`.
@@ -42,7 +45,7 @@ pub struct CompareArgs {
     /// Evaluation episodes per run (RL suites; default: the presets', 30 or 10).
     #[arg(long)]
     pub eval_episodes: Option<usize>,
-    /// Only these presets, comma separated (RL suites).
+    /// Only these presets, comma separated (RL suites, mbrl).
     #[arg(long, value_delimiter = ',')]
     pub presets: Option<Vec<String>>,
     /// Measure the wall time to solve: evaluate every N training episodes.
@@ -58,10 +61,11 @@ pub struct CompareArgs {
     /// Episodes per solve check (default 10).
     #[arg(long, requires = "solve_check_every")]
     pub solve_check_episodes: Option<usize>,
-    /// Worker threads (default: one per core).
+    /// Worker threads (default: one per core; RL suites, mbrl).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Episodes per cell (mpc; default 10).
+    /// Episodes per cell (mpc; default 10); model-based episodes per run (mbrl; default: the
+    /// presets').
     #[arg(long)]
     pub episodes: Option<usize>,
     /// Environment (mpc; default Pendulum-v1).
@@ -92,6 +96,18 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
             check_dir_writable(&dir, "--out")?;
             let env = a.env.as_deref().unwrap_or("Pendulum-v1");
             super::control::compare_mpc_suite(env, a.episodes.unwrap_or(10), &dir, out)
+        }
+        Suite::Mbrl => {
+            let dir = a.out.unwrap_or_else(|| PathBuf::from("runs/compare-mbrl"));
+            check_dir_writable(&dir, "--out")?;
+            super::mbrl::compare_suite(
+                a.presets,
+                a.seeds.unwrap_or(10),
+                a.episodes,
+                a.threads,
+                &dir,
+                out,
+            )
         }
         Suite::Cartpole
         | Suite::Lunarlander
@@ -142,13 +158,29 @@ fn suite_name(s: Suite) -> &'static str {
         Suite::Pendulum => "pendulum",
         Suite::Mountaincarcontinuous => "mountaincarcontinuous",
         Suite::Lunarlandercontinuous => "lunarlandercontinuous",
+        Suite::Mbrl => "mbrl",
     }
 }
 
 /// Options that the chosen suite does not read are refused, naming the suites they apply to.
 fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
-    let rl = !matches!(a.suite, Suite::Blackbox | Suite::Mpc);
+    let rl = !matches!(a.suite, Suite::Blackbox | Suite::Mpc | Suite::Mbrl);
     let suite = suite_name(a.suite);
+    if a.suite == Suite::Mbrl {
+        let refused = [
+            ("--merge", a.merge.is_some()),
+            ("--train-episodes", a.train_episodes.is_some()),
+            ("--eval-episodes", a.eval_episodes.is_some()),
+            ("--solve-check-every", a.solve_check_every.is_some()),
+            ("--stop-when-solved", a.stop_when_solved),
+            ("--keep-best", a.keep_best),
+            ("--solve-check-episodes", a.solve_check_episodes.is_some()),
+            ("--env", a.env.is_some()),
+        ];
+        if let Some((flag, _)) = refused.iter().find(|(_, set)| *set) {
+            bail!("{flag} does not apply to --suite mbrl (it takes --presets, --seeds, --episodes, --threads, --out)");
+        }
+    }
     let rl_only = [
         ("--merge", a.merge.is_some()),
         ("--train-episodes", a.train_episodes.is_some()),
@@ -164,12 +196,12 @@ fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
         ("--episodes", a.episodes.is_some()),
         ("--env", a.env.is_some()),
     ];
-    if !rl {
+    if !rl && a.suite != Suite::Mbrl {
         if let Some((flag, _)) = rl_only.iter().find(|(_, set)| *set) {
             bail!("{flag} does not apply to --suite {suite} (it is for the RL suites: cartpole, lunarlander, pendulum, mountaincarcontinuous, lunarlandercontinuous)");
         }
     }
-    if a.suite != Suite::Mpc {
+    if !matches!(a.suite, Suite::Mpc | Suite::Mbrl) {
         if let Some((flag, _)) = mpc_only.iter().find(|(_, set)| *set) {
             bail!("{flag} does not apply to --suite {suite} (it is for mpc)");
         }

@@ -183,3 +183,130 @@ pub fn run(args: MbrlArgs, out: Out) -> Result<()> {
     }
     out.summary(&json)
 }
+
+/// The angle entry of a plant's state whose predictive band the suite draws (the pole).
+fn pole_dim(plant: &str) -> usize {
+    match plant {
+        "pendulum-swingup" => 0,
+        "cartpole-swingup" => 2,
+        _ => 1,
+    }
+}
+
+/// `gprl compare --suite mbrl`: presets × seeds, the table, `report.json` and the figures
+/// (`returns.png`: mean return per episode; `effective_dim.png`: mean `d̃` per episode;
+/// `bands-PRESET.png`: the last model's one-step predictive band of the pole angle along a
+/// held-out rollout, seed of the first run).
+pub fn compare_suite(
+    presets: Option<Vec<String>>,
+    seeds: usize,
+    episodes: Option<usize>,
+    threads: Option<usize>,
+    dir: &std::path::Path,
+    out: Out,
+) -> Result<()> {
+    use gprl_experiments::mbrl::suite::{run_suite, table, DEFAULT_PRESETS};
+    use gprl_plot::{Chart, Legend, Series};
+
+    let presets: Vec<String> =
+        presets.unwrap_or_else(|| DEFAULT_PRESETS.iter().map(|s| s.to_string()).collect());
+    let seeds: Vec<u64> = (0..seeds as u64).collect();
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    out.progress(format!(
+        "mbrl suite: {} presets × {} seeds, {threads} at a time, into {}",
+        presets.len(),
+        seeds.len(),
+        dir.display()
+    ));
+    std::fs::create_dir_all(dir)?;
+    let report = run_suite(&presets, &seeds, episodes, threads, dir, &|s, reused| {
+        out.progress(format!(
+            "{} seed {}: episodes to solve {}{}",
+            s.name,
+            s.seed,
+            s.episodes_to_solve
+                .map(|k| k.to_string())
+                .unwrap_or_else(|| "–".into()),
+            if reused { " (finished earlier)" } else { "" }
+        ))
+    })?;
+    let md = table(&report);
+    out.say(&md);
+    crate::output::write_json(&dir.join("report.json"), &report)?;
+    std::fs::write(dir.join("mbrl.md"), &md)?;
+    // Figures.
+    let mut returns = Chart::new("Return per episode (mean over seeds)", "episode", "return")
+        .legend(Legend::LowerRight);
+    let mut dims = Chart::new(
+        "Effective dimension d̃ per episode (mean over seeds)",
+        "episode",
+        "d̃",
+    )
+    .legend(Legend::UpperLeft);
+    for (c, dirs) in report.cells.iter().zip(&report.run_dirs) {
+        let x: Vec<f64> = (0..c.mean_returns.len()).map(|i| i as f64).collect();
+        returns = returns.with(Series::line(
+            c.model.clone(),
+            x.clone(),
+            c.mean_returns.clone(),
+        ));
+        let sums: Vec<_> = dirs
+            .iter()
+            .filter_map(|d| gprl_experiments::mbrl::run::read_summary(d.as_ref()).ok())
+            .collect();
+        let d: Vec<f64> = (0..x.len())
+            .map(|t| {
+                let v: Vec<f64> = sums
+                    .iter()
+                    .filter_map(|s| s.effective_dims.get(t).copied().flatten())
+                    .collect();
+                if v.is_empty() {
+                    f64::NAN
+                } else {
+                    v.iter().sum::<f64>() / v.len() as f64
+                }
+            })
+            .collect();
+        dims = dims.with(Series::line(c.model.clone(), x, d));
+        if let Some(first) = dirs.first() {
+            let text = std::fs::read_to_string(std::path::Path::new(first).join("bands.csv"))?;
+            let j = pole_dim(&c.plant);
+            let (mut t, mut y, mut m, mut lo, mut hi) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for line in text.lines().skip(1) {
+                let v: Vec<f64> = line.split(',').filter_map(|x| x.parse().ok()).collect();
+                if v.len() == 5 && v[1] as usize == j {
+                    t.push(v[0]);
+                    y.push(v[2]);
+                    m.push(v[3]);
+                    lo.push(v[3] - 1.96 * v[4]);
+                    hi.push(v[3] + 1.96 * v[4]);
+                }
+            }
+            if !t.is_empty() {
+                Chart::new(
+                    format!(
+                        "{}: one-step predictions of the pole angle on a held-out rollout",
+                        c.model
+                    ),
+                    "step",
+                    "pole angle (rad)",
+                )
+                .with(Series::line("mean ± 1.96 σ", t.clone(), m).band(lo, hi))
+                .with(Series::points("true next state", t, y))
+                .save(&dir.join(format!("bands-{}.png", c.preset)))?;
+            }
+        }
+    }
+    returns.save(&dir.join("returns.png"))?;
+    dims.save(&dir.join("effective_dim.png"))?;
+    out.progress(format!(
+        "wrote {0}/mbrl.md, report.json, returns.png, effective_dim.png, bands-*.png",
+        dir.display()
+    ));
+    out.summary(&serde_json::json!({ "report": report, "dir": dir.display().to_string() }))
+}

@@ -286,14 +286,21 @@ pub fn run_eval(a: EvalArgs, out: Out) -> Result<()> {
 
 /// Run `gprl presets`.
 pub fn run_presets(out: Out) -> Result<()> {
-    let names = presets::list_presets();
     let mut rows = Vec::new();
-    for n in &names {
-        let d = presets::describe(n)?;
+    for (kind, names, command) in [
+        ("train", presets::list_presets(), "gprl train --preset"),
+        ("mbrl", presets::list_mbrl_presets(), "gprl mbrl --preset"),
+    ] {
         if !out.json {
-            println!("{n:<26} {d}");
+            println!("# {command} NAME");
         }
-        rows.push(serde_json::json!({ "name": n, "description": d }));
+        for n in &names {
+            let d = presets::describe(n)?;
+            if !out.json {
+                println!("{n:<28} {d}");
+            }
+            rows.push(serde_json::json!({ "name": n, "kind": kind, "description": d }));
+        }
     }
     out.summary(&serde_json::json!({ "presets": rows }))
 }

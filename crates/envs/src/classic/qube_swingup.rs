@@ -22,10 +22,13 @@
 //! - **Observation space**: `Box(-inf, inf, (6,))`: `cos θ, sin θ, cos α, sin α, θ̇, α̇` (θ the
 //!   arm angle, α the pendulum angle, 0 upright), float64. The state ([`Env::state`]) is
 //!   `[θ, α, θ̇, α̇]` with raw angles.
-//! - **Rewards**: [`qube_reward`], in (0, 1]: `exp(−d² / (2 L_p²))` with `d` the distance of the
-//!   pendulum tip from its upright position, `d² = 2 L_p² (1 − cos α)`, i.e.
-//!   `exp(−(1 − cos α))` — MC-PILCO's saturating tip reward (Amadio et al., IEEE T-RO 2022)
-//!   on the Furuta pendulum. `e^{−2}` hanging down, 1 upright.
+//! - **Rewards**: [`qube_reward`], in (0, 1]: the exponentiated quadratic error
+//!   `exp(−(eᵀ Q e + R V²))` of the state after the step, `e = (θ, α, θ̇, α̇)` with `α` wrapped
+//!   to `(−π, π]` (0 upright) and the arm angle `θ` raw (the real arm's cable limits it), `Q =
+//!   diag(0.3, 1, 0.02, 0.005)`, `R = 0.004` per V² — the form of SimuRLacra's Qube swing-up
+//!   task (Muratore et al., `QQubeSwingUpSim`). The velocity and arm terms make balancing pay
+//!   more than spinning the pendulum through upright (which a reward of `α` alone,
+//!   `exp(−(1 − cos α))`, rewards nearly as well). `≈ e^{−π²}` hanging down at rest, 1 upright.
 //! - **Starting state**: `θ, θ̇, α̇` uniform in (-0.05, 0.05) and `α = π + U(-0.05, 0.05)`
 //!   (hanging down), from the NumPy stream of the seed (as `CartPoleSwingUp-v0`).
 //! - **Episode end**: no termination; truncation at 250 steps (5 s) in [`crate::make`].
@@ -173,10 +176,20 @@ pub fn qube_step(p: &QubeParams, s: [f64; 4], v: f64) -> [f64; 4] {
     y
 }
 
-/// The Qube swing-up reward `exp(−(1 − cos α))` of the state `[θ, α, θ̇, α̇]` after the step
-/// (see the module docs; the action does not enter).
-pub fn qube_reward(state: [f64; 4], _action: f64) -> f64 {
-    (-(1.0 - state[1].cos())).exp()
+/// Weights `Q` of the reward's state error `(θ, α, θ̇, α̇)` (see the module docs).
+pub const REWARD_Q: [f64; 4] = [0.3, 1.0, 0.02, 0.005];
+/// Weight `R` of the reward's voltage term (per V²).
+pub const REWARD_R: f64 = 0.004;
+
+/// The Qube swing-up reward `exp(−(eᵀ Q e + R V²))` of the state `[θ, α, θ̇, α̇]` after the
+/// step and the voltage `V` (see the module docs).
+pub fn qube_reward(state: [f64; 4], voltage: f64) -> f64 {
+    let alpha = (state[1] + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+        - std::f64::consts::PI;
+    let e = [state[0], alpha, state[2], state[3]];
+    let cost: f64 = e.iter().zip(REWARD_Q).map(|(x, q)| q * x * x).sum::<f64>()
+        + REWARD_R * voltage * voltage;
+    (-cost).exp()
 }
 
 /// The Qube-Servo 2 swing-up (see the module docs).

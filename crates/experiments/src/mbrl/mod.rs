@@ -5,6 +5,7 @@
 
 pub mod config;
 pub mod run;
+pub mod suite;
 
 pub use config::{make_plant, MbrlRunConfig, PLANTS};
 pub use run::{run_config, run_to_folder, MbrlOutcome, MbrlSummary};

@@ -50,6 +50,17 @@ pub struct MbrlSummary {
     pub final_effective_dim: Option<f64>,
     /// Number of physical parameters of the plant's simulator (the bound on SIM2GP's `d̃`).
     pub physical_params: usize,
+    /// Per episode: `d̃` of the model it planned on (`None` for random episodes).
+    pub effective_dims: Vec<Option<f64>>,
+    /// Per episode: held-out one-step RMSE of that model.
+    pub rmse: Vec<Option<f64>>,
+    /// Per episode: held-out 95 % coverage of that model.
+    pub coverage95: Vec<Option<f64>>,
+    /// Per episode: one-step RMSE of the model the episode planned on, on the episode's own
+    /// transitions (not in its training data).
+    pub episode_rmse: Vec<Option<f64>>,
+    /// Per episode: 95 % coverage of that model on the episode's own transitions.
+    pub episode_coverage95: Vec<Option<f64>>,
     /// Wall seconds of the whole run (fits, planning and the plant).
     pub wall_s: f64,
     /// Seconds spent fitting models.
@@ -118,6 +129,10 @@ pub fn state_box(plant: &Plant) -> Vec<f64> {
         .collect()
 }
 
+/// One point of a predictive band: step, state entry, true next value, predictive mean and
+/// standard deviation.
+pub type BandPoint = (usize, usize, f64, f64, f64);
+
 /// The outcome of [`run_config`]: the summary, the loop's full record, the held-out data and
 /// the final model's one-step predictions along the first held-out episode.
 pub struct MbrlOutcome {
@@ -126,7 +141,7 @@ pub struct MbrlOutcome {
     /// Every episode's record.
     pub run: MbrlRun,
     /// One-step predictive bands along held-out episode 0: `(t, dim, true s', mean, std)`.
-    pub bands: Vec<(usize, usize, f64, f64, f64)>,
+    pub bands: Vec<BandPoint>,
 }
 
 /// Run `cfg` (its seed replaces `cfg.mbrl.seed`), calling `progress` after every episode.
@@ -151,7 +166,7 @@ pub fn run_config(
         let flat: Vec<f64> = states.iter().flatten().copied().collect();
         judge.solved(&flat).unwrap_or(false)
     };
-    let reward = plant.task().clone();
+    let reward = *plant.task();
     let mut observer = |r: &EpisodeRecord| progress(r);
     let hooks = RunHooks {
         solved: Some(&solved),
@@ -185,6 +200,27 @@ pub fn run_config(
             .map(|m| m.coverage95),
         final_effective_dim: last.and_then(|e| e.effective_dim),
         physical_params: sim.param_names().len(),
+        effective_dims: run.episodes.iter().map(|e| e.effective_dim).collect(),
+        rmse: run
+            .episodes
+            .iter()
+            .map(|e| e.model_error.as_ref().map(|m| m.rmse))
+            .collect(),
+        coverage95: run
+            .episodes
+            .iter()
+            .map(|e| e.model_error.as_ref().map(|m| m.coverage95))
+            .collect(),
+        episode_rmse: run
+            .episodes
+            .iter()
+            .map(|e| e.episode_error.as_ref().map(|m| m.rmse))
+            .collect(),
+        episode_coverage95: run
+            .episodes
+            .iter()
+            .map(|e| e.episode_error.as_ref().map(|m| m.coverage95))
+            .collect(),
         wall_s: t0.elapsed().as_secs_f64(),
         fit_s: run.episodes.iter().map(|e| e.fit_seconds).sum(),
         plan_s: run.episodes.iter().map(|e| e.plan_seconds).sum(),
@@ -202,7 +238,7 @@ fn bands(
     model: &dyn DynamicsModel,
     traj: &[Vec<Vec<f64>>],
     held_out: &Transitions,
-) -> Result<Vec<(usize, usize, f64, f64, f64)>> {
+) -> Result<Vec<BandPoint>> {
     let Some(first) = traj.first() else {
         return Ok(Vec::new());
     };
@@ -227,12 +263,12 @@ fn bands(
 /// actions) and `summary.json`.
 pub fn run_files(out: &MbrlOutcome) -> Result<Vec<(&'static str, String)>> {
     let mut csv = String::from(
-        "episode,phase,return,length,solved,data_size,fit_s,plan_s,effective_dim,rmse,coverage95\n",
+        "episode,phase,return,length,solved,data_size,fit_s,plan_s,effective_dim,rmse,coverage95,episode_rmse,episode_coverage95\n",
     );
     let opt = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
     for e in &out.run.episodes {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{:.6},{:.6},{},{},{}\n",
+            "{},{},{},{},{},{},{:.6},{:.6},{},{},{},{},{}\n",
             e.episode,
             match e.phase {
                 Phase::Random => "random",
@@ -247,6 +283,8 @@ pub fn run_files(out: &MbrlOutcome) -> Result<Vec<(&'static str, String)>> {
             opt(e.effective_dim),
             opt(e.model_error.as_ref().map(|m| m.rmse)),
             opt(e.model_error.as_ref().map(|m| m.coverage95)),
+            opt(e.episode_error.as_ref().map(|m| m.rmse)),
+            opt(e.episode_error.as_ref().map(|m| m.coverage95)),
         ));
     }
     let mut bands = String::from("t,dim,true,mean,std\n");

@@ -15,6 +15,13 @@
 //! the NLM's (the last stage sees the final residual); SIM2GP's own noise estimate only weights
 //! its fit and its Laplace posterior.
 //!
+//! Before that, a **validation check** ([`ResidualConfig::validation_fraction`]): the NLM is fitted
+//! to SIM2GP's residual on 80 % of the transitions and kept only if its mean explains at least
+//! 20 % of the residual on the other 20 %; otherwise the model is SIM2GP alone (until a later fit,
+//! on more data, passes). A few dozen transitions of a first episode let the network overfit
+//! and its posterior samples misguide the planner; the check measured and fixed exactly that
+//! (docs/design/sim2gp.md).
+//!
 //! Samples are consistent across a rollout: one SIM2GP draw (θ, or its linearised function) and
 //! one draw of the NLM's last-layer weights, added.
 
@@ -24,6 +31,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use gprl_gp::linalg::Mat;
+use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +54,15 @@ pub struct ResidualConfig {
     pub nlm: NlmConfig,
     /// Backfitting rounds (≥ 1; default 2: SIM2GP, NLM, SIM2GP without the NLM's mean, NLM).
     pub backfit_rounds: usize,
+    /// Fraction of the transitions held out to validate the NLM (default 0.2; 0 turns the check
+    /// off). The NLM is fitted to SIM2GP's residual on the rest; it is kept only if its mean
+    /// reduces the squared residual of the held-out part to at most `validation_ratio` of the
+    /// residual without it — otherwise the model is SIM2GP alone until a later fit passes. The
+    /// check guards the first episodes, where a few dozen transitions let the network overfit.
+    pub validation_fraction: f64,
+    /// The largest ratio of held-out squared residuals (with / without the NLM) that keeps the
+    /// NLM (default 0.8).
+    pub validation_ratio: f64,
 }
 
 impl Default for ResidualConfig {
@@ -54,6 +71,8 @@ impl Default for ResidualConfig {
             sim2gp: Sim2GpConfig::default(),
             nlm: NlmConfig::default(),
             backfit_rounds: 2,
+            validation_fraction: 0.2,
+            validation_ratio: 0.8,
         }
     }
 }
@@ -70,6 +89,20 @@ impl ResidualConfig {
                 reason: "must be in 1..=20",
             });
         }
+        if !(0.0..0.9).contains(&self.validation_fraction) {
+            return Err(ModelError::InvalidConfig {
+                field: "validation_fraction",
+                value: self.validation_fraction.to_string(),
+                reason: "must be in [0, 0.9)",
+            });
+        }
+        if !(self.validation_ratio > 0.0 && self.validation_ratio <= 1.0) {
+            return Err(ModelError::InvalidConfig {
+                field: "validation_ratio",
+                value: self.validation_ratio.to_string(),
+                reason: "must be in (0, 1]",
+            });
+        }
         Ok(())
     }
 }
@@ -82,6 +115,8 @@ pub struct Residual {
     encoding: Encoding,
     cfg: ResidualConfig,
     fitted: bool,
+    /// Whether the last fit kept the NLM (see [`ResidualConfig::validation_fraction`]).
+    active: bool,
 }
 
 impl Residual {
@@ -99,7 +134,13 @@ impl Residual {
             encoding,
             cfg,
             fitted: false,
+            active: false,
         })
+    }
+
+    /// Whether the last fit kept the NLM part (it passed the validation check).
+    pub fn nlm_active(&self) -> bool {
+        self.active
     }
 
     /// The physics part.
@@ -146,6 +187,43 @@ impl Residual {
         Ok(delta)
     }
 
+    /// The validation check of [`ResidualConfig::validation_fraction`]: fit the NLM to SIM2GP's
+    /// residual on a random part of `data` and compare the held-out squared residual with and
+    /// without its mean.
+    fn validate_nlm(&mut self, data: &Transitions, rng: &mut ChaCha8Rng) -> Result<bool> {
+        let n = data.len();
+        let n_val = (self.cfg.validation_fraction * n as f64).round() as usize;
+        if self.cfg.validation_fraction == 0.0 {
+            return Ok(true);
+        }
+        if n_val < 2 || n - n_val < 2 {
+            return Ok(false);
+        }
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.shuffle(rng);
+        let (val_idx, train_idx) = idx.split_at(n_val);
+        let train = data.select(train_idx);
+        let val = data.select(val_idx);
+        let base_delta = self.base_delta(&train)?;
+        self.nlm.fit_residual(&train, &base_delta, rng)?;
+        let ds = data.state_dim;
+        let target = self.encoding.deltas(&val);
+        let base_val = self.base_delta(&val)?;
+        let (mut mean, mut var) = (vec![0.0; n_val * ds], vec![0.0; n_val * ds]);
+        self.nlm
+            .predict_delta(&val.states, &val.actions, &mut mean, &mut var)?;
+        let noise = self.base.noise_var();
+        let (mut without, mut with) = (0.0, 0.0);
+        for i in 0..n_val * ds {
+            // Per output, in units of SIM2GP's noise, so that every state entry counts.
+            let w = 1.0 / noise[i % ds].max(1e-300);
+            let r = target[i] - base_val[i];
+            without += w * r * r;
+            with += w * (r - mean[i]) * (r - mean[i]);
+        }
+        Ok(with <= self.cfg.validation_ratio * without)
+    }
+
     /// `data` with the NLM's mean `Δ` taken off every next state (what SIM2GP should explain).
     fn without_nlm_mean(&self, data: &Transitions) -> Result<Transitions> {
         let (n, ds) = (data.len(), data.state_dim);
@@ -177,19 +255,20 @@ impl DynamicsModel for Residual {
         check_len("data state_dim", self.state_dim(), data.state_dim)?;
         check_len("data action_dim", self.action_dim(), data.action_dim)?;
         let t0 = Instant::now();
-        let mut iterations = 0;
+        let mut iterations = self.base.fit(data, rng)?.iterations;
         let mut objective = f64::NAN;
-        for round in 0..self.cfg.backfit_rounds {
-            let physics_data = if round == 0 {
-                data.clone()
-            } else {
-                self.without_nlm_mean(data)?
-            };
-            iterations += self.base.fit(&physics_data, rng)?.iterations;
-            let base_delta = self.base_delta(data)?;
-            let f = self.nlm.fit_residual(data, &base_delta, rng)?;
-            iterations += f.iterations;
-            objective = f.objective;
+        self.active = self.validate_nlm(data, rng)?;
+        if self.active {
+            for round in 0..self.cfg.backfit_rounds {
+                if round > 0 {
+                    let physics_data = self.without_nlm_mean(data)?;
+                    iterations += self.base.fit(&physics_data, rng)?.iterations;
+                }
+                let base_delta = self.base_delta(data)?;
+                let f = self.nlm.fit_residual(data, &base_delta, rng)?;
+                iterations += f.iterations;
+                objective = f.objective;
+            }
         }
         self.fitted = true;
         Ok(FitSummary {
@@ -214,6 +293,9 @@ impl DynamicsModel for Residual {
         check_len("mean [K, d_s]", k * ds, mean.len())?;
         check_len("cov [K, d_s, d_s]", k * ds * ds, cov.len())?;
         self.base.predict(states, actions, mean, cov)?;
+        if !self.active {
+            return Ok(());
+        }
         let base_noise = self.base.noise_var();
         let noise = self.nlm.noise_var();
         let mut dm = vec![0.0; k * ds];
@@ -231,6 +313,9 @@ impl DynamicsModel for Residual {
 
     fn sample(&self, rng: &mut ChaCha8Rng) -> Result<BoxedStateModel> {
         self.check_fitted()?;
+        if !self.active {
+            return self.base.sample(rng);
+        }
         let base = self.base.sample(rng)?;
         let delta = self.nlm.sample_delta(rng)?;
         Ok(Box::new(ResidualFunction::new(
@@ -242,6 +327,9 @@ impl DynamicsModel for Residual {
 
     fn mean_model(&self) -> Result<BoxedStateModel> {
         self.check_fitted()?;
+        if !self.active {
+            return self.base.mean_model();
+        }
         Ok(Box::new(ResidualFunction::new(
             self.base.mean_model()?,
             self.nlm.mean_delta()?,
@@ -256,6 +344,9 @@ impl DynamicsModel for Residual {
     /// `d̃ = Tr{(GᵀG + P)⁻¹ GᵀG} ≤ d_θ + d_s · P`.
     fn effective_dim(&self, data: &Transitions) -> Result<f64> {
         self.check_fitted()?;
+        if !self.active {
+            return self.base.effective_dim(data);
+        }
         data.validate()?;
         check_len("data state_dim", self.state_dim(), data.state_dim)?;
         check_len("data action_dim", self.action_dim(), data.action_dim)?;
@@ -319,6 +410,10 @@ impl DynamicsModel for Residual {
     }
 
     fn noise_var(&self) -> Vec<f64> {
-        self.nlm.noise_var()
+        if self.active {
+            self.nlm.noise_var()
+        } else {
+            self.base.noise_var()
+        }
     }
 }

@@ -3,15 +3,18 @@
 //!
 //! - Pendulum: Gymnasium's `Pendulum-v1` reward `−(wrap(φ)² + 0.1 φ̇² + 0.001 u²)` on the state
 //!   *before* the step (as Gymnasium computes it), `u` clipped to ±2.
-//! - Cart-pole: MC-PILCO's saturating reward on the pole tip (Amadio et al., IEEE T-RO 2022,
-//!   after PILCO's cost, Deisenroth & Rasmussen 2011): `exp(−d² / (2 ℓ²))` with `d` the distance
-//!   of the tip `(x + l sin φ, l cos φ)` from the upright tip position `(0, l)` and `ℓ = l`, on
-//!   the state *after* the step; `l` the nominal pole length (the reward is a fixed function of
-//!   the state, whatever the plant's true length). In `(0, 1]`; `e^{−2}` hanging down at `x = 0`.
-//! - Furuta: the same form on the pendulum tip, `exp(−d²/(2 L_p²))` with
-//!   `d² = 2 L_p² (1 − cos α)` (the arm angle does not move the tip relative to its upright
-//!   position), i.e. `exp(−(1 − cos α))`: `QubeSwingUp-v0`'s reward
-//!   ([`gprl_envs::classic::qube_swingup::qube_reward`]).
+//! - Cart-pole: the saturating reward of PILCO and MC-PILCO on the pole tip (Deisenroth &
+//!   Rasmussen 2011; Amadio et al., IEEE T-RO 2022): `exp(−d² / (2 σ_c²))` with `d` the distance
+//!   of the tip `(x + l sin φ, l cos φ)` from the upright tip position `(0, l)` and PILCO's
+//!   width `σ_c = 0.25` m, on the state *after* the step; `l` the nominal pole length (the reward
+//!   is a fixed function of the state, whatever the plant's true length). In `(0, 1]`. (A width
+//!   of `l` made the last 0.2 rad to upright nearly free: MPC then left the pole swaying just
+//!   outside the solve rule.)
+//! - Furuta: `QubeSwingUp-v0`'s exponentiated quadratic error
+//!   `exp(−(eᵀ Q e + R V²))`, `e = (θ, wrap(α), θ̇, α̇)`, `Q = diag(0.3, 1, 0.02, 0.005)`,
+//!   `R = 0.004` ([`gprl_envs::classic::qube_swingup::qube_reward`], after SimuRLacra's Qube
+//!   task). (A reward of the tip alone, `exp(−(1 − cos α))`, let MPC spin the pendulum through
+//!   upright and the arm round and round.)
 //!
 //! Solve rules ([`SwingUpTask::is_upright`]): the pole within 0.2 rad of upright (angles
 //! wrapped), and for the cart-pole also the cart within 0.3 m of the origin; the pendulum and
