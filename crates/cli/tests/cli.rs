@@ -1088,14 +1088,30 @@ fn mbrl_pendulum_swing_up_and_its_errors() {
     assert_eq!(code, 0, "{err}");
     let v = last_json(&out);
     assert_eq!(v["returns"].as_array().unwrap().len(), 2, "{v}");
-    assert_eq!(v["episodes_to_solve"], 1, "the pendulum swings up in one episode: {v}");
+    assert_eq!(
+        v["episodes_to_solve"], 1,
+        "the pendulum swings up in one episode: {v}"
+    );
     assert_eq!(v["model"], "sim2gp");
-    for f in ["config.toml", "episodes.csv", "bands.csv", "run.json", "summary.json"] {
+    for f in [
+        "config.toml",
+        "episodes.csv",
+        "bands.csv",
+        "run.json",
+        "summary.json",
+    ] {
         assert!(run.join(f).exists(), "{f}");
     }
     // The same seed gives the same returns.
     let (_, out2, _) = gprl(&[
-        "mbrl", "--preset", "pendulum-swingup-sim2gp", "--episodes", "1", "--seed", "0", "--json",
+        "mbrl",
+        "--preset",
+        "pendulum-swingup-sim2gp",
+        "--episodes",
+        "1",
+        "--seed",
+        "0",
+        "--json",
     ]);
     assert_eq!(last_json(&out2)["returns"], v["returns"]);
     // Errors: an existing run folder, an unknown plant, model, strategy; no plant at all.
@@ -1103,12 +1119,58 @@ fn mbrl_pendulum_swing_up_and_its_errors() {
         &["mbrl", "--preset", "pendulum-swingup-sim2gp", "--out", &r],
         "--out",
     );
-    assert_one_line_error(&["mbrl", "--env", "moon-landing", "--model", "gp"], "unknown plant");
-    assert_one_line_error(&["mbrl", "--env", "pendulum-swingup", "--model", "gpt"], "unknown model");
+    assert_one_line_error(
+        &["mbrl", "--env", "moon-landing", "--model", "gp"],
+        "unknown plant",
+    );
+    assert_one_line_error(
+        &["mbrl", "--env", "pendulum-swingup", "--model", "gpt"],
+        "unknown model",
+    );
     assert_one_line_error(
         &["mbrl", "--env", "pendulum-swingup", "--strategy", "greedy"],
         "unknown strategy",
     );
     assert_one_line_error(&["mbrl"], "--preset");
     assert_one_line_error(&["mbrl", "--preset", "no-such-preset"], "no-such-preset");
+}
+
+/// `gprl compare --suite mbrl`: a one-seed, one-episode suite writes its table, report and
+/// figures; run again on the same folder it reuses the finished run.
+#[test]
+fn mbrl_suite_runs_and_resumes() {
+    let dir = tmp("mbrl_suite");
+    let d = dir.display().to_string();
+    let args = [
+        "compare",
+        "--suite",
+        "mbrl",
+        "--presets",
+        "pendulum-swingup-sim2gp",
+        "--seeds",
+        "1",
+        "--episodes",
+        "1",
+        "--threads",
+        "1",
+        "--out",
+        &d,
+        "--json",
+    ];
+    let (code, out, err) = gprl(&args);
+    assert_eq!(code, 0, "{err}");
+    let v = last_json(&out);
+    let cell = &v["report"]["cells"][0];
+    assert_eq!(cell["model"], "sim2gp", "{v}");
+    assert_eq!(cell["solved_within_3"], 1, "{v}");
+    for f in ["mbrl.md", "report.json", "returns.png", "effective_dim.png"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let (code, _, err) = gprl(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("finished earlier"), "{err}");
+    assert_one_line_error(
+        &["compare", "--suite", "mbrl", "--env", "Pendulum-v1"],
+        "--env does not apply",
+    );
 }

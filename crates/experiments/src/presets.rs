@@ -92,22 +92,17 @@ pub fn list_mbrl_presets() -> Vec<&'static str> {
     MBRL_PRESETS.iter().map(|(n, _)| *n).collect()
 }
 
-/// Parse and validate model-based preset `name`; a name ending in `.toml` is read as a file.
-pub fn mbrl_preset_config(name: &str) -> Result<crate::mbrl::MbrlRunConfig> {
-    if name.ends_with(".toml") {
-        let text = std::fs::read_to_string(name)
-            .map_err(|e| ExpError::io(std::path::Path::new(name), e))?;
-        return crate::mbrl::MbrlRunConfig::from_toml(&text);
-    }
-    let text = MBRL_PRESETS
+/// The TOML text of model-based preset `name` ([`crate::mbrl::MbrlRunConfig::from_preset`]
+/// parses it); [`ExpError::UnknownPreset`] lists the known ones.
+pub fn mbrl_preset(name: &str) -> Result<&'static str> {
+    MBRL_PRESETS
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, t)| *t)
         .ok_or_else(|| ExpError::UnknownPreset {
             name: name.to_string(),
             known: list_mbrl_presets().join(", "),
-        })?;
-    crate::mbrl::MbrlRunConfig::from_toml(text)
+        })
 }
 
 /// The first comment line of a preset (its one-line description, for `gprl presets`).
@@ -140,19 +135,6 @@ mod tests {
     }
 
     #[test]
-    fn every_mbrl_preset_parses_validates_and_is_named_after_its_file() {
-        for name in list_mbrl_presets() {
-            let cfg = mbrl_preset_config(name).unwrap_or_else(|e| panic!("{name}: {e}"));
-            assert_eq!(cfg.name, name);
-            assert!(
-                !describe(name).unwrap().is_empty(),
-                "{name} has no description line"
-            );
-        }
-        assert!(mbrl_preset_config("no-such-preset").is_err());
-    }
-
-    #[test]
     fn a_toml_path_is_read_as_a_config_file() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/cartpole-random.toml");
         assert_eq!(preset_config(path).unwrap().name, "cartpole-random");
@@ -166,8 +148,8 @@ mod tests {
     fn toml_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap() {
             let p = e.unwrap().path();
-            if p.ends_with("sweeps") {
-                continue; // sweep files, not run files (crate::sweep::spec)
+            if p.ends_with("sweeps") || p.ends_with("mbrl") {
+                continue; // sweep files and model-based run files (their own tests)
             }
             if p.is_dir() {
                 toml_files(&p, out);

@@ -295,7 +295,9 @@ fn rewards_and_solve_rules() {
     };
     assert!((cp.reward(&[0.0; 4], &[0.0], &[0.0, 0.0, 0.0, 0.0]) - 1.0).abs() < 1e-15);
     assert!((cp.reward(&[0.0; 4], &[0.0], &[0.0, 0.0, PI, 0.0]) - (-2.0f64).exp()).abs() < 1e-12);
-    assert!((FurutaReward.reward(&[0.0; 4], &[0.0], &[0.0, 2.0 * PI, 0.0, 0.0]) - 1.0).abs() < 1e-12);
+    assert!(
+        (FurutaReward.reward(&[0.0; 4], &[0.0], &[0.0, 2.0 * PI, 0.0, 0.0]) - 1.0).abs() < 1e-12
+    );
     let want = (-(0.3 + 0.02 * 9.0 + 0.004 * 4.0f64)).exp();
     assert!((FurutaReward.reward(&[0.0; 4], &[2.0], &[1.0, 0.0, 3.0, 0.0]) - want).abs() < 1e-12);
     assert!((qube_reward([0.0, PI, 0.0, 0.0], 0.0) - (-PI * PI).exp()).abs() < 1e-9);

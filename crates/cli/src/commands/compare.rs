@@ -99,7 +99,11 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
         }
         Suite::Mbrl => {
             let dir = a.out.unwrap_or_else(|| PathBuf::from("runs/compare-mbrl"));
-            check_dir_writable(&dir, "--out")?;
+            // A folder of an earlier mbrl suite is resumed (its finished runs are reused and its
+            // report rewritten); any other non-empty folder is refused.
+            if !dir.join("runs").is_dir() {
+                check_dir_writable(&dir, "--out")?;
+            }
             super::mbrl::compare_suite(
                 a.presets,
                 a.seeds.unwrap_or(10),

@@ -10,7 +10,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use gprl_experiments::mbrl::{run_config, run_to_folder, MbrlRunConfig, MbrlSummary, PLANTS};
-use gprl_experiments::presets::{list_mbrl_presets, mbrl_preset_config};
+use gprl_experiments::presets::list_mbrl_presets;
 use gprl_mbrl::run::{EpisodeRecord, Phase};
 use gprl_mbrl::Strategy;
 use gprl_models::ModelSpec;
@@ -55,7 +55,7 @@ pub struct MbrlArgs {
 
 fn config(args: &MbrlArgs) -> Result<MbrlRunConfig> {
     let mut cfg = match (&args.preset, &args.env) {
-        (Some(p), _) => mbrl_preset_config(p)?,
+        (Some(p), _) => MbrlRunConfig::from_preset(p)?,
         (None, Some(env)) => {
             if !PLANTS.contains(&env.as_str()) {
                 bail!(
@@ -64,7 +64,7 @@ fn config(args: &MbrlArgs) -> Result<MbrlRunConfig> {
                 );
             }
             let base = format!("{env}-sim2gp");
-            let mut cfg = mbrl_preset_config(&base)
+            let mut cfg = MbrlRunConfig::from_preset(&base)
                 .with_context(|| format!("the plant's base preset {base}"))?;
             cfg.name = format!("{env}-{}", args.model.as_deref().unwrap_or("sim2gp"));
             cfg
@@ -236,8 +236,11 @@ pub fn compare_suite(
     })?;
     let md = table(&report);
     out.say(&md);
-    crate::output::write_json(&dir.join("report.json"), &report)?;
-    std::fs::write(dir.join("mbrl.md"), &md)?;
+    write_atomic(
+        &dir.join("report.json"),
+        &serde_json::to_string_pretty(&report)?,
+    )?;
+    write_atomic(&dir.join("mbrl.md"), &md)?;
     // Figures.
     let mut returns = Chart::new("Return per episode (mean over seeds)", "episode", "return")
         .legend(Legend::LowerRight);
@@ -309,4 +312,13 @@ pub fn compare_suite(
         dir.display()
     ));
     out.summary(&serde_json::json!({ "report": report, "dir": dir.display().to_string() }))
+}
+
+/// Write `text` to `path` through a temporary file and a rename (a resumed suite rewrites its
+/// report; a reader never sees half of one).
+fn write_atomic(path: &std::path::Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
 }

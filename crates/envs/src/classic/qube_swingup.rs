@@ -187,8 +187,8 @@ pub fn qube_reward(state: [f64; 4], voltage: f64) -> f64 {
     let alpha = (state[1] + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
         - std::f64::consts::PI;
     let e = [state[0], alpha, state[2], state[3]];
-    let cost: f64 = e.iter().zip(REWARD_Q).map(|(x, q)| q * x * x).sum::<f64>()
-        + REWARD_R * voltage * voltage;
+    let cost: f64 =
+        e.iter().zip(REWARD_Q).map(|(x, q)| q * x * x).sum::<f64>() + REWARD_R * voltage * voltage;
     (-cost).exp()
 }
 

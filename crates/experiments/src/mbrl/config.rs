@@ -57,6 +57,17 @@ impl MbrlRunConfig {
         Ok(cfg)
     }
 
+    /// Model-based preset `name` (`gprl presets` lists them), parsed and validated; a name
+    /// ending in `.toml` is read as a run file instead.
+    pub fn from_preset(name: &str) -> Result<Self> {
+        if name.ends_with(".toml") {
+            let text = std::fs::read_to_string(name)
+                .map_err(|e| ExpError::io(std::path::Path::new(name), e))?;
+            return Self::from_toml(&text);
+        }
+        Self::from_toml(crate::presets::mbrl_preset(name)?)
+    }
+
     /// As TOML text.
     pub fn to_toml(&self) -> Result<String> {
         toml::to_string(self).map_err(|e| ExpError::ConfigParse(e.to_string()))
@@ -97,4 +108,38 @@ pub fn make_plant(name: &str, unmodelled_effects: bool) -> Result<Plant> {
     } else {
         plant.without_unmodelled_effects()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::{describe, list_mbrl_presets};
+
+    #[test]
+    fn every_mbrl_preset_parses_validates_and_is_named_after_its_file() {
+        for name in list_mbrl_presets() {
+            let cfg = MbrlRunConfig::from_preset(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(cfg.name, name);
+            assert!(
+                !describe(name).unwrap().is_empty(),
+                "{name} has no description line"
+            );
+            assert!(PLANTS.contains(&cfg.plant.as_str()));
+            let again = MbrlRunConfig::from_toml(&cfg.to_toml().unwrap())
+                .unwrap_or_else(|e| panic!("{name}: re-parse: {e}"));
+            assert_eq!(again, cfg, "{name}");
+        }
+        assert!(MbrlRunConfig::from_preset("no-such-preset").is_err());
+    }
+
+    #[test]
+    fn unknown_keys_and_plants_are_refused() {
+        let text = crate::presets::mbrl_preset("cartpole-swingup-sim2gp").unwrap();
+        let typo = text.replace("episodes = 5", "episodez = 5");
+        assert!(MbrlRunConfig::from_toml(&typo).is_err());
+        let plant = text.replace("plant = \"cartpole-swingup\"", "plant = \"moon\"");
+        assert!(MbrlRunConfig::from_toml(&plant).is_err());
+        let model = text.replace("type = \"sim2gp\"", "type = \"sim2gp\"\nmax_iterz = 3");
+        assert!(MbrlRunConfig::from_toml(&model).is_err());
+    }
 }

@@ -11,7 +11,6 @@ use serde::{Deserialize, Serialize};
 use super::config::MbrlRunConfig;
 use super::run::{read_summary, run_to_folder, MbrlSummary};
 use crate::error::{ExpError, Result};
-use crate::presets::mbrl_preset_config;
 
 /// The suite's default presets: the cart-pole swing-up with every model, the same planner.
 pub const DEFAULT_PRESETS: [&str; 6] = [
@@ -91,7 +90,7 @@ pub fn run_suite(
     }
     let mut jobs: Vec<(usize, MbrlRunConfig, PathBuf)> = Vec::new();
     for (p, name) in presets.iter().enumerate() {
-        let base = mbrl_preset_config(name)?;
+        let base = MbrlRunConfig::from_preset(name)?;
         for &s in seeds {
             let mut cfg = base.clone();
             cfg.seed = s;

@@ -8,8 +8,9 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use super::config::EnsembleConfig;
 use super::predict::{member_forward, sigmoid, softplus};
-use super::{EnsembleConfig, EnsembleFit, Member};
+use super::state::{EnsembleFit, Member};
 use crate::data::Transitions;
 use crate::error::{ModelError, Result};
 use crate::gp_dynamics::{check_data_dims, config_invalid as invalid, Standardiser};

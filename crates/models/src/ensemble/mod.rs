@@ -34,18 +34,19 @@ mod config;
 mod fit;
 mod predict;
 mod sample;
+mod state;
 
 use std::sync::Arc;
 
-use gprl_nn::Mlp;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 pub use config::EnsembleConfig;
+use state::EnsembleFit;
 
-use crate::data::{Encoding, Transitions};
+use crate::data::Transitions;
 use crate::error::{ModelError, Result};
-use crate::gp_dynamics::{check_data_dims, check_predict_args, Standardiser};
+use crate::gp_dynamics::{check_data_dims, check_predict_args};
 use crate::model::{BoxedStateModel, DynamicsModel, FitSummary};
 
 /// PETS-style probabilistic ensemble; see the module docs.
@@ -53,25 +54,6 @@ use crate::model::{BoxedStateModel, DynamicsModel, FitSummary};
 pub struct Ensemble {
     config: EnsembleConfig,
     fitted: Option<Arc<EnsembleFit>>,
-}
-
-/// One trained member: the network and its log-variance bounds (`d_s` each).
-#[derive(Clone, Debug)]
-pub(crate) struct Member {
-    pub(crate) net: Mlp<f64>,
-    pub(crate) max_lv: Vec<f64>,
-    pub(crate) min_lv: Vec<f64>,
-}
-
-/// What a fitted ensemble, its mean model and its samples share.
-#[derive(Clone, Debug)]
-pub(crate) struct EnsembleFit {
-    pub(crate) encoding: Encoding,
-    pub(crate) x_scale: Standardiser,
-    pub(crate) y_scale: Standardiser,
-    pub(crate) members: Vec<Member>,
-    /// Mean aleatoric variance per output on the training inputs (`Δ` units).
-    pub(crate) noise_var: Vec<f64>,
 }
 
 impl Ensemble {

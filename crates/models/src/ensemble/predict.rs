@@ -2,7 +2,7 @@
 
 use gprl_nn::Cache;
 
-use super::{EnsembleFit, Member};
+use super::state::{EnsembleFit, Member};
 use crate::data::Transitions;
 use crate::effective_dim::effective_dim_dense;
 use crate::error::Result;

@@ -9,7 +9,7 @@ use gprl_control::ControlError;
 use gprl_nn::Cache;
 
 use super::predict::member_forward;
-use super::EnsembleFit;
+use super::state::EnsembleFit;
 use crate::gp_dynamics::check_state_model_args;
 
 /// `s' = s + Δ` with `Δ` member `member`'s mean, or (`None`) the mean over members.
@@ -61,7 +61,7 @@ impl StateModel for MemberModel {
         let enc = &f.encoding;
         let (ds, da, d) = (enc.state_dim, enc.action_dim, enc.input_dim());
         let k = check_state_model_args(ds, da, states, actions, next)?;
-        let members: &[super::Member] = match self.member {
+        let members: &[super::state::Member] = match self.member {
             Some(e) => std::slice::from_ref(&f.members[e]),
             None => &f.members,
         };

@@ -11,7 +11,8 @@ use rand::RngCore;
 use rand_chacha::ChaCha8Rng;
 
 use super::config::invalid;
-use super::{check_data_dims, GpDynamicsConfig, GpFit, OutputGp, Standardiser};
+use super::config::GpDynamicsConfig;
+use super::state::{check_data_dims, GpFit, OutputGp, Standardiser};
 use crate::data::Transitions;
 use crate::error::{ModelError, Result};
 use crate::model::FitSummary;

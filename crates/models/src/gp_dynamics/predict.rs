@@ -3,7 +3,7 @@
 use gprl_gp::linalg::Mat;
 
 use super::fit::se;
-use super::GpFit;
+use super::state::GpFit;
 use crate::data::Transitions;
 use crate::effective_dim::effective_dim_dense;
 use crate::error::Result;

@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use super::fit::se;
-use super::{check_state_model_args, GpFit};
+use super::state::{check_state_model_args, GpFit};
 
 /// A random-Fourier-feature prior draw of one output: `Σ_i amp_i cos(ω_iᵀ (x/ℓ) + b_i)`.
 #[derive(Clone, Debug)]

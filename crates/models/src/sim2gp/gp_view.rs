@@ -86,7 +86,7 @@ impl GpView {
                 reason: "the GP view needs a proper prior (every precision > 0)",
             });
         }
-        super::check_data(&*sim, data)?;
+        super::posterior::check_data(&*sim, data)?;
         check_dense(data.len() * ds)?;
         let lin = linearise(&*sim, prior, phi_lin, data)?;
         let m = lin.residual.len();

@@ -30,6 +30,8 @@ pub mod posterior;
 pub mod prior;
 pub mod sample;
 
+pub(crate) use posterior::check_data;
+
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -73,13 +75,6 @@ struct Sim2GpFile {
     config: Sim2GpConfig,
     prior: ParamPrior,
     posterior: Option<LaplacePosterior>,
-}
-
-/// Check that a data set or a batch belongs to `sim`.
-pub(crate) fn check_data(sim: &dyn Simulator, data: &Transitions) -> Result<()> {
-    check_len("transitions state_dim", sim.state_dim(), data.state_dim)?;
-    check_len("transitions action_dim", sim.action_dim(), data.action_dim)?;
-    data.validate()
 }
 
 impl Sim2Gp {

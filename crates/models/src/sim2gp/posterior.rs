@@ -174,3 +174,13 @@ pub(crate) fn predict(
     }
     Ok(())
 }
+
+/// Check that a data set or a batch belongs to `sim`.
+pub(crate) fn check_data(
+    sim: &dyn crate::sim::Simulator,
+    data: &crate::data::Transitions,
+) -> Result<()> {
+    crate::data::check_len("transitions state_dim", sim.state_dim(), data.state_dim)?;
+    crate::data::check_len("transitions action_dim", sim.action_dim(), data.action_dim)?;
+    data.validate()
+}
