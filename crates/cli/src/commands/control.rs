@@ -54,7 +54,7 @@ pub struct OptimizeArgs {
 #[command(allow_negative_numbers = true)]
 pub struct PlanArgs {
     /// Environment (continuous actions): Pendulum-v1, MountainCarContinuous-v0,
-    /// LunarLanderContinuous-v3, CartPoleSwingUp-v0.
+    /// LunarLanderContinuous-v3, CartPoleSwingUp-v0, QubeSwingUp-v0.
     #[arg(long, default_value = "Pendulum-v1")]
     pub env: String,
     /// Method: cem, icem, mppi, ais, reps, lbps, essps.
