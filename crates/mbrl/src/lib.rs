@@ -14,6 +14,17 @@
 //!
 //! See `docs/design/psrl.md` for the strategies, the PSAL objective and how episodes are
 //! counted.
+//!
+//! PSRL on RiverSwim: the second half of 200 episodes adds far less regret than the first.
+//!
+//! ```
+//! use gprl_mbrl::tabular::{run_tabular, TabularAgent, TabularConfig, TabularMdp};
+//! let mdp = TabularMdp::river_swim(6, 20, 0.1);
+//! let run = run_tabular(&mdp, &TabularConfig::new(TabularAgent::Psrl, 200, 0))?;
+//! let r = &run.cumulative_regret;
+//! assert!(r[199] - r[99] < 0.5 * r[99], "{} then {}", r[99], r[199]);
+//! # Ok::<(), gprl_mbrl::MbrlError>(())
+//! ```
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
