@@ -257,24 +257,11 @@ pub fn compare_suite(
             x.clone(),
             c.mean_returns.clone(),
         ));
-        let sums: Vec<_> = dirs
-            .iter()
-            .filter_map(|d| gprl_experiments::mbrl::run::read_summary(d.as_ref()).ok())
-            .collect();
-        let d: Vec<f64> = (0..x.len())
-            .map(|t| {
-                let v: Vec<f64> = sums
-                    .iter()
-                    .filter_map(|s| s.effective_dims.get(t).copied().flatten())
-                    .collect();
-                if v.is_empty() {
-                    f64::NAN
-                } else {
-                    v.iter().sum::<f64>() / v.len() as f64
-                }
-            })
-            .collect();
-        dims = dims.with(Series::line(c.model.clone(), x, d));
+        dims = dims.with(Series::line(
+            c.model.clone(),
+            x,
+            c.mean_effective_dims.clone(),
+        ));
         if let Some(first) = dirs.first() {
             let text = std::fs::read_to_string(std::path::Path::new(first).join("bands.csv"))?;
             let j = pole_dim(&c.plant);

@@ -174,7 +174,8 @@ pub fn run_config(
         observer: Some(&mut observer),
     };
     let run = run_mbrl(&mut plant, model.as_mut(), &reward, &loop_cfg, hooks)?;
-    let bands = bands(model.as_ref(), &held_traj, &held_out)?;
+    let first_steps = held_traj.first().map_or(0, |t| t.len().saturating_sub(1));
+    let bands = bands(model.as_ref(), first_steps, &held_out)?;
     let last = run.episodes.iter().rev().find(|e| e.phase == Phase::Model);
     let dt = sim.dt();
     let interaction_s_to_solve = run.episodes_to_solve.map(|k| {
@@ -236,20 +237,16 @@ pub fn run_config(
 /// trajectory (teacher-forced: each prediction starts from the true state).
 fn bands(
     model: &dyn DynamicsModel,
-    traj: &[Vec<Vec<f64>>],
+    first_episode_steps: usize,
     held_out: &Transitions,
 ) -> Result<Vec<BandPoint>> {
-    let Some(first) = traj.first() else {
-        return Ok(Vec::new());
-    };
-    let (ds, da) = (held_out.state_dim, held_out.action_dim);
-    let steps = first.len().saturating_sub(1).min(held_out.len());
+    let ds = held_out.state_dim;
+    let steps = first_episode_steps.min(held_out.len());
     let mut out = Vec::with_capacity(steps * ds);
     let mut mean = vec![0.0; ds];
     let mut cov = vec![0.0; ds * ds];
     for t in 0..steps {
         let (s, a, next) = held_out.row(t);
-        debug_assert_eq!(a.len(), da);
         model.predict(s, a, &mut mean, &mut cov)?;
         for j in 0..ds {
             out.push((t, j, next[j], mean[j], cov[j * ds + j].max(0.0).sqrt()));

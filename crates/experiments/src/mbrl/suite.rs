@@ -45,6 +45,8 @@ pub struct MbrlCell {
     pub median_interaction_s: Option<f64>,
     /// Mean return per episode over seeds (random episodes first).
     pub mean_returns: Vec<f64>,
+    /// Mean `d̃` per episode over seeds (NaN for random episodes).
+    pub mean_effective_dims: Vec<f64>,
     /// Mean held-out RMSE of the last model.
     pub rmse: Option<f64>,
     /// Mean held-out 95 % coverage of the last model.
@@ -168,6 +170,15 @@ pub fn cell(preset: &str, runs: &[MbrlSummary]) -> MbrlCell {
     let mean_returns = (0..len)
         .map(|t| mean(runs.iter().filter_map(|r| r.returns.get(t).copied())).unwrap_or(f64::NAN))
         .collect();
+    let mean_effective_dims = (0..len)
+        .map(|t| {
+            mean(
+                runs.iter()
+                    .filter_map(|r| r.effective_dims.get(t).copied().flatten()),
+            )
+            .unwrap_or(f64::NAN)
+        })
+        .collect();
     MbrlCell {
         preset: preset.to_string(),
         plant: first.map(|r| r.plant.clone()).unwrap_or_default(),
@@ -192,6 +203,7 @@ pub fn cell(preset: &str, runs: &[MbrlSummary]) -> MbrlCell {
             (!v.is_empty()).then(|| median(v))
         },
         mean_returns,
+        mean_effective_dims,
         rmse: mean(runs.iter().filter_map(|r| r.final_rmse)),
         coverage95: mean(runs.iter().filter_map(|r| r.final_coverage95)),
         episode_rmse: mean(
