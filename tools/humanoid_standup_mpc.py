@@ -15,7 +15,8 @@ smoother), power (mean ‖a_t‖), seconds per planning step.
 Run (the gprl package and MuJoCo in the venv; `tools/setup_venv.sh`, then
 `tools/.venv/bin/pip install .`):
     tools/.venv/bin/python tools/humanoid_standup_mpc.py --seeds 0-2 --out runs/humanoid-mpc
-    (--steps / --samples / --horizon shorten it; --report DIR re-prints a written summary)
+    (--steps / --samples / --horizon shorten it; --report DIR re-prints a written summary;
+    rerunning into a folder with a summary.json.partial resumes it, skipping finished episodes)
 Writes DIR/summary.json (every episode's return, Sm, power, timings, actions, rewards) and
 DIR/humanoid_standup_mpc.png (reward per step and action norm per step, per method).
 """
@@ -119,8 +120,26 @@ def main():
     summary = {"env": "HumanoidStandup-v5", "cpu": cpu_name(), "steps": a.steps,
                "samples": a.samples, "horizon": a.horizon, "warmstart_iters": a.warmstart,
                "started": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), "methods": {}}
+    partial_path = os.path.join(a.out, "summary.json.partial")
+    if os.path.exists(partial_path):
+        # Resume: keep the finished (seed, method) episodes of an interrupted run with the same
+        # settings; a partial file written with other settings is an error, not a silent mix.
+        old = json.load(open(partial_path))
+        for key in ("env", "steps", "samples", "horizon", "warmstart_iters"):
+            if old.get(key) != summary[key]:
+                sys.exit(f"{partial_path} was written with {key} = {old.get(key)!r}, not "
+                         f"{summary[key]!r}: choose another --out")
+        summary["methods"] = old["methods"]
+        summary["started"] = old["started"]
+        summary.setdefault("cpus", [old["cpu"]])
+        if summary["cpu"] not in summary["cpus"]:
+            summary["cpus"].append(summary["cpu"])
+        done = sum(len(v) for v in summary["methods"].values())
+        print(f"resuming {partial_path}: {done} episodes already done", flush=True)
     for seed in seeds_of(a.seeds):
         for label in labels:
+            if any(r["seed"] == seed for r in summary["methods"].get(label, [])):
+                continue
             method, prior, opts = METHODS[label]
             env = gym.make("HumanoidStandup-v5")
             mpc = MPC(env, method, prior, samples=a.samples, horizon=a.horizon,
