@@ -9,6 +9,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/pip" install -q --upgrade pip
 "$venv/bin/pip" install -q numpy scipy scikit-learn "gymnasium[box2d,classic-control]>=1.0" pygame
-"$venv/bin/pip" install -q torch gpytorch pytorch-mppi stable-baselines3
+# torch 2.16 removed torch.jit.script, which linear_operator (GPyTorch) still decorates with.
+"$venv/bin/pip" install -q "torch<2.16" gpytorch pytorch-mppi stable-baselines3
 "$venv/bin/pip" install -q "gymnasium[mujoco]" matplotlib
 "$venv/bin/python" -c "import gymnasium, sklearn, torch, gpytorch; print('venv ok', gymnasium.__version__, torch.__version__, gpytorch.__version__)"

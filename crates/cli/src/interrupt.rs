@@ -1,7 +1,8 @@
 //! Ctrl-C (SIGINT), SIGTERM and SIGHUP.
 //!
 //! One handler for the whole process ([`install`]), in two modes:
-//! - A command that can stop cleanly takes the [`stop_flag`] (`gprl train`, `gprl compare --suite
+//! - A command that can stop cleanly takes the [`stop_flag`] (`gprl train`, `gprl mbrl` (after
+//!   the episode in progress), `gprl compare --suite
 //!   cartpole|lunarlander`, `gprl` alone): the first signal only sets it, the run stops at its
 //!   next env step and the command says what it kept, exiting with [`EXIT_INTERRUPTED`].
 //! - Any other command, and any command on a second signal, stops at once: the temporary files

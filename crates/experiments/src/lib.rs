@@ -19,6 +19,9 @@
 //! - [`sweep`]: sweeps of presets × seeds × hyperparameters from a TOML file: the plan and its
 //!   run ids, the resumable sweep folder, the local backend and the entry point of a Ray task
 //!   (docs/design/sweeps.md).
+//! - [`imitation`]: continuous imitation runs (CSIL, BC, IQ-Learn from demonstrations) as
+//!   ordinary run files, one builder for `gprl imitate` and the Python package.
+//! - [`mbrl`]: model-based runs on the SIM2GP plants and their comparison suite.
 //! - [`step_function`]: the thesis's step-function figures (B.6 / B.7) for the exact GP, SVGP
 //!   and deep GP.
 //!
@@ -45,6 +48,7 @@ pub mod config;
 pub mod control_compare;
 pub mod energy;
 pub mod error;
+pub mod imitation;
 pub mod mbrl;
 pub mod presets;
 pub mod registry;

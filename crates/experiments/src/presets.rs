@@ -56,7 +56,17 @@ pub const MBRL_PRESETS: &[(&str, &str)] = &[
     mbrl_preset!("cartpole-swingup-ensemble"),
     mbrl_preset!("cartpole-swingup-nominal"),
     mbrl_preset!("pendulum-swingup-sim2gp"),
+    mbrl_preset!("pendulum-swingup-sim2gp-nlm"),
+    mbrl_preset!("pendulum-swingup-nlm"),
+    mbrl_preset!("pendulum-swingup-gp"),
+    mbrl_preset!("pendulum-swingup-ensemble"),
+    mbrl_preset!("pendulum-swingup-nominal"),
     mbrl_preset!("qube-swingup-sim2gp"),
+    mbrl_preset!("qube-swingup-sim2gp-nlm"),
+    mbrl_preset!("qube-swingup-nlm"),
+    mbrl_preset!("qube-swingup-gp"),
+    mbrl_preset!("qube-swingup-ensemble"),
+    mbrl_preset!("qube-swingup-nominal"),
 ];
 
 /// The TOML text of preset `name`; [`ExpError::UnknownPreset`] lists the known ones.

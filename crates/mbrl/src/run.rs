@@ -108,10 +108,16 @@ pub struct MbrlRun {
     /// The first model-based episode whose states satisfy the solved predicate, counted from 1
     /// after the random episodes (the random episodes are not counted); `None` if none did.
     pub episodes_to_solve: Option<usize>,
+    /// Whether the observer stopped the run before its last episode (an interruption).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stopped_early: bool,
 }
 
 /// A solved predicate over an episode's states (`[length + 1][d_s]`).
 pub type SolvedFn<'a> = &'a dyn Fn(&[Vec<f64>]) -> bool;
+
+/// An episode observer of [`RunHooks`]: `Break` ends the run after that episode.
+pub type Observer<'a> = &'a mut dyn FnMut(&EpisodeRecord) -> std::ops::ControlFlow<()>;
 
 /// An action source of [`act`]: the plant and the step index to an action.
 type PolicyFn<'a> = &'a mut dyn FnMut(&dyn Env, usize) -> Result<Vec<f64>>;
@@ -123,8 +129,10 @@ pub struct RunHooks<'a> {
     pub solved: Option<SolvedFn<'a>>,
     /// Held-out transitions for [`EpisodeRecord::model_error`].
     pub held_out: Option<&'a Transitions>,
-    /// Called with every episode's record as soon as it is complete.
-    pub observer: Option<&'a mut dyn FnMut(&EpisodeRecord)>,
+    /// Called with every episode's record as soon as it is complete; returning
+    /// `ControlFlow::Break(())` ends the run there (the record is kept and the run returned
+    /// with [`MbrlRun::stopped_early`] set: how an interrupted run keeps what it did).
+    pub observer: Option<Observer<'a>>,
 }
 
 /// One-step RMSE and 95 % coverage of `model`'s predictive distribution on `data`.
@@ -204,6 +212,7 @@ pub fn run_mbrl(
         random_episodes: cfg.random_episodes,
         episodes: Vec::with_capacity(cfg.total_episodes()),
         episodes_to_solve: None,
+        stopped_early: false,
     };
     let mut last_error = None;
     for (episode, seed) in seeds.enumerate() {
@@ -328,10 +337,15 @@ pub fn run_mbrl(
         if !random && rec.solved && run.episodes_to_solve.is_none() {
             run.episodes_to_solve = Some(episode - cfg.random_episodes + 1);
         }
-        if let Some(obs) = hooks.observer.as_mut() {
-            obs(&rec);
-        }
+        let flow = hooks
+            .observer
+            .as_mut()
+            .map_or(std::ops::ControlFlow::Continue(()), |obs| obs(&rec));
         run.episodes.push(rec);
+        if flow.is_break() {
+            run.stopped_early = true;
+            break;
+        }
     }
     Ok(run)
 }

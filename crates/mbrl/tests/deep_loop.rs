@@ -111,7 +111,10 @@ fn psal_explores_and_the_held_out_error_is_recorded() {
         let mut plant = DoubleIntegrator::new(0.01);
         let mut model = LinearModel::new(2, 1, 1e-4, 1.0);
         let mut seen = Vec::new();
-        let mut observer = |rec: &gprl_mbrl::EpisodeRecord| seen.push(rec.episode);
+        let mut observer = |rec: &gprl_mbrl::EpisodeRecord| {
+            seen.push(rec.episode);
+            std::ops::ControlFlow::Continue(())
+        };
         let hooks = RunHooks {
             held_out: Some(&held),
             observer: Some(&mut observer),
@@ -248,4 +251,40 @@ fn the_loop_drives_a_registered_env_through_its_time_limit() {
     }
     assert_eq!(r.episodes[1].data_size, 200);
     assert_eq!(r.model, "linear-blr");
+}
+
+#[test]
+fn an_observer_break_ends_the_run_after_that_episode() {
+    let mut plant = DoubleIntegrator::new(0.01);
+    let mut model = LinearModel::new(2, 1, 1e-4, 1.0);
+    let mut seen = Vec::new();
+    let mut observer = |rec: &gprl_mbrl::EpisodeRecord| {
+        seen.push(rec.episode);
+        if rec.episode == 1 {
+            std::ops::ControlFlow::Break(())
+        } else {
+            std::ops::ControlFlow::Continue(())
+        }
+    };
+    let hooks = RunHooks {
+        observer: Some(&mut observer),
+        ..RunHooks::default()
+    };
+    let r = run_mbrl(
+        &mut plant,
+        &mut model,
+        &QuadraticReward,
+        &config(Strategy::Mean),
+        hooks,
+    )
+    .unwrap();
+    assert_eq!(seen, [0, 1]);
+    assert_eq!(r.episodes.len(), 2, "the breaking episode is kept");
+    assert!(r.stopped_early);
+    // A complete run does not say it stopped early, and its JSON has no such field.
+    let full = run(Strategy::Mean, 0.01);
+    assert!(!full.stopped_early);
+    assert!(!serde_json::to_string(&full)
+        .unwrap()
+        .contains("stopped_early"));
 }

@@ -9,9 +9,7 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use gprl_experiments::config::{AgentConfig, RunConfig};
-use gprl_imitation::continuous::{ImitationConfig, Method as ContinuousMethod};
-use gprl_imitation::demos::Demonstrations;
+use gprl_experiments::imitation::ImitationRun;
 use gprl_imitation::tabular::demos::DemoRng;
 use gprl_imitation::tabular::{tabular_table, Method, Setting, TabularConfig, TabularTable};
 use std::path::PathBuf;
@@ -148,75 +146,29 @@ fn report(t: &TabularTable, out: Out) -> Result<()> {
     out.summary(&summary)
 }
 
-/// `gprl imitate --method ...`: validate the demonstrations against the env, build the run config
-/// and train it into the run folder.
+/// `gprl imitate --method ...`: the run file (demonstrations checked against the env) trained
+/// into the run folder.
 fn run_continuous(a: ImitateArgs, out: Out) -> Result<()> {
-    let method = ContinuousMethod::parse(a.method.as_deref().unwrap_or_default())?;
-    let (Some(env), Some(demos), Some(dir)) = (a.env.clone(), a.demos.clone(), a.out.clone())
-    else {
+    let (Some(method), Some(env), Some(demos), Some(dir)) = (
+        a.method.clone(),
+        a.env.clone(),
+        a.demos.clone(),
+        a.out.clone(),
+    ) else {
         bail!("--method needs --env, --demos and --out");
     };
-    let d = Demonstrations::read(&demos)?;
-    let e = gprl_envs::make(&env)?;
-    let (low, high) = match e.action_space() {
-        gprl_envs::Space::Box { low, high } => (low, high),
-        _ => bail!("{env} has discrete actions; continuous imitation needs a Box action space"),
-    };
-    d.check_env(&env, e.observation_space().dim(), &low, &high)
-        .map_err(|why| gprl_imitation::ImitationError::Demos {
-            path: demos.display().to_string(),
-            why,
-        })?;
-    if let Some(n) = a.n_demos {
-        if n == 0 || n > d.episodes.len() {
-            bail!(
-                "--n-demos {n}: the file holds {} episodes (1..={} allowed)",
-                d.episodes.len(),
-                d.episodes.len()
-            );
-        }
+    let run = ImitationRun {
+        n_demos: a.n_demos,
+        steps: a.steps,
+        bc_steps: a.bc_steps,
+        learning_starts: a.learning_starts,
+        negative_reward: a.negative_reward,
+        ent_coef: a.ent_coef,
+        actor_lr: a.actor_lr,
+        reward_lr: a.reward_lr,
+        ..ImitationRun::new(&method, &env, demos, a.seed)
     }
-    let mut cfg = ImitationConfig::new(method, &demos.display().to_string());
-    cfg.n_demos = a.n_demos;
-    cfg.negative_reward = a.negative_reward;
-    if let Some(s) = a.bc_steps {
-        cfg.bc.steps = s;
-    }
-    if let Some(s) = a.learning_starts {
-        cfg.learning_starts = s;
-    }
-    if let Some(v) = a.ent_coef {
-        cfg.ent_coef = v;
-    }
-    if let Some(v) = a.actor_lr {
-        cfg.actor_lr = v;
-    }
-    if let Some(v) = a.reward_lr {
-        cfg.reward_lr = v;
-    }
-    // BC learns nothing online: at most 1 000 env steps record its behaviour.
-    let steps = if method == ContinuousMethod::Bc {
-        a.steps.clamp(1, 1_000)
-    } else {
-        a.steps.max(1)
-    };
-    let name = format!(
-        "{}-{}",
-        env.to_lowercase().split('-').next().unwrap_or("env"),
-        method.name()
-    );
-    let run = RunConfig {
-        name,
-        env: env.clone(),
-        seed: a.seed,
-        episodes: steps,
-        max_steps: Some(steps),
-        eval_episodes: 10,
-        normalize: None,
-        solve_check: None,
-        agent: AgentConfig::Imitation(cfg),
-    };
-    run.validate()?;
+    .run_config()?;
     crate::commands::rl::train_config(&run, &dir, out)?;
     Ok(())
 }

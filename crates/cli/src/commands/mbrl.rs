@@ -14,8 +14,10 @@ use gprl_experiments::presets::list_mbrl_presets;
 use gprl_mbrl::run::{EpisodeRecord, Phase};
 use gprl_mbrl::Strategy;
 use gprl_models::ModelSpec;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
+use crate::interrupt::Interrupted;
 use crate::output::{refuse_non_empty_dir, Out};
 
 /// `gprl mbrl`.
@@ -128,6 +130,12 @@ pub fn run(args: MbrlArgs, out: Out) -> Result<()> {
         cfg.mbrl.random_episodes,
         cfg.seed
     ));
+    // Ctrl-C stops the run after the episode in progress; the run folder keeps the episodes so
+    // far (its summary says `interrupted`).
+    if let Some(dir) = &args.out {
+        crate::interrupt::watch_dir(dir.parent().unwrap_or(std::path::Path::new(".")));
+    }
+    let stop = crate::interrupt::stop_flag();
     let mut progress = |e: &EpisodeRecord| {
         let phase = match e.phase {
             Phase::Random => "random",
@@ -156,6 +164,11 @@ pub fn run(args: MbrlArgs, out: Out) -> Result<()> {
             e.fit_seconds,
             e.plan_seconds,
         ));
+        if stop.load(std::sync::atomic::Ordering::SeqCst) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
     };
     let summary: MbrlSummary = match &args.out {
         Some(dir) => {
@@ -165,6 +178,18 @@ pub fn run(args: MbrlArgs, out: Out) -> Result<()> {
         }
         None => run_config(&cfg, &mut progress)?.summary,
     };
+    if summary.interrupted {
+        let kept = match &args.out {
+            Some(dir) => format!("kept the partial run in {}", dir.display()),
+            None => "nothing written (no --out)".to_string(),
+        };
+        return Err(Interrupted(format!(
+            "stopped after {} of {} episodes; {kept}",
+            summary.returns.len(),
+            cfg.mbrl.total_episodes()
+        ))
+        .into());
+    }
     out.say(format!(
         "episodes to solve: {} ({} model-based episodes; wall {:.1} s)",
         summary

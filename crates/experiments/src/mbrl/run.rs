@@ -1,5 +1,6 @@
 //! One model-based run: build the plant and the model, run the PSRL loop, write the run folder.
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -67,6 +68,10 @@ pub struct MbrlSummary {
     pub fit_s: f64,
     /// Seconds spent planning (and stepping the plant).
     pub plan_s: f64,
+    /// The run was stopped (Ctrl-C) after its last recorded episode, before `mbrl.episodes`:
+    /// a partial run, which a suite does not reuse as finished.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
 }
 
 /// Held-out transitions of `plant`: `episodes` episodes of [`HELD_OUT_STEPS`] uniformly random
@@ -144,11 +149,13 @@ pub struct MbrlOutcome {
     pub bands: Vec<BandPoint>,
 }
 
+/// What [`run_config`] calls after every episode; `ControlFlow::Break(())` stops the run there
+/// (an interruption: the outcome keeps the episodes so far and says
+/// [`MbrlSummary::interrupted`]).
+pub type EpisodeProgress<'a> = &'a mut dyn FnMut(&EpisodeRecord) -> ControlFlow<()>;
+
 /// Run `cfg` (its seed replaces `cfg.mbrl.seed`), calling `progress` after every episode.
-pub fn run_config(
-    cfg: &MbrlRunConfig,
-    progress: &mut dyn FnMut(&EpisodeRecord),
-) -> Result<MbrlOutcome> {
+pub fn run_config(cfg: &MbrlRunConfig, progress: EpisodeProgress<'_>) -> Result<MbrlOutcome> {
     cfg.validate()?;
     let t0 = Instant::now();
     let mut plant = make_plant(&cfg.plant, cfg.unmodelled_effects)?;
@@ -225,6 +232,7 @@ pub fn run_config(
         wall_s: t0.elapsed().as_secs_f64(),
         fit_s: run.episodes.iter().map(|e| e.fit_seconds).sum(),
         plan_s: run.episodes.iter().map(|e| e.plan_seconds).sum(),
+        interrupted: run.stopped_early,
     };
     Ok(MbrlOutcome {
         summary,
@@ -301,7 +309,7 @@ pub fn run_files(out: &MbrlOutcome) -> Result<Vec<(&'static str, String)>> {
 pub fn run_to_folder(
     cfg: &MbrlRunConfig,
     dir: &Path,
-    progress: &mut dyn FnMut(&EpisodeRecord),
+    progress: EpisodeProgress<'_>,
 ) -> Result<(MbrlOutcome, PathBuf)> {
     let pending = PendingRun::create_with_config(dir, &cfg.to_toml()?)?;
     let out = run_config(cfg, progress)?;

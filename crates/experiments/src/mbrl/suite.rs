@@ -3,6 +3,7 @@
 //! interrupted suite resumes), and the report: per preset the episodes to solve, the returns
 //! per episode, the held-out error and calibration, `d̃` and the wall time.
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -109,10 +110,17 @@ pub fn run_suite(
             .map(|(p, cfg, run_dir)| {
                 if run_dir.join("summary.json").exists() {
                     let s = read_summary(run_dir)?;
+                    if s.interrupted {
+                        return Err(ExpError::InvalidConfig {
+                            field: "out".into(),
+                            value: run_dir.display().to_string(),
+                            why: "holds an interrupted (partial) run: remove it to rerun it".into(),
+                        });
+                    }
                     progress(&s, true);
                     return Ok((*p, s, run_dir.clone()));
                 }
-                let (out, d) = run_to_folder(cfg, run_dir, &mut |_| {})?;
+                let (out, d) = run_to_folder(cfg, run_dir, &mut |_| ControlFlow::Continue(()))?;
                 progress(&out.summary, false);
                 Ok((*p, out.summary, d))
             })

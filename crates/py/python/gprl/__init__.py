@@ -10,7 +10,8 @@ On import, every gprl environment is registered with Gymnasium as ``gprl/<Name>`
     vec = gym.make_vec("gprl/CartPole-v1", num_envs=64)   # stepped inside Rust
 
 Submodules: :mod:`gprl.envs`, :mod:`gprl.vector`, :mod:`gprl.gp` (scikit-learn estimators;
-needs scikit-learn), :mod:`gprl.agents`, :mod:`gprl.control`.
+needs scikit-learn), :mod:`gprl.agents` (incl. imitation learning), :mod:`gprl.mbrl`
+(model-based agents), :mod:`gprl.control`.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""Agents from Python: train any agent of gprl's registry (GP-Q, DQN, SAC, random) from a preset
-or a run file, evaluate a run folder, act with a trained agent.
+"""Agents from Python: train any agent of gprl's registry (GP-Q, DQN, SAC, random, and the
+imitation learners CSIL / BC / IQ-Learn) from a preset or a run file, evaluate a run folder, act
+with a trained agent. The model-based agents are in :mod:`gprl.mbrl`.
 
 Training runs in a Rust thread; this thread shows progress and answers Ctrl-C (training stops at
 the next env step, the partial run is kept in ``out`` as ``gprl train`` keeps it, and
@@ -9,6 +10,10 @@ the next env step, the partial run is kept in ``out`` as ``gprl train`` keeps it
     summary = A.train("cartpole-dqn-mlp", seed=0, episodes=50, out="runs/dqn-s0")
     agent = A.load_run("runs/dqn-s0")
     action = agent.act(obs)
+
+    # CSIL from demonstrations (``gprl demos record`` writes them), then as any run folder:
+    A.imitate("csil", "Pendulum-v1", "demos/pendulum.json", seed=0, steps=20000, out="runs/csil")
+    A.tabular_csil()["table"]["csil"]      # the reference notebook's grid-world table
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ import numpy as np
 
 from . import _gprl
 
-__all__ = ["presets", "preset_config", "train", "evaluate", "load_run", "Agent"]
+__all__ = ["presets", "preset_config", "train", "imitate", "imitation_config", "tabular_csil",
+           "evaluate", "load_run", "Agent"]
 
 
 def presets() -> list:
@@ -70,6 +76,39 @@ def train(preset: Optional[str] = None, *, config: Optional[str] = None, seed: O
         if progress is True:
             sys.stderr.write("\n")
     return json.loads(s)
+
+
+def imitation_config(method: str, env: str, demos: str, *, seed: int = 0, steps: int = 30000,
+                     n_demos: Optional[int] = None, bc_steps: Optional[int] = None,
+                     learning_starts: Optional[int] = None, negative_reward: bool = False,
+                     ent_coef: Optional[float] = None, actor_lr: Optional[float] = None,
+                     reward_lr: Optional[float] = None) -> str:
+    """The run file (TOML) of a continuous imitation run, as ``gprl imitate --method`` builds it:
+    ``method`` is ``"csil"``, ``"bc"`` or ``"iqlearn"``; the demonstrations are read and checked
+    against ``env`` (dimensions, action bounds, ``n_demos``). Unset options keep the reference's
+    hyperparameters (google-deepmind/csil)."""
+    return _gprl.imitation_run_toml(method, env, os.fspath(demos), int(seed), int(steps), n_demos,
+                                    bc_steps, learning_starts, bool(negative_reward), ent_coef,
+                                    actor_lr, reward_lr)
+
+
+def imitate(method: str, env: str, demos: str, *, seed: int = 0, steps: int = 30000,
+            out: Optional[str] = None, progress: "bool | Callable[[int, int, float], None]" = True,
+            **options) -> dict:
+    """Train a continuous imitation learner (CSIL: BC → coherent reward → soft RL; BC; IQ-Learn)
+    from a demonstration file and evaluate it; returns the run summary. ``options`` are those of
+    :func:`imitation_config`; the run folder ``out`` evaluates and reloads like :func:`train`'s
+    (:func:`evaluate`, :func:`load_run`) and Ctrl-C behaves as there."""
+    text = imitation_config(method, env, demos, seed=seed, steps=steps, **options)
+    return train(config=text, out=out, progress=progress)
+
+
+def tabular_csil(seed: int = 0, demo_rng: str = "threefry") -> dict:
+    """The tabular CSIL experiment of the reference notebook (``gprl imitate --tabular``): expert,
+    BC, CSIL, IQ-Learn, PPIL, GAIL, ME-IRL and classifier IRL on the sparse and dense 10 × 10 grid
+    worlds, evaluated on the nominal and windy dynamics. Returns ``{"table": {method: {setting:
+    return}}, "reference": ...}`` ((1 − γ) × expected discounted return)."""
+    return json.loads(_gprl.tabular_csil(int(seed), demo_rng))
 
 
 def evaluate(run_dir: str, episodes: int = 30) -> dict:

@@ -6,6 +6,7 @@ mod convert;
 mod env;
 mod errors;
 mod gp;
+mod mbrl;
 mod planner;
 mod sweep;
 mod vector;
@@ -23,6 +24,7 @@ fn _gprl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     control::register(m)?;
     planner::register(m)?;
     agents::register(m)?;
+    mbrl::register(m)?;
     sweep::register(m)?;
     Ok(())
 }
