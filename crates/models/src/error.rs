@@ -90,6 +90,14 @@ pub enum ModelError {
     /// A (de)serialisation error of a model file.
     #[error("model file: {0}")]
     Json(#[from] serde_json::Error),
+    /// Reading or writing a model file (an existing file is never replaced).
+    #[error("model file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
 }
 
 /// `Result` with [`ModelError`].

@@ -48,6 +48,7 @@ pub mod data;
 pub mod effective_dim;
 pub mod ensemble;
 pub mod error;
+pub mod file;
 pub mod gp_dynamics;
 pub mod model;
 pub mod nlm;

@@ -64,4 +64,14 @@ pub trait DynamicsModel: Send + Sync {
     fn effective_dim(&self, data: &Transitions) -> Result<f64>;
     /// Aleatoric noise variance per output dimension (`d_s` entries).
     fn noise_var(&self) -> Vec<f64>;
+    /// The fitted state for a model file ([`crate::file`]); `null` before the first fit. Every
+    /// model of [`crate::spec::ModelSpec`] has one; by default (models defined elsewhere) it is
+    /// an error.
+    fn state_json(&self) -> Result<serde_json::Value> {
+        Err(crate::ModelError::InvalidConfig {
+            field: "model",
+            value: self.name().to_string(),
+            reason: "this model has no model-file state",
+        })
+    }
 }

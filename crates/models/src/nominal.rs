@@ -24,6 +24,30 @@ pub struct Nominal {
 }
 
 impl Nominal {
+    /// Restore [`DynamicsModel::state_json`]'s output (`d_s` positive finite variances).
+    pub fn restore_state(&mut self, state: &serde_json::Value) -> Result<()> {
+        if state.is_null() {
+            self.noise_var = None;
+            return Ok(());
+        }
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct St {
+            noise_var: Vec<f64>,
+        }
+        let st: St = serde_json::from_value(state.clone())?;
+        crate::data::check_len("model file noise_var", self.sim.state_dim(), st.noise_var.len())?;
+        if st.noise_var.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
+            return Err(crate::ModelError::InvalidConfig {
+                field: "model file noise_var",
+                value: format!("{:?}", st.noise_var),
+                reason: "variances must be positive and finite",
+            });
+        }
+        self.noise_var = Some(st.noise_var);
+        Ok(())
+    }
+
     /// The simulator at its nominal parameters [`Simulator::params`], noise floor `1e-8`.
     pub fn new(sim: Arc<dyn Simulator>) -> Self {
         let theta = sim.params().to_vec();
@@ -154,6 +178,13 @@ impl DynamicsModel for Nominal {
     }
 
     /// The fitted noise (the floor before a fit).
+    /// The fitted noise variances (`{"noise_var": [...]}`), `null` before a fit.
+    fn state_json(&self) -> Result<serde_json::Value> {
+        Ok(match &self.noise_var {
+            Some(v) => serde_json::json!({ "noise_var": v }),
+            None => serde_json::Value::Null,
+        })
+    }
     fn noise_var(&self) -> Vec<f64> {
         self.noise_var
             .clone()

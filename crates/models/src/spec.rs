@@ -133,4 +133,46 @@ impl ModelSpec {
             ModelSpec::Nominal {} => Box::new(Nominal::new(sim)),
         })
     }
+
+    /// The model for `sim` with the fitted state `state` of a model file ([`crate::file`]):
+    /// sizes are checked against the simulator before anything is built.
+    pub fn restore(
+        &self,
+        sim: Arc<dyn Simulator>,
+        state: &serde_json::Value,
+    ) -> Result<Box<dyn DynamicsModel>> {
+        let encoding = Encoding::new(sim.state_dim(), sim.action_dim(), sim.angle_dims())?;
+        Ok(match self {
+            ModelSpec::Sim2gp(_) => Box::new(Sim2Gp::from_state_json(sim, state)?),
+            ModelSpec::Sim2gpNlm(c) => {
+                let mut m = Residual::new(sim, c.clone())?;
+                m.restore_state(state)?;
+                Box::new(m)
+            }
+            ModelSpec::Nlm(c) => {
+                let mut m = NeuralLinear::new(encoding, c.clone())?;
+                m.restore_state(state)?;
+                Box::new(m)
+            }
+            ModelSpec::Gp(c) => {
+                let mut c = c.clone();
+                c.encoding = encoding;
+                let mut m = GpDynamics::new(c)?;
+                m.restore_state(state)?;
+                Box::new(m)
+            }
+            ModelSpec::Ensemble(c) => {
+                let mut c = c.clone();
+                c.encoding = encoding;
+                let mut m = Ensemble::new(c)?;
+                m.restore_state(state)?;
+                Box::new(m)
+            }
+            ModelSpec::Nominal {} => {
+                let mut m = Nominal::new(sim);
+                m.restore_state(state)?;
+                Box::new(m)
+            }
+        })
+    }
 }

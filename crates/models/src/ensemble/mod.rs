@@ -31,6 +31,7 @@
 //!   over outputs, so `d̃ ≤ d_s (E − 1)`.
 
 mod config;
+mod file;
 mod fit;
 mod predict;
 mod sample;
@@ -138,6 +139,9 @@ impl DynamicsModel for Ensemble {
         predict::effective_dim(f, data)
     }
 
+    fn state_json(&self) -> Result<serde_json::Value> {
+        Ensemble::state_json(self)
+    }
     fn noise_var(&self) -> Vec<f64> {
         match &self.fitted {
             None => vec![0.0; self.state_dim()],

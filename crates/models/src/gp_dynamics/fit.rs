@@ -131,6 +131,20 @@ pub(super) fn output_gp(
             *v /= l;
         }
     }
+    output_gp_scaled(xl, m, d, y, lengthscales, signal_var, noise_var)
+}
+
+/// As [`output_gp`] from inputs already divided by the lengthscales (`xl`, `[M, D]`): the
+/// factorisation and `α` of a model file's stored output, bit for bit the fitted ones.
+pub(super) fn output_gp_scaled(
+    xl: Vec<f64>,
+    m: usize,
+    d: usize,
+    y: Vec<f64>,
+    lengthscales: Vec<f64>,
+    signal_var: f64,
+    noise_var: f64,
+) -> Result<OutputGp> {
     let mut k = Mat::from_fn(m, m, |i, j| {
         se(&xl[i * d..(i + 1) * d], &xl[j * d..(j + 1) * d], signal_var)
     });

@@ -33,6 +33,7 @@
 //! cost `O(d_s (N + F) D)` per row.
 
 mod config;
+mod file;
 mod fit;
 mod predict;
 mod sample;
@@ -149,6 +150,9 @@ impl DynamicsModel for GpDynamics {
         predict::effective_dim(f, data)
     }
 
+    fn state_json(&self) -> Result<serde_json::Value> {
+        GpDynamics::state_json(self)
+    }
     fn noise_var(&self) -> Vec<f64> {
         match &self.fitted {
             None => vec![0.0; self.state_dim()],

@@ -40,7 +40,8 @@ pub(crate) struct GpFit {
 
 /// Per-column standardisation `z = (x − mean) / std` (a column with `std < 1e-12` keeps
 /// `std = 1`).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(crate) struct Standardiser {
     pub(crate) mean: Vec<f64>,
     pub(crate) std: Vec<f64>,

@@ -236,6 +236,16 @@ impl NeuralLinear {
         self.fitted.is_some()
     }
 
+    /// The fitted state, if any (for the model file).
+    pub(crate) fn fitted_state(&self) -> Option<&Fitted> {
+        self.fitted.as_ref()
+    }
+
+    /// Replace the fitted state (the model file's restore).
+    pub(crate) fn set_fitted(&mut self, fitted: Option<Fitted>) {
+        self.fitted = fitted;
+    }
+
     fn fitted(&self) -> Result<&Fitted> {
         self.fitted
             .as_ref()
@@ -442,6 +452,9 @@ impl DynamicsModel for NeuralLinear {
     /// `data` (standardised units, computed as `Σ_j (P − α_j Tr A_j⁻¹)`); `≤ d_s P`.
     fn effective_dim(&self, data: &Transitions) -> Result<f64> {
         self.fitted()?.effective_dim(data)
+    }
+    fn state_json(&self) -> Result<serde_json::Value> {
+        NeuralLinear::state_json(self)
     }
     fn noise_var(&self) -> Vec<f64> {
         self.fitted

@@ -38,6 +38,7 @@
 
 pub mod config;
 pub mod features;
+mod file;
 pub mod fit;
 pub mod fsvi;
 pub mod objective;

@@ -38,7 +38,8 @@ pub struct MllGrad {
 }
 
 /// Gaussian weight posteriors of `D` independent outputs, `w_j ~ N(mean_j, S_j S_jᵀ)`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Posterior {
     /// Number of features `P`.
     pub p: usize,

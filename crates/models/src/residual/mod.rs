@@ -25,6 +25,7 @@
 //! Samples are consistent across a rollout: one SIM2GP draw (θ, or its linearised function) and
 //! one draw of the NLM's last-layer weights, added.
 
+mod file;
 mod sample;
 
 use std::sync::Arc;
@@ -409,6 +410,9 @@ impl DynamicsModel for Residual {
         effective_dim_weight_space(&g, &precision)
     }
 
+    fn state_json(&self) -> Result<serde_json::Value> {
+        Residual::state_json(self)
+    }
     fn noise_var(&self) -> Vec<f64> {
         if self.active {
             self.nlm.noise_var()

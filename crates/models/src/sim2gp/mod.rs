@@ -247,17 +247,24 @@ impl Sim2Gp {
         Ok(model)
     }
 
-    /// Write [`Sim2Gp::to_json`] to `path`.
+    /// The model-file content ([`Sim2Gp::to_json`]) as a JSON value, for [`crate::file`].
+    pub fn state_json(&self) -> Result<serde_json::Value> {
+        Ok(serde_json::from_str(&self.to_json()?)?)
+    }
+
+    /// [`Sim2Gp::from_json`] from a JSON value.
+    pub fn from_state_json(sim: Arc<dyn Simulator>, state: &serde_json::Value) -> Result<Self> {
+        Self::from_json(sim, &state.to_string())
+    }
+
+    /// Write [`Sim2Gp::to_json`] to `path` atomically (a temporary sibling renamed into place).
     pub fn save(&self, path: &Path) -> Result<()> {
-        std::fs::write(path, self.to_json()?)
-            .map_err(|e| ModelError::Json(serde_json::Error::io(e)))
+        crate::file::write_atomic(path, &self.to_json()?)
     }
 
     /// Read a model file written by [`Sim2Gp::save`] for `sim`.
     pub fn load(sim: Arc<dyn Simulator>, path: &Path) -> Result<Self> {
-        let json = std::fs::read_to_string(path)
-            .map_err(|e| ModelError::Json(serde_json::Error::io(e)))?;
-        Self::from_json(sim, &json)
+        Self::from_json(sim, &crate::file::read_text(path)?)
     }
 }
 
@@ -365,6 +372,9 @@ impl DynamicsModel for Sim2Gp {
         effective_dim_weight_space(&g, &self.prior.precision)
     }
 
+    fn state_json(&self) -> Result<serde_json::Value> {
+        Sim2Gp::state_json(self)
+    }
     fn noise_var(&self) -> Vec<f64> {
         match &self.posterior {
             Some(p) => p.noise_var.clone(),
