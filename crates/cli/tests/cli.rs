@@ -1098,6 +1098,7 @@ fn mbrl_pendulum_swing_up_and_its_errors() {
         "episodes.csv",
         "bands.csv",
         "run.json",
+        "model.json",
         "summary.json",
     ] {
         assert!(run.join(f).exists(), "{f}");

@@ -11,6 +11,8 @@
 //! - [`config`], [`planning`], [`run`]: the deep loop — [`run::run_mbrl`] on any
 //!   [`gprl_models::DynamicsModel`] and plant ([`gprl_envs::Env`]) with the strategies of
 //!   [`config::Strategy`] (PSRL, K-PSRL, mean model, PSAL), MPC by [`gprl_control::mpc::Planner`].
+//! - [`policy`]: acting with a fitted model after the loop ([`ModelPolicy`]: MPC on its mean or
+//!   one posterior sample).
 //!
 //! See `docs/design/psrl.md` for the strategies, the PSAL objective and how episodes are
 //! counted.
@@ -33,9 +35,11 @@ pub mod error;
 pub mod linalg;
 pub mod lq;
 pub mod planning;
+pub mod policy;
 pub mod run;
 pub mod tabular;
 
 pub use config::{MbrlConfig, PsalObjective, Strategy};
 pub use error::{MbrlError, Result};
+pub use policy::{ModelPolicy, PolicyModel};
 pub use run::{held_out_error, run_mbrl, EpisodeRecord, HeldOutError, MbrlRun, Phase, RunHooks};

@@ -288,3 +288,49 @@ fn an_observer_break_ends_the_run_after_that_episode() {
         .unwrap()
         .contains("stopped_early"));
 }
+
+#[test]
+fn a_model_policy_on_the_mean_replays_the_loops_mean_episode() {
+    use gprl_envs::{Action, Env, Vector};
+    use gprl_mbrl::{ModelPolicy, PolicyModel};
+    let mut plant = DoubleIntegrator::new(0.0);
+    let mut model = LinearModel::new(2, 1, 1e-4, 1.0);
+    let cfg = config(Strategy::Mean);
+    let r = run_mbrl(
+        &mut plant,
+        &mut model,
+        &QuadraticReward,
+        &cfg,
+        RunHooks::default(),
+    )
+    .unwrap();
+    // The model after the loop is the one that planned the last episode (refit_every = 1).
+    let last = r.episodes.last().unwrap();
+    let mut policy = ModelPolicy::new(
+        &model,
+        PolicyModel::Mean,
+        QuadraticReward,
+        cfg.planner.clone(),
+        vec![-1.0],
+        vec![1.0],
+        0.1,
+        cfg.episode_steps,
+        0,
+    )
+    .unwrap();
+    policy.reset(last.seed);
+    let mut env = DoubleIntegrator::new(0.0);
+    env.reset(Some(last.seed)).unwrap();
+    let mut actions = Vec::new();
+    for _ in 0..last.length {
+        let a = policy.act(&env.state).unwrap();
+        env.step(&Action::Continuous(Vector::from_slice(&a).unwrap()))
+            .unwrap();
+        actions.push(a);
+    }
+    assert_eq!(actions, last.actions);
+    assert_eq!(policy.steps(), last.length);
+    // Bad states are typed errors, not panics.
+    assert!(policy.act(&[0.0]).is_err());
+    assert!(policy.act(&[f64::NAN, 0.0]).is_err());
+}

@@ -36,8 +36,12 @@ impl Nominal {
             noise_var: Vec<f64>,
         }
         let st: St = serde_json::from_value(state.clone())?;
-        crate::data::check_len("model file noise_var", self.sim.state_dim(), st.noise_var.len())?;
-        if st.noise_var.iter().any(|v| !(*v > 0.0) || !v.is_finite()) {
+        crate::data::check_len(
+            "model file noise_var",
+            self.sim.state_dim(),
+            st.noise_var.len(),
+        )?;
+        if st.noise_var.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(crate::ModelError::InvalidConfig {
                 field: "model file noise_var",
                 value: format!("{:?}", st.noise_var),

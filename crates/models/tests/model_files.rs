@@ -93,7 +93,12 @@ fn every_model_round_trips_bit_for_bit() {
         let (back_spec, back) = load_model(&path, sim.clone()).unwrap();
         assert_eq!(back_spec, spec);
         assert_eq!(back.name(), spec.name());
-        assert_eq!(predict(back.as_ref(), &test), predict(model.as_ref(), &test), "{}", spec.name());
+        assert_eq!(
+            predict(back.as_ref(), &test),
+            predict(model.as_ref(), &test),
+            "{}",
+            spec.name()
+        );
         assert_eq!(
             sample_path(back.as_ref(), 3, &test),
             sample_path(model.as_ref(), 3, &test),
@@ -130,9 +135,14 @@ fn every_model_round_trips_bit_for_bit() {
             .unwrap()
             .to_json()
             .unwrap();
-        let back = ModelFile::from_json(&text).unwrap().build(sim.clone()).unwrap();
+        let back = ModelFile::from_json(&text)
+            .unwrap()
+            .build(sim.clone())
+            .unwrap();
         if spec.name() != "nominal" {
-            assert!(back.predict(&test.states, &test.actions, &mut [0.0; 30], &mut [0.0; 60]).is_err());
+            assert!(back
+                .predict(&test.states, &test.actions, &mut [0.0; 30], &mut [0.0; 60])
+                .is_err());
         }
     }
     std::fs::remove_dir_all(&dir).ok();
@@ -157,25 +167,43 @@ fn a_file_for_another_plant_or_a_damaged_file_is_a_typed_error() {
                 assert!(expected.contains(cartpole.name()), "{expected}");
                 assert!(found.contains(sim.name()), "{found}");
             }
-            r => panic!("{}: expected WrongEnvironment, got {:?}", spec.name(), r.map(|_| ())),
+            r => panic!(
+                "{}: expected WrongEnvironment, got {:?}",
+                spec.name(),
+                r.map(|_| ())
+            ),
         }
         let text = std::fs::read_to_string(&path).unwrap();
         let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
         // An unknown key.
         let mut extra = v.clone();
         extra["surprise"] = serde_json::json!(1);
-        assert!(ModelFile::from_json(&extra.to_string()).is_err(), "{}", spec.name());
+        assert!(
+            ModelFile::from_json(&extra.to_string()).is_err(),
+            "{}",
+            spec.name()
+        );
         // A truncated state vector somewhere inside a fitted model.
         if truncate_first_long_array(&mut v["state"]) {
             let r = ModelFile::from_json(&v.to_string()).and_then(|f| f.build(sim.clone()));
-            assert!(r.is_err(), "{}: a truncated array was accepted", spec.name());
+            assert!(
+                r.is_err(),
+                "{}: a truncated array was accepted",
+                spec.name()
+            );
         }
     }
     assert!(matches!(
         ModelFile::from_json("{\"format\": \"gprl-demos\"}"),
-        Err(ModelError::InvalidConfig { field: "format", .. })
+        Err(ModelError::InvalidConfig {
+            field: "format",
+            ..
+        })
     ));
-    assert!(matches!(ModelFile::from_json("not json"), Err(ModelError::Json(_))));
+    assert!(matches!(
+        ModelFile::from_json("not json"),
+        Err(ModelError::Json(_))
+    ));
     assert!(matches!(
         load_model(&dir.join("missing.json"), sim.clone()),
         Err(ModelError::Io { .. })

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use gprl_envs::{Action, Env, Vector};
 use gprl_mbrl::run::{run_mbrl, EpisodeRecord, MbrlRun, Phase, RunHooks};
+use gprl_models::file::ModelFile;
 use gprl_models::sim::{Plant, Simulator};
 use gprl_models::{DynamicsModel, Transitions};
 use gprl_rl::seeding::derive_seed;
@@ -145,6 +146,8 @@ pub struct MbrlOutcome {
     pub summary: MbrlSummary,
     /// Every episode's record.
     pub run: MbrlRun,
+    /// The model file (`gprl-dynamics/1`) of the model that planned the last episode.
+    pub model_file: String,
     /// One-step predictive bands along held-out episode 0: `(t, dim, true s', mean, std)`.
     pub bands: Vec<BandPoint>,
 }
@@ -234,9 +237,11 @@ pub fn run_config(cfg: &MbrlRunConfig, progress: EpisodeProgress<'_>) -> Result<
         plan_s: run.episodes.iter().map(|e| e.plan_seconds).sum(),
         interrupted: run.stopped_early,
     };
+    let model_file = ModelFile::of(&cfg.model, model.as_ref(), sim.as_ref())?.to_json()?;
     Ok(MbrlOutcome {
         summary,
         run,
+        model_file,
         bands,
     })
 }
@@ -265,7 +270,8 @@ fn bands(
 
 /// The files of a model-based run folder besides `config.toml`: `episodes.csv` (one row per
 /// episode), `bands.csv` (the held-out predictive bands), `run.json` (every episode's states and
-/// actions) and `summary.json`.
+/// actions), `model.json` (the model that planned the last episode, [`gprl_models::file`]) and
+/// `summary.json`.
 pub fn run_files(out: &MbrlOutcome) -> Result<Vec<(&'static str, String)>> {
     let mut csv = String::from(
         "episode,phase,return,length,solved,data_size,fit_s,plan_s,effective_dim,rmse,coverage95,episode_rmse,episode_coverage95\n",
@@ -300,6 +306,7 @@ pub fn run_files(out: &MbrlOutcome) -> Result<Vec<(&'static str, String)>> {
         ("episodes.csv", csv),
         ("bands.csv", bands),
         ("run.json", serde_json::to_string(&out.run)?),
+        ("model.json", out.model_file.clone()),
         ("summary.json", serde_json::to_string_pretty(&out.summary)?),
     ])
 }

@@ -90,7 +90,11 @@ impl GpDynamics {
             check_finite("model file xl", &o.xl)?;
             check_finite("model file y", &o.y)?;
             let hyp = [o.signal_var, o.noise_var];
-            if o.lengthscales.iter().chain(&hyp).any(|v| !(*v > 0.0) || !v.is_finite()) {
+            if o.lengthscales
+                .iter()
+                .chain(&hyp)
+                .any(|v| !(v.is_finite() && *v > 0.0))
+            {
                 return Err(ModelError::InvalidConfig {
                     field: "model file hyperparameters",
                     value: format!("{:?} {hyp:?}", o.lengthscales),

@@ -53,7 +53,11 @@ impl FittedState {
         check_len("model file posterior features", p, self.post.p)?;
         check_len("model file posterior outputs", ds, self.post.d)?;
         check_len("model file posterior mean", ds * p, self.post.mean.len())?;
-        check_len("model file posterior factor", ds * p * p, self.post.factor.len())?;
+        check_len(
+            "model file posterior factor",
+            ds * p * p,
+            self.post.factor.len(),
+        )?;
         check_len("model file log_beta", ds, self.log_beta.len())?;
         check_finite("model file posterior mean", &self.post.mean)?;
         check_finite("model file posterior factor", &self.post.factor)?;

@@ -7,6 +7,9 @@ MPC on a posterior sample every episode (PSRL; also the mean model, k-PSRL or PS
     import gprl.mbrl as M
     s = M.run("pendulum-swingup-sim2gp", seed=0, out="runs/pend-s0")
     s["episodes_to_solve"], s["final_effective_dim"], s["final_coverage95"]
+    agent = M.load_run("runs/pend-s0")          # MPC on the run's final model (its mean)
+    ep = agent.run_episode(seed=5)             # an episode on the real plant: return, solved, ...
+    agent.reset(seed=5); a = agent.act(state)  # or act step by step from the plant's state
 
 The run goes on in a Rust thread; this thread prints one line per finished episode (or calls
 ``progress(dict)``) and answers Ctrl-C: the run stops after the episode in progress, the partial
@@ -22,7 +25,9 @@ from typing import Callable, Optional
 
 from . import _gprl
 
-__all__ = ["presets", "preset_config", "run", "load_summary"]
+__all__ = ["presets", "preset_config", "run", "load_summary", "load_run", "MbrlAgent"]
+
+import numpy as np
 
 
 def presets() -> list:
@@ -79,3 +84,48 @@ def load_summary(run_dir: str) -> dict:
     """The summary of a model-based run folder written by :func:`run` or ``gprl mbrl --out``."""
     with open(os.path.join(os.fspath(run_dir), "summary.json"), encoding="utf-8") as f:
         return json.load(f)
+
+
+class MbrlAgent:
+    """A trained model-based agent (see :func:`load_run`): MPC, with the run's planner and the
+    plant's known reward, on the model that planned the run's last episode (``model.json``).
+    """
+
+    def __init__(self, run_dir: str, model: str = "mean", seed: int = 0):
+        self._core = _gprl.RustMbrlAgent(os.fspath(run_dir), model, int(seed))
+
+    @property
+    def plant(self) -> str:
+        """The run's plant (``pendulum-swingup``, ``cartpole-swingup`` or ``qube-swingup``)."""
+        return self._core.plant
+
+    @property
+    def state_dim(self) -> int:
+        """The plant's state size (angles in radians, as the run's states)."""
+        return self._core.state_dim
+
+    def action_bounds(self):
+        """``(low, high)`` of the plant's action box (float64 arrays)."""
+        lo, hi = self._core.action_bounds()
+        return np.asarray(lo), np.asarray(hi)
+
+    def reset(self, seed: int = 0) -> None:
+        """Start a new episode (the planner seeded by ``seed``; its plan is warm-started at the
+        first :meth:`act` and shifted from step to step)."""
+        self._core.reset(int(seed))
+
+    def act(self, state) -> np.ndarray:
+        """The action (float64 array) at the plant state ``state``."""
+        return self._core.act(np.asarray(state, dtype=np.float64))
+
+    def run_episode(self, seed: int = 0) -> dict:
+        """One episode on the run's "real" plant from reset seed ``seed``: ``episode_return``,
+        ``length``, ``solved`` (the plant's rule), ``states``, ``actions``."""
+        return json.loads(self._core.run_episode(int(seed)))
+
+
+def load_run(run_dir: str, model: str = "mean", seed: int = 0) -> MbrlAgent:
+    """Reload the agent of a model-based run folder (written by :func:`run` or ``gprl mbrl
+    --out``). ``model="mean"`` plans on the posterior mean (certainty equivalence);
+    ``"sample"`` on one posterior function drawn with ``seed`` (Thompson sampling)."""
+    return MbrlAgent(run_dir, model, seed)

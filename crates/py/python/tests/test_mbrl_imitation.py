@@ -44,6 +44,41 @@ def test_mbrl_run_writes_the_folder_and_reports_every_episode(tmp_path):
     assert again["returns"] == s["returns"]
     with pytest.raises(ValueError, match="not empty|exists"):
         mbrl.run("pendulum-swingup-sim2gp", seed=0, episodes=1, out=str(out), progress=False)
+    assert (out / "model.json").exists()
+
+
+def test_a_reloaded_model_based_agent_acts_and_swings_up(tmp_path):
+    out = tmp_path / "pend"
+    mbrl.run("pendulum-swingup-sim2gp", seed=0, episodes=1, out=str(out), progress=False)
+    agent = mbrl.load_run(str(out))
+    assert agent.plant == "pendulum-swingup" and agent.state_dim == 2
+    lo, hi = agent.action_bounds()
+    ep = agent.run_episode(seed=11)
+    assert ep["solved"], ep["episode_return"]
+    assert ep["length"] == len(ep["actions"]) == len(ep["states"]) - 1
+    assert agent.run_episode(seed=11) == ep, "the same seed gives the same episode"
+    agent.reset(seed=11)
+    a = agent.act(ep["states"][0])
+    assert a.dtype == np.float64 and a.shape == lo.shape
+    assert np.all(lo <= a) and np.all(a <= hi)
+    assert np.array_equal(a, ep["actions"][0])
+    sampled = mbrl.load_run(str(out), model="sample", seed=3)
+    assert sampled.run_episode(seed=11)["length"] == ep["length"]
+    with pytest.raises(ValueError):
+        agent.act([0.0])
+    with pytest.raises(ValueError):
+        agent.act([np.nan, 0.0])
+    with pytest.raises(ValueError, match="model"):
+        mbrl.load_run(str(out), model="median")
+    with pytest.raises((ValueError, OSError)):
+        mbrl.load_run(str(tmp_path / "missing"))
+    # A model file for another plant is refused.
+    other = tmp_path / "qube"
+    mbrl.run("qube-swingup-nominal", seed=0, episodes=1, out=str(other), progress=False)
+    (out / "model.json").unlink()
+    (out / "model.json").write_bytes((other / "model.json").read_bytes())
+    with pytest.raises(ValueError, match="model file is for"):
+        mbrl.load_run(str(out))
 
 
 def test_mbrl_bad_input():

@@ -9,11 +9,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 use gprl_experiments::imitation::ImitationRun;
-use gprl_experiments::mbrl::{run_config, run_to_folder, MbrlRunConfig};
+use gprl_experiments::mbrl::{run_config, run_to_folder, MbrlAgent, MbrlRunConfig};
 use gprl_experiments::presets;
 use gprl_imitation::tabular::demos::DemoRng;
 use gprl_imitation::tabular::{tabular_table, TabularConfig};
 use gprl_mbrl::run::{EpisodeRecord, Phase};
+use gprl_mbrl::PolicyModel;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -232,7 +233,101 @@ fn tabular_csil(py: Python<'_>, seed: u64, demo_rng: &str) -> PyResult<String> {
     serde_json::to_string(&table).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
+/// A trained model-based agent reloaded from its run folder: MPC on the model that planned the
+/// run's last episode (its posterior mean, or one posterior sample).
+#[pyclass(module = "gprl._gprl", name = "RustMbrlAgent")]
+struct PyMbrlAgent {
+    agent: Mutex<MbrlAgent>,
+    state_dim: usize,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    plant: String,
+}
+
+#[pymethods]
+impl PyMbrlAgent {
+    /// Load `dir`; `model` is `"mean"` or `"sample"` (one posterior draw seeded by `seed`).
+    #[new]
+    #[pyo3(signature = (dir, model = "mean", seed = 0))]
+    fn new(dir: PathBuf, model: &str, seed: u64) -> PyResult<Self> {
+        let which = match model {
+            "mean" => PolicyModel::Mean,
+            "sample" => PolicyModel::Sample(seed),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "model: expected 'mean' or 'sample', got {other:?}"
+                )))
+            }
+        };
+        let agent = MbrlAgent::load(&dir, which).map_err(exp_err)?;
+        let (low, high) = agent.action_bounds();
+        let (low, high) = (low.to_vec(), high.to_vec());
+        Ok(Self {
+            state_dim: agent.state_dim(),
+            plant: agent.config.plant.clone(),
+            agent: Mutex::new(agent),
+            low,
+            high,
+        })
+    }
+
+    /// Start a new episode (the planner seeded by `seed`).
+    fn reset(&self, seed: u64) -> PyResult<()> {
+        self.agent.lock().map_err(poisoned)?.reset(seed);
+        Ok(())
+    }
+
+    /// The action (float64 array) at the plant state `state` (GIL released while planning).
+    fn act<'py>(&self, py: Python<'py>, state: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let v = super::convert::float_values(state, "state")?;
+        if v.len() != self.state_dim || v.iter().any(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "state: expected {} finite values, got {:?}",
+                self.state_dim, v
+            )));
+        }
+        let a = py
+            .detach(|| self.agent.lock().map_err(|_| ()).map(|mut g| g.act(&v)))
+            .map_err(poisoned)?
+            .map_err(exp_err)?;
+        Ok(numpy::PyArray1::from_slice(py, &a).into_any())
+    }
+
+    /// One episode on the run's real plant from reset seed `seed`, as JSON (return, length,
+    /// solved, states, actions). GIL released.
+    fn run_episode(&self, py: Python<'_>, seed: u64) -> PyResult<String> {
+        let ep = py
+            .detach(|| {
+                self.agent
+                    .lock()
+                    .map_err(|_| ())
+                    .map(|mut g| g.run_episode(seed))
+            })
+            .map_err(poisoned)?
+            .map_err(exp_err)?;
+        serde_json::to_string(&ep).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// The plant's name.
+    #[getter]
+    fn plant(&self) -> String {
+        self.plant.clone()
+    }
+
+    /// The action bounds `(low, high)`.
+    fn action_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.low.clone(), self.high.clone())
+    }
+
+    /// The state dimension.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.state_dim
+    }
+}
+
 pub(super) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMbrlAgent>()?;
     m.add_function(wrap_pyfunction!(mbrl_preset_names, m)?)?;
     m.add_function(wrap_pyfunction!(mbrl_preset_toml, m)?)?;
     m.add_function(wrap_pyfunction!(mbrl_run, m)?)?;
