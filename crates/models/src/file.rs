@@ -20,13 +20,13 @@
 //! # Ok::<(), gprl_models::ModelError>(())
 //! ```
 
-use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, Result};
+use crate::io::{read_text, write_atomic};
 use crate::model::DynamicsModel;
 use crate::sim::Simulator;
 use crate::spec::ModelSpec;
@@ -143,42 +143,4 @@ pub fn load_model(
     let file = ModelFile::from_json(&read_text(path)?)?;
     let model = file.build(sim)?;
     Ok((file.model, model))
-}
-
-pub(crate) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-        path: path.display().to_string(),
-        source,
-    })
-}
-
-/// Write `text` to a temporary sibling of `path`, then link it into place: `path` appears
-/// complete or not at all, and an existing `path` is an error (never replaced).
-pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let io = |source| ModelError::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    if path.exists() {
-        return Err(io(std::io::Error::new(
-            std::io::ErrorKind::AlreadyExists,
-            "exists (a model file is never replaced)",
-        )));
-    }
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir
-        .unwrap_or(Path::new("."))
-        .join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::hard_link(&tmp, path)
-    })();
-    let _ = std::fs::remove_file(&tmp);
-    result.map_err(io)
 }

@@ -50,6 +50,7 @@ pub mod ensemble;
 pub mod error;
 pub mod file;
 pub mod gp_dynamics;
+mod io;
 pub mod model;
 pub mod nlm;
 pub mod nominal;

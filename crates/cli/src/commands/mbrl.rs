@@ -1,7 +1,7 @@
 //! `gprl mbrl`: model-based RL on the plants of `gprl_models::sim` — a Bayesian dynamics model
 //! (SIM2GP, SIM2GP + NLM, NLM, GP, ensemble, nominal simulator) refitted every episode and
 //! planned on by the control crate's MPC (posterior sampling RL by default), into a run folder
-//! (config.toml, episodes.csv, bands.csv, run.json, summary.json).
+//! (config.toml, episodes.csv, bands.csv, run.json, model.json, summary.json).
 //!
 //! `gprl mbrl --preset NAME --seed S`, or `gprl mbrl --env PLANT --model M [--planner METHOD]
 //! [--strategy S] --episodes N` (the plant's SIM2GP preset with the model, planner and strategy

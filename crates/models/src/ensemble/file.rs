@@ -61,10 +61,8 @@ impl Ensemble {
         let st: FitState = serde_json::from_value(state.clone())?;
         let enc = self.config.encoding.clone();
         let (d, ds) = (enc.input_dim(), enc.state_dim);
-        check_len("model file x_scale", d, st.x_scale.mean.len())?;
-        check_len("model file x_scale std", d, st.x_scale.std.len())?;
-        check_len("model file y_scale", ds, st.y_scale.mean.len())?;
-        check_len("model file y_scale std", ds, st.y_scale.std.len())?;
+        st.x_scale.check_file("model file x_scale", d)?;
+        st.y_scale.check_file("model file y_scale", ds)?;
         check_len("model file noise_var", ds, st.noise_var.len())?;
         check_finite("model file noise_var", &st.noise_var)?;
         if st.members.len() != self.config.members {

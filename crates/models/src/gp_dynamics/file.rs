@@ -71,10 +71,8 @@ impl GpDynamics {
         let (d, ds) = (enc.input_dim(), enc.state_dim);
         check_len("model file input width", d, st.dim)?;
         check_len("model file outputs", ds, st.outputs.len())?;
-        check_len("model file x_scale", d, st.x_scale.mean.len())?;
-        check_len("model file x_scale std", d, st.x_scale.std.len())?;
-        check_len("model file y_scale", ds, st.y_scale.mean.len())?;
-        check_len("model file y_scale std", ds, st.y_scale.std.len())?;
+        st.x_scale.check_file("model file x_scale", d)?;
+        st.y_scale.check_file("model file y_scale", ds)?;
         if st.m == 0 {
             return Err(ModelError::InvalidConfig {
                 field: "model file m",

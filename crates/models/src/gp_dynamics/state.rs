@@ -48,6 +48,21 @@ pub(crate) struct Standardiser {
 }
 
 impl Standardiser {
+    /// A model file's standardiser over `dim` columns: sizes, finite means, positive stds.
+    pub(crate) fn check_file(&self, what: &'static str, dim: usize) -> Result<()> {
+        check_len(what, dim, self.mean.len())?;
+        check_len(what, dim, self.std.len())?;
+        check_finite(what, &self.mean)?;
+        if self.std.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(crate::ModelError::InvalidConfig {
+                field: what,
+                value: format!("{:?}", self.std),
+                reason: "standard deviations must be positive and finite",
+            });
+        }
+        Ok(())
+    }
+
     /// Column means and (population) standard deviations of `x` (`[N, dim]`, `N ≥ 1`).
     pub(crate) fn fit(x: &[f64], dim: usize) -> Self {
         let n = (x.len() / dim.max(1)).max(1) as f64;

@@ -259,12 +259,12 @@ impl Sim2Gp {
 
     /// Write [`Sim2Gp::to_json`] to `path` atomically (a temporary sibling renamed into place).
     pub fn save(&self, path: &Path) -> Result<()> {
-        crate::file::write_atomic(path, &self.to_json()?)
+        crate::io::write_atomic(path, &self.to_json()?)
     }
 
     /// Read a model file written by [`Sim2Gp::save`] for `sim`.
     pub fn load(sim: Arc<dyn Simulator>, path: &Path) -> Result<Self> {
-        Self::from_json(sim, &crate::file::read_text(path)?)
+        Self::from_json(sim, &crate::io::read_text(path)?)
     }
 }
 

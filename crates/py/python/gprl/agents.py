@@ -41,6 +41,19 @@ def preset_config(name: str) -> str:
     return _gprl.preset_toml(name)
 
 
+def _config_text(preset, config, preset_toml) -> str:
+    """The run file's TOML: preset ``preset`` (through ``preset_toml``), or ``config`` as a path
+    to a file or as the text itself; exactly one of the two."""
+    if (preset is None) == (config is None):
+        raise ValueError("give exactly one of preset or config")
+    if preset is not None:
+        return preset_toml(preset)
+    if os.path.exists(config):
+        with open(config, encoding="utf-8") as f:
+            return f.read()
+    return config
+
+
 def _print_progress(episode: int, step: int, last_return: float) -> None:
     ret = "" if episode == 0 else f", last return {last_return:.1f}"
     sys.stderr.write(f"\r[gprl] episode {episode}, step {step}{ret}   ")
@@ -60,15 +73,7 @@ def train(preset: Optional[str] = None, *, config: Optional[str] = None, seed: O
         progress: ``True`` prints a line on stderr, ``False`` nothing, or a callable
             ``progress(episode, step, last_return)``.
     """
-    if (preset is None) == (config is None):
-        raise ValueError("give exactly one of preset or config")
-    if preset is not None:
-        text = _gprl.preset_toml(preset)
-    elif os.path.exists(config):
-        with open(config, encoding="utf-8") as f:
-            text = f.read()
-    else:
-        text = config
+    text = _config_text(preset, config, _gprl.preset_toml)
     cb = _print_progress if progress is True else (progress or None)
     try:
         s = _gprl.train_run(text, seed, episodes, None if out is None else os.fspath(out), cb)

@@ -24,6 +24,7 @@ import sys
 from typing import Callable, Optional
 
 from . import _gprl
+from .agents import _config_text
 
 __all__ = ["presets", "preset_config", "run", "load_summary", "load_run", "MbrlAgent"]
 
@@ -66,15 +67,7 @@ def run(preset: Optional[str] = None, *, config: Optional[str] = None, seed: Opt
         progress: ``True`` prints one line per episode on stderr, ``False`` nothing, or a
             callable ``progress(episode: dict)``.
     """
-    if (preset is None) == (config is None):
-        raise ValueError("give exactly one of preset or config")
-    if preset is not None:
-        text = _gprl.mbrl_preset_toml(preset)
-    elif os.path.exists(config):
-        with open(config, encoding="utf-8") as f:
-            text = f.read()
-    else:
-        text = config
+    text = _config_text(preset, config, _gprl.mbrl_preset_toml)
     cb = _print_episode if progress is True else (progress or None)
     s = _gprl.mbrl_run(text, seed, episodes, None if out is None else os.fspath(out), cb)
     return json.loads(s)
