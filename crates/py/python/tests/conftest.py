@@ -19,9 +19,10 @@ def needs_gym_env(name):
     return gym.make(name)
 
 
-# NumPy's float32 scalar power on AVX-512 machines (SVML) is not correctly rounded:
+# NumPy's float32 scalar power is not correctly rounded on some machines (an AVX-512 Xeon with
+# SVML; NumPy 2.4.6 on an AVX2 AMD EPYC):
 # np.float32(1.2066576) ** 2 != u * u there. Gymnasium's Pendulum computes its cost term
-# 0.001 * u**2 with it, gprl with u * u (what NumPy gives on AVX2 machines), so on AVX-512 the
+# 0.001 * u**2 with it, gprl with u * u (the correctly rounded square), so there the
 # Pendulum rewards can differ by one float32 ulp of that term (<= 2.4e-10); states and
 # observations stay bit for bit.
 _U = np.float32(1.2066576)
