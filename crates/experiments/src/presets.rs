@@ -51,6 +51,7 @@ presets!(
 pub const MBRL_PRESETS: &[(&str, &str)] = &[
     mbrl_preset!("cartpole-swingup-sim2gp"),
     mbrl_preset!("cartpole-swingup-sim2gp-nlm"),
+    mbrl_preset!("cartpole-swingup-sim2gp-fsvi"),
     mbrl_preset!("cartpole-swingup-nlm"),
     mbrl_preset!("cartpole-swingup-gp"),
     mbrl_preset!("cartpole-swingup-ensemble"),

@@ -66,7 +66,7 @@ pub use gp_dynamics::{GpDynamics, GpDynamicsConfig};
 pub use model::{BoxedStateModel, DynamicsModel, FitSummary};
 pub use nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample};
 pub use nominal::Nominal;
-pub use residual::{Residual, ResidualConfig};
+pub use residual::{Residual, ResidualConfig, ResidualFsvi};
 pub use sim::{Plant, Simulator, SwingUpTask};
 pub use sim2gp::{GpView, LaplacePosterior, SampleKind, Sim2Gp, Sim2GpConfig};
 pub use spec::ModelSpec;

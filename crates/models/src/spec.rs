@@ -30,12 +30,14 @@ use crate::sim2gp::{Sim2Gp, Sim2GpConfig};
 
 /// A dynamics model and its settings (`type = "sim2gp" | "sim2gp-nlm" | "nlm" | "gp" |
 /// "ensemble" | "nominal"`; every other key is a field of that model's config, all optional).
+/// `sim2gp-fsvi` is `type = "sim2gp-nlm"` with an `[fsvi]` table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum ModelSpec {
     /// SIM2GP: the simulator with a linearised-Laplace posterior over its parameters.
     Sim2gp(Sim2GpConfig),
-    /// SIM2GP + a neural linear model of the residual.
+    /// SIM2GP + a neural linear model of the residual (with an `[fsvi]` table: fitted by
+    /// function-space VI, and then called `sim2gp-fsvi`).
     Sim2gpNlm(ResidualConfig),
     /// A neural linear model alone (black box).
     Nlm(NlmConfig),
@@ -49,13 +51,21 @@ pub enum ModelSpec {
 
 impl ModelSpec {
     /// The names accepted as `type`.
-    pub const NAMES: [&'static str; 6] =
-        ["sim2gp", "sim2gp-nlm", "nlm", "gp", "ensemble", "nominal"];
+    pub const NAMES: [&'static str; 7] = [
+        "sim2gp",
+        "sim2gp-nlm",
+        "sim2gp-fsvi",
+        "nlm",
+        "gp",
+        "ensemble",
+        "nominal",
+    ];
 
     /// The model's short name (its `type`).
     pub fn name(&self) -> &'static str {
         match self {
             ModelSpec::Sim2gp(_) => "sim2gp",
+            ModelSpec::Sim2gpNlm(c) if c.fsvi.is_some() => "sim2gp-fsvi",
             ModelSpec::Sim2gpNlm(_) => "sim2gp-nlm",
             ModelSpec::Nlm(_) => "nlm",
             ModelSpec::Gp(_) => "gp",
@@ -69,6 +79,10 @@ impl ModelSpec {
         Ok(match name {
             "sim2gp" => ModelSpec::Sim2gp(Sim2GpConfig::default()),
             "sim2gp-nlm" => ModelSpec::Sim2gpNlm(ResidualConfig::default()),
+            "sim2gp-fsvi" => ModelSpec::Sim2gpNlm(ResidualConfig {
+                fsvi: Some(crate::residual::ResidualFsvi::default()),
+                ..ResidualConfig::default()
+            }),
             "nlm" => ModelSpec::Nlm(NlmConfig::default()),
             "gp" => ModelSpec::Gp(GpDynamicsConfig::default()),
             "ensemble" => ModelSpec::Ensemble(EnsembleConfig::default()),

@@ -41,6 +41,7 @@ fn specs() -> Vec<ModelSpec> {
     let toml = [
         "type = \"sim2gp\"",
         "type = \"sim2gp-nlm\"\nbackfit_rounds = 1\nvalidation_fraction = 0.0\n[nlm]\nhidden = [16]\niterations = 30",
+        "type = \"sim2gp-nlm\"\nbackfit_rounds = 1\nvalidation_fraction = 0.0\n[nlm]\nhidden = [16]\niterations = 30\n[fsvi]\nmeasurement_low = [-3.0, -4.0, -2.0]\nmeasurement_high = [3.0, 4.0, 2.0]",
         "type = \"nlm\"\nhidden = [16]\niterations = 30",
         "type = \"gp\"\nnum_features = 64",
         "type = \"ensemble\"\nhidden = [16]\nepochs = 5",
@@ -146,6 +147,21 @@ fn every_model_round_trips_bit_for_bit() {
         }
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_fsvi_residual_needs_its_measurement_box() {
+    let sim = sim_of(&Plant::pendulum_swingup());
+    let spec = ModelSpec::default_for("sim2gp-fsvi").unwrap();
+    assert_eq!(spec.name(), "sim2gp-fsvi");
+    spec.validate().unwrap();
+    let e = spec.build(sim.clone()).map(|_| ()).unwrap_err().to_string();
+    assert!(e.contains("measurement"), "{e}");
+    let wrong: ModelSpec = toml::from_str(
+        "type = \"sim2gp-nlm\"\n[fsvi]\nmeasurement_low = [0.0]\nmeasurement_high = [1.0]",
+    )
+    .unwrap();
+    assert!(wrong.build(sim).is_err(), "a box of the wrong size");
 }
 
 #[test]

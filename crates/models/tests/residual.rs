@@ -104,8 +104,13 @@ fn every_model_spec_builds_and_bad_configs_are_refused() {
     let plant = Plant::cartpole_swingup();
     let sim: Arc<dyn Simulator> = Arc::new(plant.nominal_simulator().clone());
     for name in ModelSpec::NAMES {
-        let spec = ModelSpec::default_for(name).unwrap();
+        let mut spec = ModelSpec::default_for(name).unwrap();
         spec.validate().unwrap();
+        if let ModelSpec::Sim2gpNlm(ResidualConfig { fsvi: Some(f), .. }) = &mut spec {
+            // The FSVI residual's measurement box (gprl mbrl sets the plant's).
+            f.measurement_low = vec![-1.0, -3.0, -3.2, -10.0, -10.0];
+            f.measurement_high = vec![1.0, 3.0, 3.2, 10.0, 10.0];
+        }
         let m = spec.build(sim.clone()).unwrap();
         assert_eq!(m.name(), name);
         assert_eq!((m.state_dim(), m.action_dim()), (4, 1));

@@ -32,7 +32,8 @@ pub struct MbrlRunConfig {
     #[serde(default = "d_held_out")]
     pub held_out_episodes: usize,
     /// The dynamics model (`type = "sim2gp" | "sim2gp-nlm" | "nlm" | "gp" | "ensemble" |
-    /// "nominal"`).
+    /// "nominal"`; `sim2gp-nlm` with an `[model.fsvi]` table is the FSVI residual, whose empty
+    /// measurement box is set to the plant's).
     pub model: ModelSpec,
     /// The loop.
     pub mbrl: MbrlConfig,

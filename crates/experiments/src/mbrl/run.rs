@@ -9,7 +9,7 @@ use gprl_envs::{Action, Env, Vector};
 use gprl_mbrl::run::{run_mbrl, EpisodeRecord, MbrlRun, Phase, RunHooks};
 use gprl_models::file::ModelFile;
 use gprl_models::sim::{Plant, Simulator};
-use gprl_models::{DynamicsModel, Transitions};
+use gprl_models::{DynamicsModel, ModelSpec, Transitions};
 use gprl_rl::seeding::derive_seed;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -113,6 +113,21 @@ pub fn held_out_transitions(
     Ok((data, trajectories))
 }
 
+/// `spec` with an FSVI residual's empty measurement box set to the plant's: the held-out state
+/// box ([`state_box`]) and the action bounds. Other specs are returned unchanged.
+pub fn with_plant_box(spec: &ModelSpec, plant: &Plant) -> ModelSpec {
+    let mut spec = spec.clone();
+    if let ModelSpec::Sim2gpNlm(c) = &mut spec {
+        if let Some(f) = c.fsvi.as_mut().filter(|f| !f.has_box()) {
+            let half = state_box(plant);
+            let (lo, hi) = plant.nominal_simulator().action_bounds();
+            f.measurement_low = half.iter().map(|h| -h).chain(lo).collect();
+            f.measurement_high = half.into_iter().chain(hi).collect();
+        }
+    }
+    spec
+}
+
 /// Half-widths of the box the held-out start states are drawn from: π for angles; for the
 /// others the plant's typical range (pendulum θ̇ 8 rad/s; cart-pole x 1 m, ẋ 3 m/s, θ̇ 10
 /// rad/s; Furuta angular rates 15 rad/s).
@@ -163,7 +178,8 @@ pub fn run_config(cfg: &MbrlRunConfig, progress: EpisodeProgress<'_>) -> Result<
     let t0 = Instant::now();
     let mut plant = make_plant(&cfg.plant, cfg.unmodelled_effects)?;
     let sim: Arc<dyn Simulator> = Arc::new(plant.nominal_simulator().clone());
-    let mut model = cfg.model.build(sim.clone())?;
+    let spec = with_plant_box(&cfg.model, &plant);
+    let mut model = spec.build(sim.clone())?;
     let (held_out, held_traj) = held_out_transitions(
         &plant,
         cfg.held_out_episodes,
@@ -237,7 +253,7 @@ pub fn run_config(cfg: &MbrlRunConfig, progress: EpisodeProgress<'_>) -> Result<
         plan_s: run.episodes.iter().map(|e| e.plan_seconds).sum(),
         interrupted: run.stopped_early,
     };
-    let model_file = ModelFile::of(&cfg.model, model.as_ref(), sim.as_ref())?.to_json()?;
+    let model_file = ModelFile::of(&spec, model.as_ref(), sim.as_ref())?.to_json()?;
     Ok(MbrlOutcome {
         summary,
         run,

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::features::{FeatureNet, Scaler};
 use super::fit::{DimCov, Fitted, NeuralLinear};
+use super::fsvi::FsviNeuralLinear;
 use super::objective::Posterior;
 use super::predict::Predictor;
 use crate::data::{check_finite, check_len, Encoding};
@@ -98,6 +99,29 @@ impl NeuralLinear {
     }
 
     /// Restore [`NeuralLinear::state_json`]'s output into this (unfitted or fitted) model.
+    pub fn restore_state(&mut self, state: &serde_json::Value) -> Result<()> {
+        let fitted = match state {
+            serde_json::Value::Null => None,
+            v => {
+                let s: FittedState = serde_json::from_value(v.clone())?;
+                Some(s.into_fitted(self.encoding())?)
+            }
+        };
+        self.set_fitted(fitted);
+        Ok(())
+    }
+}
+
+impl FsviNeuralLinear {
+    /// The fitted state as JSON (`null` before the first fit; the prior is not part of it).
+    pub fn state_json(&self) -> Result<serde_json::Value> {
+        Ok(match self.fitted_state() {
+            Some(f) => serde_json::to_value(FittedState::of(f))?,
+            None => serde_json::Value::Null,
+        })
+    }
+
+    /// Restore [`FsviNeuralLinear::state_json`]'s output into this model.
     pub fn restore_state(&mut self, state: &serde_json::Value) -> Result<()> {
         let fitted = match state {
             serde_json::Value::Null => None,

@@ -69,7 +69,8 @@ where
 
 /// A zero-mean SE-ARD GP prior on raw `(s, a)`:
 /// `k_j(x, x') = σ_j² exp(−½ Σ_i (x_i − x'_i)² / ℓ_i²)`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SeArdPrior {
     /// `ℓ_i`, one per input (`d_s + d_a`).
     pub lengthscales: Vec<f64>,
@@ -389,6 +390,26 @@ impl FsviNeuralLinear {
     /// One variational draw as a `Δ` function.
     pub fn sample_delta(&self, rng: &mut ChaCha8Rng) -> Result<NlmSample> {
         Ok(self.fitted()?.sample(rng))
+    }
+
+    /// The variational mean `Δ` function.
+    pub fn mean_delta(&self) -> Result<NlmSample> {
+        Ok(self.fitted()?.mean_sample())
+    }
+
+    /// The fitted state, if any (for the model file).
+    pub(crate) fn fitted_state(&self) -> Option<&Fitted> {
+        self.fitted.as_ref()
+    }
+
+    /// Replace the fitted state (the model file's restore).
+    pub(crate) fn set_fitted(&mut self, fitted: Option<Fitted>) {
+        self.fitted = fitted;
+    }
+
+    /// The input encoding.
+    pub fn encoding(&self) -> &Encoding {
+        &self.encoding
     }
 
     /// Residual fit: as [`super::NeuralLinear::fit_residual`], to `Δ − base_delta`

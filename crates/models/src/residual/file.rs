@@ -4,8 +4,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use super::Residual;
-use crate::error::Result;
+use crate::data::check_len;
+use crate::error::{ModelError, Result};
+use crate::nlm::{FsviNeuralLinear, SeArdPrior};
 use crate::sim2gp::Sim2Gp;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -13,6 +17,9 @@ use crate::sim2gp::Sim2Gp;
 struct ResidualState {
     sim2gp: serde_json::Value,
     nlm: serde_json::Value,
+    /// The FSVI part's fitted state and its prior (`sim2gp-fsvi`, after a fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    fsvi: Option<(serde_json::Value, SeArdPrior)>,
     fitted: bool,
     active: bool,
 }
@@ -23,6 +30,10 @@ impl Residual {
         Ok(serde_json::to_value(ResidualState {
             sim2gp: self.base.state_json()?,
             nlm: self.nlm.state_json()?,
+            fsvi: match &self.fsvi {
+                Some((m, prior)) => Some((m.state_json()?, prior.clone())),
+                None => None,
+            },
             fitted: self.fitted,
             active: self.active,
         })?)
@@ -35,8 +46,38 @@ impl Residual {
         let base = Sim2Gp::from_state_json(self.sim.clone(), &st.sim2gp)?;
         let mut nlm = self.nlm.clone();
         nlm.restore_state(&st.nlm)?;
+        let fsvi = match (&self.cfg.fsvi, st.fsvi) {
+            (Some(f), Some((state, prior))) => {
+                check_len(
+                    "model file fsvi prior variances",
+                    self.sim.state_dim(),
+                    prior.variances.len(),
+                )?;
+                check_len(
+                    "model file fsvi prior lengthscales",
+                    self.sim.state_dim() + self.sim.action_dim(),
+                    prior.lengthscales.len(),
+                )?;
+                let mut m = FsviNeuralLinear::new(
+                    self.encoding.clone(),
+                    f.fsvi_config(&self.cfg.nlm),
+                    Arc::new(prior.clone()),
+                )?;
+                m.restore_state(&state)?;
+                Some((m, prior))
+            }
+            (_, None) => None,
+            (None, Some(_)) => {
+                return Err(ModelError::InvalidConfig {
+                    field: "model file fsvi",
+                    value: "present".into(),
+                    reason: "an FSVI part in a file whose model has no [fsvi] settings",
+                })
+            }
+        };
         self.base = base;
         self.nlm = nlm;
+        self.fsvi = fsvi;
         self.fitted = st.fitted;
         self.active = st.active;
         Ok(())

@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 use crate::data::{check_len, Encoding, Transitions};
 use crate::error::{ModelError, Result};
 use crate::model::{BoxedStateModel, DynamicsModel, FitSummary};
-use crate::nlm::{NeuralLinear, NlmConfig};
+use crate::nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample, SeArdPrior};
 use crate::sim::Simulator;
 use crate::sim2gp::{effective_dim_weight_space, Sim2Gp, Sim2GpConfig};
 
@@ -64,6 +64,104 @@ pub struct ResidualConfig {
     /// The largest ratio of held-out squared residuals (with / without the NLM) that keeps the
     /// NLM (default 0.8).
     pub validation_ratio: f64,
+    /// Fit the black-box part by function-space VI against a zero-mean SE-ARD GP prior on the
+    /// residual ([`ResidualFsvi`]; the model is then called `sim2gp-fsvi`) instead of the NLM's
+    /// marginal likelihood (`None`, the default). `nlm` still gives the network and optimiser.
+    pub fsvi: Option<ResidualFsvi>,
+}
+
+/// The function-space fit of the residual ([`crate::nlm::FsviNeuralLinear`], Sun et al. 2019;
+/// Rudner et al. 2022): the KL term holds the residual near the prior — zero mean, variance of
+/// the residual on the data — at measurement points spread over the whole state-action box, so
+/// that away from the data the model falls back to SIM2GP with honest uncertainty instead of
+/// extrapolating the network.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ResidualFsvi {
+    /// Lower corner of the measurement box of raw `(s, a)` (`d_s + d_a` entries); empty (the
+    /// default) in a run file: `gprl mbrl` fills in the plant's state box and action bounds.
+    pub measurement_low: Vec<f64>,
+    /// Upper corner of the measurement box.
+    pub measurement_high: Vec<f64>,
+    /// Uniform measurement points per step (default 32).
+    pub measurement_uniform: usize,
+    /// Data inputs added to the measurement points per step (default 16).
+    pub measurement_data: usize,
+    /// Jitter of the KL's covariances (standardised units, default 1e-3).
+    pub kl_jitter: f64,
+    /// Weight of the KL term (default 1).
+    pub kl_weight: f64,
+    /// Initial standard deviation of `q(w)` (default 0.1).
+    pub init_weight_std: f64,
+    /// Prior lengthscale of each input as a fraction of the box's width (default 0.25).
+    pub lengthscale_fraction: f64,
+    /// Prior variance of each output as a multiple of the variance of SIM2GP's residual on
+    /// the training data (default 1).
+    pub variance_scale: f64,
+}
+
+impl Default for ResidualFsvi {
+    fn default() -> Self {
+        let f = FsviConfig::default();
+        Self {
+            measurement_low: Vec::new(),
+            measurement_high: Vec::new(),
+            measurement_uniform: f.measurement_uniform,
+            measurement_data: f.measurement_data,
+            kl_jitter: f.kl_jitter,
+            kl_weight: f.kl_weight,
+            init_weight_std: f.init_weight_std,
+            lengthscale_fraction: 0.25,
+            variance_scale: 1.0,
+        }
+    }
+}
+
+impl ResidualFsvi {
+    /// The FSVI configuration with `nlm`'s network and optimiser.
+    pub fn fsvi_config(&self, nlm: &NlmConfig) -> FsviConfig {
+        FsviConfig {
+            nlm: nlm.clone(),
+            measurement_low: self.measurement_low.clone(),
+            measurement_high: self.measurement_high.clone(),
+            measurement_uniform: self.measurement_uniform,
+            measurement_data: self.measurement_data,
+            kl_jitter: self.kl_jitter,
+            kl_weight: self.kl_weight,
+            init_weight_std: self.init_weight_std,
+        }
+    }
+
+    /// The box is set (`gprl mbrl` sets it from the plant when a run file leaves it empty).
+    pub fn has_box(&self) -> bool {
+        !self.measurement_low.is_empty() || !self.measurement_high.is_empty()
+    }
+
+    fn validate(&self, nlm: &NlmConfig) -> Result<()> {
+        for (field, v) in [
+            ("fsvi.lengthscale_fraction", self.lengthscale_fraction),
+            ("fsvi.variance_scale", self.variance_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ModelError::InvalidConfig {
+                    field,
+                    value: v.to_string(),
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        if self.has_box() {
+            let dim = self.measurement_low.len();
+            self.fsvi_config(nlm).validate(dim)?;
+            check_len("fsvi.measurement_high", dim, self.measurement_high.len())?;
+        } else {
+            let mut c = self.fsvi_config(nlm);
+            c.measurement_low = vec![0.0];
+            c.measurement_high = vec![1.0];
+            c.validate(1)?;
+        }
+        Ok(())
+    }
 }
 
 impl Default for ResidualConfig {
@@ -74,6 +172,7 @@ impl Default for ResidualConfig {
             backfit_rounds: 2,
             validation_fraction: 0.2,
             validation_ratio: 0.8,
+            fsvi: None,
         }
     }
 }
@@ -104,6 +203,9 @@ impl ResidualConfig {
                 reason: "must be in (0, 1]",
             });
         }
+        if let Some(f) = &self.fsvi {
+            f.validate(&self.nlm)?;
+        }
         Ok(())
     }
 }
@@ -113,6 +215,8 @@ pub struct Residual {
     sim: Arc<dyn Simulator>,
     base: Sim2Gp,
     nlm: NeuralLinear,
+    /// The FSVI part and its prior (with [`ResidualConfig::fsvi`], after a fit).
+    fsvi: Option<(FsviNeuralLinear, SeArdPrior)>,
     encoding: Encoding,
     cfg: ResidualConfig,
     fitted: bool,
@@ -126,12 +230,24 @@ impl Residual {
     pub fn new(sim: Arc<dyn Simulator>, cfg: ResidualConfig) -> Result<Self> {
         cfg.validate()?;
         let encoding = Encoding::new(sim.state_dim(), sim.action_dim(), sim.angle_dims())?;
+        if let Some(f) = &cfg.fsvi {
+            if !f.has_box() {
+                return Err(ModelError::InvalidConfig {
+                    field: "fsvi.measurement_low/high",
+                    value: "empty".into(),
+                    reason: "set the measurement box (gprl mbrl sets the plant's)",
+                });
+            }
+            f.fsvi_config(&cfg.nlm)
+                .validate(sim.state_dim() + sim.action_dim())?;
+        }
         let base = Sim2Gp::new(sim.clone(), cfg.sim2gp.clone())?;
         let nlm = NeuralLinear::new(encoding.clone(), cfg.nlm.clone())?;
         Ok(Self {
             sim,
             base,
             nlm,
+            fsvi: None,
             encoding,
             cfg,
             fitted: false,
@@ -166,6 +282,109 @@ impl Residual {
             Err(ModelError::NotFitted {
                 model: "sim2gp-nlm",
             })
+        }
+    }
+
+    /// Fit the black-box part to `Δ − base_delta` (the NLM's marginal likelihood, or FSVI
+    /// against the residual prior of [`ResidualFsvi`]).
+    fn fit_part(
+        &mut self,
+        data: &Transitions,
+        base_delta: &[f64],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<FitSummary> {
+        let Some(f) = self.cfg.fsvi.clone() else {
+            return self.nlm.fit_residual(data, base_delta, rng);
+        };
+        let prior = self.residual_prior(&f, data, base_delta);
+        let mut m = FsviNeuralLinear::new(
+            self.encoding.clone(),
+            f.fsvi_config(&self.cfg.nlm),
+            Arc::new(prior.clone()),
+        )?;
+        let summary = m.fit_residual(data, base_delta, rng)?;
+        self.fsvi = Some((m, prior));
+        Ok(summary)
+    }
+
+    /// The zero-mean SE-ARD prior on the residual: lengthscales a fraction of the measurement
+    /// box's widths, variances a multiple of the residual's variance on `data`.
+    fn residual_prior(
+        &self,
+        f: &ResidualFsvi,
+        data: &Transitions,
+        base_delta: &[f64],
+    ) -> SeArdPrior {
+        let ds = data.state_dim;
+        let n = data.len().max(1);
+        let target = self.encoding.deltas(data);
+        let variances = (0..ds)
+            .map(|j| {
+                let r: Vec<f64> = (0..data.len())
+                    .map(|i| target[i * ds + j] - base_delta[i * ds + j])
+                    .collect();
+                let mean = r.iter().sum::<f64>() / n as f64;
+                let var = r.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+                f.variance_scale * var.max(1e-12)
+            })
+            .collect();
+        let lengthscales = f
+            .measurement_low
+            .iter()
+            .zip(&f.measurement_high)
+            .map(|(lo, hi)| (f.lengthscale_fraction * (hi - lo)).max(1e-6))
+            .collect();
+        SeArdPrior {
+            lengthscales,
+            variances,
+        }
+    }
+
+    fn fsvi_part(&self) -> Result<&FsviNeuralLinear> {
+        self.fsvi
+            .as_ref()
+            .map(|(m, _)| m)
+            .ok_or(ModelError::NotFitted {
+                model: "sim2gp-fsvi",
+            })
+    }
+
+    /// The black-box part's mean `Δ` and epistemic variance.
+    fn part_predict_delta(
+        &self,
+        states: &[f64],
+        actions: &[f64],
+        mean: &mut [f64],
+        var: &mut [f64],
+    ) -> Result<()> {
+        match &self.cfg.fsvi {
+            None => self.nlm.predict_delta(states, actions, mean, var),
+            Some(_) => self.fsvi_part()?.predict_delta(states, actions, mean, var),
+        }
+    }
+
+    /// The black-box part's noise variance.
+    fn part_noise_var(&self) -> Vec<f64> {
+        match (&self.cfg.fsvi, &self.fsvi) {
+            (None, _) => self.nlm.noise_var(),
+            (Some(_), Some((m, _))) => m.noise_var(),
+            (Some(_), None) => Vec::new(),
+        }
+    }
+
+    /// One draw of the black-box part.
+    fn part_sample_delta(&self, rng: &mut ChaCha8Rng) -> Result<NlmSample> {
+        match &self.cfg.fsvi {
+            None => self.nlm.sample_delta(rng),
+            Some(_) => self.fsvi_part()?.sample_delta(rng),
+        }
+    }
+
+    /// The black-box part's mean function.
+    fn part_mean_delta(&self) -> Result<NlmSample> {
+        match &self.cfg.fsvi {
+            None => self.nlm.mean_delta(),
+            Some(_) => self.fsvi_part()?.mean_delta(),
         }
     }
 
@@ -206,13 +425,12 @@ impl Residual {
         let train = data.select(train_idx);
         let val = data.select(val_idx);
         let base_delta = self.base_delta(&train)?;
-        self.nlm.fit_residual(&train, &base_delta, rng)?;
+        self.fit_part(&train, &base_delta, rng)?;
         let ds = data.state_dim;
         let target = self.encoding.deltas(&val);
         let base_val = self.base_delta(&val)?;
         let (mut mean, mut var) = (vec![0.0; n_val * ds], vec![0.0; n_val * ds]);
-        self.nlm
-            .predict_delta(&val.states, &val.actions, &mut mean, &mut var)?;
+        self.part_predict_delta(&val.states, &val.actions, &mut mean, &mut var)?;
         let noise = self.base.noise_var();
         let (mut without, mut with) = (0.0, 0.0);
         for i in 0..n_val * ds {
@@ -230,8 +448,7 @@ impl Residual {
         let (n, ds) = (data.len(), data.state_dim);
         let mut mean = vec![0.0; n * ds];
         let mut var = vec![0.0; n * ds];
-        self.nlm
-            .predict_delta(&data.states, &data.actions, &mut mean, &mut var)?;
+        self.part_predict_delta(&data.states, &data.actions, &mut mean, &mut var)?;
         let mut out = data.clone();
         for (x, m) in out.next.iter_mut().zip(&mean) {
             *x -= m;
@@ -241,8 +458,13 @@ impl Residual {
 }
 
 impl DynamicsModel for Residual {
+    /// `sim2gp-nlm`, or `sim2gp-fsvi` with [`ResidualConfig::fsvi`].
     fn name(&self) -> &'static str {
-        "sim2gp-nlm"
+        if self.cfg.fsvi.is_some() {
+            "sim2gp-fsvi"
+        } else {
+            "sim2gp-nlm"
+        }
     }
     fn state_dim(&self) -> usize {
         self.sim.state_dim()
@@ -266,7 +488,7 @@ impl DynamicsModel for Residual {
                     iterations += self.base.fit(&physics_data, rng)?.iterations;
                 }
                 let base_delta = self.base_delta(data)?;
-                let f = self.nlm.fit_residual(data, &base_delta, rng)?;
+                let f = self.fit_part(data, &base_delta, rng)?;
                 iterations += f.iterations;
                 objective = f.objective;
             }
@@ -298,10 +520,10 @@ impl DynamicsModel for Residual {
             return Ok(());
         }
         let base_noise = self.base.noise_var();
-        let noise = self.nlm.noise_var();
+        let noise = self.part_noise_var();
         let mut dm = vec![0.0; k * ds];
         let mut dv = vec![0.0; k * ds];
-        self.nlm.predict_delta(states, actions, &mut dm, &mut dv)?;
+        self.part_predict_delta(states, actions, &mut dm, &mut dv)?;
         for i in 0..k {
             for j in 0..ds {
                 mean[i * ds + j] += dm[i * ds + j];
@@ -318,7 +540,7 @@ impl DynamicsModel for Residual {
             return self.base.sample(rng);
         }
         let base = self.base.sample(rng)?;
-        let delta = self.nlm.sample_delta(rng)?;
+        let delta = self.part_sample_delta(rng)?;
         Ok(Box::new(ResidualFunction::new(
             base,
             delta,
@@ -333,7 +555,7 @@ impl DynamicsModel for Residual {
         }
         Ok(Box::new(ResidualFunction::new(
             self.base.mean_model()?,
-            self.nlm.mean_delta()?,
+            self.part_mean_delta()?,
             self.state_dim(),
         )))
     }
@@ -351,6 +573,11 @@ impl DynamicsModel for Residual {
         data.validate()?;
         check_len("data state_dim", self.state_dim(), data.state_dim)?;
         check_len("data action_dim", self.action_dim(), data.action_dim)?;
+        if self.cfg.fsvi.is_some() {
+            // FSVI has no weight prior: the sum of the parts' d̃ (SIM2GP's prior, the FSVI
+            // posterior's), an upper bound on the summed GP's (d̃ is subadditive: Rotfel'd).
+            return Ok(self.base.effective_dim(data)? + self.fsvi_part()?.effective_dim(data)?);
+        }
         let (n, ds) = (data.len(), self.state_dim());
         let prior = self.base.prior();
         let dt = prior.dim();
@@ -415,7 +642,7 @@ impl DynamicsModel for Residual {
     }
     fn noise_var(&self) -> Vec<f64> {
         if self.active {
-            self.nlm.noise_var()
+            self.part_noise_var()
         } else {
             self.base.noise_var()
         }
