@@ -1115,6 +1115,49 @@ fn mbrl_pendulum_swing_up_and_its_errors() {
         "--json",
     ]);
     assert_eq!(last_json(&out2)["returns"], v["returns"]);
+    // A saved model starts a new run: its first episode plans on it (no random episode) and
+    // swings up at once; a model file for another plant is one line.
+    let model = run.join("model.json").display().to_string();
+    let (code, out3, err) = gprl(&[
+        "mbrl",
+        "--preset",
+        "pendulum-swingup-sim2gp",
+        "--init-model",
+        &model,
+        "--episodes",
+        "1",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v3 = last_json(&out3);
+    assert_eq!(v3["random_episodes"], 0, "{v3}");
+    assert_eq!(v3["episodes_to_solve"], 1, "{v3}");
+    assert_one_line_error(
+        &[
+            "mbrl",
+            "--preset",
+            "qube-swingup-sim2gp",
+            "--init-model",
+            &model,
+            "--episodes",
+            "1",
+        ],
+        "model file is for",
+    );
+    assert_one_line_error(
+        &[
+            "mbrl",
+            "--preset",
+            "pendulum-swingup-nominal",
+            "--init-model",
+            &model,
+            "--episodes",
+            "1",
+        ],
+        "holds a sim2gp model",
+    );
     // Errors: an existing run folder, an unknown plant, model, strategy; no plant at all.
     assert_one_line_error(
         &["mbrl", "--preset", "pendulum-swingup-sim2gp", "--out", &r],

@@ -5,7 +5,7 @@
 //!
 //! `gprl mbrl --preset NAME --seed S`, or `gprl mbrl --env PLANT --model M [--planner METHOD]
 //! [--strategy S] --episodes N` (the plant's SIM2GP preset with the model, planner and strategy
-//! replaced).
+//! replaced); `--init-model FILE` starts from a saved model (a run folder's `model.json`).
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -44,6 +44,14 @@ pub struct MbrlArgs {
     /// Model-based episodes (after the random one).
     #[arg(long)]
     pub episodes: Option<usize>,
+    /// Random-action episodes before the first model-based one (default: the preset's; 0 with
+    /// --init-model).
+    #[arg(long)]
+    pub random_episodes: Option<usize>,
+    /// Start from a saved model (a run folder's model.json): the first model-based episode
+    /// plans on it (no random episode unless --random-episodes says so); refits as usual.
+    #[arg(long)]
+    pub init_model: Option<PathBuf>,
     /// Seed.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -97,6 +105,13 @@ fn config(args: &MbrlArgs) -> Result<MbrlRunConfig> {
     }
     if let Some(e) = args.episodes {
         cfg.mbrl.episodes = e;
+    }
+    if let Some(p) = &args.init_model {
+        cfg.init_model = Some(p.clone());
+        cfg.mbrl.random_episodes = 0;
+    }
+    if let Some(r) = args.random_episodes {
+        cfg.mbrl.random_episodes = r;
     }
     if let Some(s) = args.seed {
         cfg.seed = s;

@@ -31,6 +31,12 @@ pub struct MbrlRunConfig {
     /// random actions from random states of the real plant (default 10 of 20 steps).
     #[serde(default = "d_held_out")]
     pub held_out_episodes: usize,
+    /// Start from this model file (`gprl-dynamics/1`, e.g. a run folder's `model.json`) instead
+    /// of an unfitted model: the first model-based episode plans on it when no random episode
+    /// came first (`random_episodes = 0`), and every refit starts the model's fit as usual. It must
+    /// be for this plant and of this `[model]` type.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init_model: Option<std::path::PathBuf>,
     /// The dynamics model (`type = "sim2gp" | "sim2gp-nlm" | "nlm" | "gp" | "ensemble" |
     /// "nominal"`; `sim2gp-nlm` with an `[model.fsvi]` table is the FSVI residual, whose empty
     /// measurement box is set to the plant's).

@@ -179,7 +179,24 @@ pub fn run_config(cfg: &MbrlRunConfig, progress: EpisodeProgress<'_>) -> Result<
     let mut plant = make_plant(&cfg.plant, cfg.unmodelled_effects)?;
     let sim: Arc<dyn Simulator> = Arc::new(plant.nominal_simulator().clone());
     let spec = with_plant_box(&cfg.model, &plant);
-    let mut model = spec.build(sim.clone())?;
+    let mut model = match &cfg.init_model {
+        None => spec.build(sim.clone())?,
+        Some(path) => {
+            let (file_spec, model) = gprl_models::file::load_model(path, sim.clone())?;
+            if file_spec.name() != spec.name() {
+                return Err(ExpError::invalid(
+                    "init_model",
+                    path.display(),
+                    format!(
+                        "holds a {} model; the run's [model] is {}",
+                        file_spec.name(),
+                        spec.name()
+                    ),
+                ));
+            }
+            model
+        }
+    };
     let (held_out, held_traj) = held_out_transitions(
         &plant,
         cfg.held_out_episodes,
