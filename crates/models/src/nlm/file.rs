@@ -89,24 +89,34 @@ impl FittedState {
     }
 }
 
+/// A fitted state (or none) as JSON.
+fn state_value(f: Option<&Fitted>) -> Result<serde_json::Value> {
+    Ok(match f {
+        Some(f) => serde_json::to_value(FittedState::of(f))?,
+        None => serde_json::Value::Null,
+    })
+}
+
+/// The fitted state of a JSON value (`null`: none) for `encoding`.
+fn fitted_of(state: &serde_json::Value, encoding: &Encoding) -> Result<Option<Fitted>> {
+    match state {
+        serde_json::Value::Null => Ok(None),
+        v => {
+            let s: FittedState = serde_json::from_value(v.clone())?;
+            Ok(Some(s.into_fitted(encoding)?))
+        }
+    }
+}
+
 impl NeuralLinear {
     /// The fitted state as JSON (`null` before the first fit).
     pub fn state_json(&self) -> Result<serde_json::Value> {
-        Ok(match self.fitted_state() {
-            Some(f) => serde_json::to_value(FittedState::of(f))?,
-            None => serde_json::Value::Null,
-        })
+        state_value(self.fitted_state())
     }
 
     /// Restore [`NeuralLinear::state_json`]'s output into this (unfitted or fitted) model.
     pub fn restore_state(&mut self, state: &serde_json::Value) -> Result<()> {
-        let fitted = match state {
-            serde_json::Value::Null => None,
-            v => {
-                let s: FittedState = serde_json::from_value(v.clone())?;
-                Some(s.into_fitted(self.encoding())?)
-            }
-        };
+        let fitted = fitted_of(state, self.encoding())?;
         self.set_fitted(fitted);
         Ok(())
     }
@@ -115,21 +125,12 @@ impl NeuralLinear {
 impl FsviNeuralLinear {
     /// The fitted state as JSON (`null` before the first fit; the prior is not part of it).
     pub fn state_json(&self) -> Result<serde_json::Value> {
-        Ok(match self.fitted_state() {
-            Some(f) => serde_json::to_value(FittedState::of(f))?,
-            None => serde_json::Value::Null,
-        })
+        state_value(self.fitted_state())
     }
 
     /// Restore [`FsviNeuralLinear::state_json`]'s output into this model.
     pub fn restore_state(&mut self, state: &serde_json::Value) -> Result<()> {
-        let fitted = match state {
-            serde_json::Value::Null => None,
-            v => {
-                let s: FittedState = serde_json::from_value(v.clone())?;
-                Some(s.into_fitted(self.encoding())?)
-            }
-        };
+        let fitted = fitted_of(state, self.encoding())?;
         self.set_fitted(fitted);
         Ok(())
     }
