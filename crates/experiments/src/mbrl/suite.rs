@@ -14,9 +14,10 @@ use super::run::{read_summary, run_to_folder, MbrlSummary};
 use crate::error::{ExpError, Result};
 
 /// The suite's default presets: the cart-pole swing-up with every model, the same planner.
-pub const DEFAULT_PRESETS: [&str; 6] = [
+pub const DEFAULT_PRESETS: [&str; 7] = [
     "cartpole-swingup-sim2gp",
     "cartpole-swingup-sim2gp-nlm",
+    "cartpole-swingup-sim2gp-fsvi",
     "cartpole-swingup-nlm",
     "cartpole-swingup-gp",
     "cartpole-swingup-ensemble",
