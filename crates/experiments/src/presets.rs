@@ -53,6 +53,7 @@ pub const MBRL_PRESETS: &[(&str, &str)] = &[
     mbrl_preset!("cartpole-swingup-sim2gp-nlm"),
     mbrl_preset!("cartpole-swingup-sim2gp-fsvi"),
     mbrl_preset!("cartpole-swingup-nlm"),
+    mbrl_preset!("cartpole-swingup-nlm-fsvi"),
     mbrl_preset!("cartpole-swingup-gp"),
     mbrl_preset!("cartpole-swingup-ensemble"),
     mbrl_preset!("cartpole-swingup-nominal"),

@@ -22,7 +22,7 @@ use crate::ensemble::{Ensemble, EnsembleConfig};
 use crate::error::Result;
 use crate::gp_dynamics::{GpDynamics, GpDynamicsConfig};
 use crate::model::DynamicsModel;
-use crate::nlm::{NeuralLinear, NlmConfig};
+use crate::nlm::{FsviDynamics, NeuralLinear, NlmConfig, NlmFsviConfig};
 use crate::nominal::Nominal;
 use crate::residual::{Residual, ResidualConfig};
 use crate::sim::Simulator;
@@ -30,7 +30,7 @@ use crate::sim2gp::{Sim2Gp, Sim2GpConfig};
 
 /// A dynamics model and its settings (`type = "sim2gp" | "sim2gp-nlm" | "nlm" | "gp" |
 /// "ensemble" | "nominal"`; every other key is a field of that model's config, all optional).
-/// `sim2gp-fsvi` is `type = "sim2gp-nlm"` with an `[fsvi]` table.
+/// `sim2gp-fsvi` is `type = "sim2gp-nlm"` with an `[fsvi]` table; `nlm-fsvi` the NLM by FSVI.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum ModelSpec {
@@ -41,6 +41,9 @@ pub enum ModelSpec {
     Sim2gpNlm(ResidualConfig),
     /// A neural linear model alone (black box).
     Nlm(NlmConfig),
+    /// A neural linear model fitted by function-space VI against a GP prior (SIM2GP's or an
+    /// SE-ARD one).
+    NlmFsvi(NlmFsviConfig),
     /// PILCO-style SE-ARD GP per output.
     Gp(GpDynamicsConfig),
     /// PETS-style probabilistic ensemble.
@@ -51,11 +54,12 @@ pub enum ModelSpec {
 
 impl ModelSpec {
     /// The names accepted as `type`.
-    pub const NAMES: [&'static str; 7] = [
+    pub const NAMES: [&'static str; 8] = [
         "sim2gp",
         "sim2gp-nlm",
         "sim2gp-fsvi",
         "nlm",
+        "nlm-fsvi",
         "gp",
         "ensemble",
         "nominal",
@@ -68,6 +72,7 @@ impl ModelSpec {
             ModelSpec::Sim2gpNlm(c) if c.fsvi.is_some() => "sim2gp-fsvi",
             ModelSpec::Sim2gpNlm(_) => "sim2gp-nlm",
             ModelSpec::Nlm(_) => "nlm",
+            ModelSpec::NlmFsvi(_) => "nlm-fsvi",
             ModelSpec::Gp(_) => "gp",
             ModelSpec::Ensemble(_) => "ensemble",
             ModelSpec::Nominal {} => "nominal",
@@ -80,10 +85,11 @@ impl ModelSpec {
             "sim2gp" => ModelSpec::Sim2gp(Sim2GpConfig::default()),
             "sim2gp-nlm" => ModelSpec::Sim2gpNlm(ResidualConfig::default()),
             "sim2gp-fsvi" => ModelSpec::Sim2gpNlm(ResidualConfig {
-                fsvi: Some(crate::residual::ResidualFsvi::default()),
+                fsvi: Some(crate::nlm::FsviSpec::default()),
                 ..ResidualConfig::default()
             }),
             "nlm" => ModelSpec::Nlm(NlmConfig::default()),
+            "nlm-fsvi" => ModelSpec::NlmFsvi(NlmFsviConfig::default()),
             "gp" => ModelSpec::Gp(GpDynamicsConfig::default()),
             "ensemble" => ModelSpec::Ensemble(EnsembleConfig::default()),
             "nominal" => ModelSpec::Nominal {},
@@ -102,7 +108,7 @@ impl ModelSpec {
         matches!(
             self,
             ModelSpec::Sim2gp(_) | ModelSpec::Sim2gpNlm(_) | ModelSpec::Nominal {}
-        )
+        ) || matches!(self, ModelSpec::NlmFsvi(c) if c.prior == crate::nlm::FsviPriorKind::Sim2gp)
     }
 
     /// Validate the settings (the encoding of the black-box models is set by [`Self::build`]).
@@ -111,6 +117,7 @@ impl ModelSpec {
             ModelSpec::Sim2gp(c) => c.validate(),
             ModelSpec::Sim2gpNlm(c) => c.validate(),
             ModelSpec::Nlm(c) => c.validate(),
+            ModelSpec::NlmFsvi(c) => c.validate(),
             ModelSpec::Gp(c) => {
                 let mut c = c.clone();
                 c.encoding = Encoding::new(1, 1, &[])?;
@@ -134,6 +141,7 @@ impl ModelSpec {
             ModelSpec::Sim2gp(c) => Box::new(Sim2Gp::new(sim, c.clone())?),
             ModelSpec::Sim2gpNlm(c) => Box::new(Residual::new(sim, c.clone())?),
             ModelSpec::Nlm(c) => Box::new(NeuralLinear::new(encoding, c.clone())?),
+            ModelSpec::NlmFsvi(c) => Box::new(FsviDynamics::new(sim, c.clone())?),
             ModelSpec::Gp(c) => {
                 let mut c = c.clone();
                 c.encoding = encoding;
@@ -165,6 +173,11 @@ impl ModelSpec {
             }
             ModelSpec::Nlm(c) => {
                 let mut m = NeuralLinear::new(encoding, c.clone())?;
+                m.restore_state(state)?;
+                Box::new(m)
+            }
+            ModelSpec::NlmFsvi(c) => {
+                let mut m = FsviDynamics::new(sim, c.clone())?;
                 m.restore_state(state)?;
                 Box::new(m)
             }

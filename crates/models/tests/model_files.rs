@@ -43,6 +43,8 @@ fn specs() -> Vec<ModelSpec> {
         "type = \"sim2gp-nlm\"\nbackfit_rounds = 1\nvalidation_fraction = 0.0\n[nlm]\nhidden = [16]\niterations = 30",
         "type = \"sim2gp-nlm\"\nbackfit_rounds = 1\nvalidation_fraction = 0.0\n[nlm]\nhidden = [16]\niterations = 30\n[fsvi]\nmeasurement_low = [-3.0, -4.0, -2.0]\nmeasurement_high = [3.0, 4.0, 2.0]",
         "type = \"nlm\"\nhidden = [16]\niterations = 30",
+        "type = \"nlm-fsvi\"\n[nlm]\nhidden = [16]\niterations = 30\n[fsvi]\nmeasurement_low = [-3.0, -4.0, -2.0]\nmeasurement_high = [3.0, 4.0, 2.0]",
+        "type = \"nlm-fsvi\"\nprior = \"se\"\n[nlm]\nhidden = [16]\niterations = 30\n[fsvi]\nmeasurement_low = [-3.0, -4.0, -2.0]\nmeasurement_high = [3.0, 4.0, 2.0]",
         "type = \"gp\"\nnum_features = 64",
         "type = \"ensemble\"\nhidden = [16]\nepochs = 5",
         "type = \"nominal\"",
@@ -84,12 +86,12 @@ fn every_model_round_trips_bit_for_bit() {
     let train = data(&plant, 60, 1);
     let test = data(&plant, 15, 2);
     let dir = tmp_dir("round-trip");
-    for spec in specs() {
+    for (i, spec) in specs().into_iter().enumerate() {
         let mut model = spec.build(sim.clone()).unwrap();
         model
             .fit(&train, &mut ChaCha8Rng::seed_from_u64(7))
             .unwrap();
-        let path = dir.join(format!("{}.json", spec.name()));
+        let path = dir.join(format!("{i}-{}.json", spec.name()));
         save_model(&path, &spec, model.as_ref(), sim.as_ref()).unwrap();
         let (back_spec, back) = load_model(&path, sim.clone()).unwrap();
         assert_eq!(back_spec, spec);
@@ -171,12 +173,12 @@ fn a_file_for_another_plant_or_a_damaged_file_is_a_typed_error() {
     let train = data(&plant, 40, 4);
     let dir = tmp_dir("errors");
     let cartpole = sim_of(&Plant::cartpole_swingup());
-    for spec in specs() {
+    for (i, spec) in specs().into_iter().enumerate() {
         let mut model = spec.build(sim.clone()).unwrap();
         model
             .fit(&train, &mut ChaCha8Rng::seed_from_u64(1))
             .unwrap();
-        let path = dir.join(format!("{}.json", spec.name()));
+        let path = dir.join(format!("{i}-{}.json", spec.name()));
         save_model(&path, &spec, model.as_ref(), sim.as_ref()).unwrap();
         match load_model(&path, cartpole.clone()) {
             Err(ModelError::WrongEnvironment { expected, found }) => {

@@ -106,8 +106,13 @@ fn every_model_spec_builds_and_bad_configs_are_refused() {
     for name in ModelSpec::NAMES {
         let mut spec = ModelSpec::default_for(name).unwrap();
         spec.validate().unwrap();
-        if let ModelSpec::Sim2gpNlm(ResidualConfig { fsvi: Some(f), .. }) = &mut spec {
-            // The FSVI residual's measurement box (gprl mbrl sets the plant's).
+        let fsvi = match &mut spec {
+            ModelSpec::Sim2gpNlm(ResidualConfig { fsvi: Some(f), .. }) => Some(f),
+            ModelSpec::NlmFsvi(c) => Some(&mut c.fsvi),
+            _ => None,
+        };
+        if let Some(f) = fsvi {
+            // An FSVI model's measurement box (gprl mbrl sets the plant's).
             f.measurement_low = vec![-1.0, -3.0, -3.2, -10.0, -10.0];
             f.measurement_high = vec![1.0, 3.0, 3.2, 10.0, 10.0];
         }

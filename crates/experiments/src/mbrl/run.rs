@@ -113,17 +113,20 @@ pub fn held_out_transitions(
     Ok((data, trajectories))
 }
 
-/// `spec` with an FSVI residual's empty measurement box set to the plant's: the held-out state
+/// `spec` with an FSVI model's (the residual's or `nlm-fsvi`'s) empty measurement box set to the plant's: the held-out state
 /// box ([`state_box`]) and the action bounds. Other specs are returned unchanged.
 pub fn with_plant_box(spec: &ModelSpec, plant: &Plant) -> ModelSpec {
     let mut spec = spec.clone();
-    if let ModelSpec::Sim2gpNlm(c) = &mut spec {
-        if let Some(f) = c.fsvi.as_mut().filter(|f| !f.has_box()) {
-            let half = state_box(plant);
-            let (lo, hi) = plant.nominal_simulator().action_bounds();
-            f.measurement_low = half.iter().map(|h| -h).chain(lo).collect();
-            f.measurement_high = half.into_iter().chain(hi).collect();
-        }
+    let fsvi = match &mut spec {
+        ModelSpec::Sim2gpNlm(c) => c.fsvi.as_mut(),
+        ModelSpec::NlmFsvi(c) => Some(&mut c.fsvi),
+        _ => None,
+    };
+    if let Some(f) = fsvi.filter(|f| !f.has_box()) {
+        let half = state_box(plant);
+        let (lo, hi) = plant.nominal_simulator().action_bounds();
+        f.measurement_low = half.iter().map(|h| -h).chain(lo).collect();
+        f.measurement_high = half.into_iter().chain(hi).collect();
     }
     spec
 }

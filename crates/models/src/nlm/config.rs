@@ -175,3 +175,101 @@ impl FsviConfig {
         Ok(())
     }
 }
+
+/// A function-space fit as a run file gives it ([`super::FsviNeuralLinear`], Sun et al. 2019;
+/// Rudner et al. 2022): the measurement box and KL settings, and the scale of an SE-ARD prior
+/// built from the data at each fit. For the residual model (`sim2gp-fsvi`) the KL term holds the
+/// residual near a zero-mean prior with the residual's variance at measurement points spread
+/// over the whole state-action box, so that away from the data the model falls back to SIM2GP
+/// with honest uncertainty instead of extrapolating the network; the standalone `nlm-fsvi`
+/// uses the same settings with an SE-ARD or a SIM2GP prior on `Δ`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FsviSpec {
+    /// Lower corner of the measurement box of raw `(s, a)` (`d_s + d_a` entries); empty (the
+    /// default) in a run file: `gprl mbrl` fills in the plant's state box and action bounds.
+    pub measurement_low: Vec<f64>,
+    /// Upper corner of the measurement box.
+    pub measurement_high: Vec<f64>,
+    /// Uniform measurement points per step (default 32).
+    pub measurement_uniform: usize,
+    /// Data inputs added to the measurement points per step (default 16).
+    pub measurement_data: usize,
+    /// Jitter of the KL's covariances (standardised units, default 1e-3).
+    pub kl_jitter: f64,
+    /// Weight of the KL term (default 1).
+    pub kl_weight: f64,
+    /// Initial standard deviation of `q(w)` (default 0.1).
+    pub init_weight_std: f64,
+    /// Prior lengthscale of each input as a fraction of the box's width (default 0.25).
+    pub lengthscale_fraction: f64,
+    /// Prior variance of each output as a multiple of the variance of the fitted targets on the
+    /// training data (SIM2GP's residual, or `Δ`; default 1; the SIM2GP prior's covariance is
+    /// scaled by it too).
+    pub variance_scale: f64,
+}
+
+impl Default for FsviSpec {
+    fn default() -> Self {
+        let f = FsviConfig::default();
+        Self {
+            measurement_low: Vec::new(),
+            measurement_high: Vec::new(),
+            measurement_uniform: f.measurement_uniform,
+            measurement_data: f.measurement_data,
+            kl_jitter: f.kl_jitter,
+            kl_weight: f.kl_weight,
+            init_weight_std: f.init_weight_std,
+            lengthscale_fraction: 0.25,
+            variance_scale: 1.0,
+        }
+    }
+}
+
+impl FsviSpec {
+    /// The FSVI configuration with `nlm`'s network and optimiser.
+    pub fn fsvi_config(&self, nlm: &NlmConfig) -> FsviConfig {
+        FsviConfig {
+            nlm: nlm.clone(),
+            measurement_low: self.measurement_low.clone(),
+            measurement_high: self.measurement_high.clone(),
+            measurement_uniform: self.measurement_uniform,
+            measurement_data: self.measurement_data,
+            kl_jitter: self.kl_jitter,
+            kl_weight: self.kl_weight,
+            init_weight_std: self.init_weight_std,
+        }
+    }
+
+    /// The box is set (`gprl mbrl` sets it from the plant when a run file leaves it empty).
+    pub fn has_box(&self) -> bool {
+        !self.measurement_low.is_empty() || !self.measurement_high.is_empty()
+    }
+
+    /// Check the settings (the box only when it is set).
+    pub fn validate(&self, nlm: &NlmConfig) -> Result<()> {
+        for (field, v) in [
+            ("fsvi.lengthscale_fraction", self.lengthscale_fraction),
+            ("fsvi.variance_scale", self.variance_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ModelError::InvalidConfig {
+                    field,
+                    value: v.to_string(),
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        if self.has_box() {
+            let dim = self.measurement_low.len();
+            self.fsvi_config(nlm).validate(dim)?;
+            crate::data::check_len("fsvi.measurement_high", dim, self.measurement_high.len())?;
+        } else {
+            let mut c = self.fsvi_config(nlm);
+            c.measurement_low = vec![0.0];
+            c.measurement_high = vec![1.0];
+            c.validate(1)?;
+        }
+        Ok(())
+    }
+}

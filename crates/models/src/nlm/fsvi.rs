@@ -627,6 +627,9 @@ impl DynamicsModel for FsviNeuralLinear {
     fn effective_dim(&self, data: &Transitions) -> Result<f64> {
         self.fitted()?.effective_dim(data)
     }
+    fn state_json(&self) -> Result<serde_json::Value> {
+        FsviNeuralLinear::state_json(self)
+    }
     fn noise_var(&self) -> Vec<f64> {
         self.fitted
             .as_ref()

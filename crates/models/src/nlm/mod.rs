@@ -30,6 +30,10 @@
 //! networks"): maximise `E_q[log p(D | f)] − KL[q(f_Xm) ‖ p(f_Xm)]` at measurement points `X_m`,
 //! with the prior given by a [`FunctionPrior`] (an SE-ARD GP, [`SeArdPrior`], or SIM2GP).
 //!
+//! **As a dynamics model of its own** ([`fsvi_dynamics`], `type = "nlm-fsvi"`): FSVI against a
+//! zero-mean SE-ARD prior with the data's scale or the nominal simulator's SIM2GP prior
+//! ([`Sim2GpFunctionPrior`]).
+//!
 //! **Residual hooks.** [`NeuralLinear::fit_residual`] fits the NLM to what a base model misses,
 //! [`NeuralLinear::predict_delta`] and [`NeuralLinear::sample_delta`] return the NLM's `Δ`
 //! alone, for a residual model `f_SIM2GP + f_NLM`.
@@ -41,14 +45,16 @@ pub mod features;
 mod file;
 pub mod fit;
 pub mod fsvi;
+pub mod fsvi_dynamics;
 pub mod objective;
 pub mod predict;
 pub mod sample;
 
-pub use config::{FsviConfig, NlmConfig};
+pub use config::{FsviConfig, FsviSpec, NlmConfig};
 pub use features::{FeatureNet, Scaler};
 pub use fit::NeuralLinear;
 pub use fsvi::{FsviNeuralLinear, FunctionPrior, SeArdPrior};
+pub use fsvi_dynamics::{FsviDynamics, FsviPriorKind, NlmFsviConfig, Sim2GpFunctionPrior};
 pub use objective::Posterior;
 pub use predict::Predictor;
 pub use sample::NlmSample;

@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 use crate::data::{check_len, Encoding, Transitions};
 use crate::error::{ModelError, Result};
 use crate::model::{BoxedStateModel, DynamicsModel, FitSummary};
-use crate::nlm::{FsviConfig, FsviNeuralLinear, NeuralLinear, NlmConfig, NlmSample, SeArdPrior};
+use crate::nlm::{FsviNeuralLinear, FsviSpec, NeuralLinear, NlmConfig, NlmSample, SeArdPrior};
 use crate::sim::Simulator;
 use crate::sim2gp::{effective_dim_weight_space, Sim2Gp, Sim2GpConfig};
 
@@ -65,103 +65,9 @@ pub struct ResidualConfig {
     /// NLM (default 0.8).
     pub validation_ratio: f64,
     /// Fit the black-box part by function-space VI against a zero-mean SE-ARD GP prior on the
-    /// residual ([`ResidualFsvi`]; the model is then called `sim2gp-fsvi`) instead of the NLM's
+    /// residual ([`FsviSpec`]; the model is then called `sim2gp-fsvi`) instead of the NLM's
     /// marginal likelihood (`None`, the default). `nlm` still gives the network and optimiser.
-    pub fsvi: Option<ResidualFsvi>,
-}
-
-/// The function-space fit of the residual ([`crate::nlm::FsviNeuralLinear`], Sun et al. 2019;
-/// Rudner et al. 2022): the KL term holds the residual near the prior — zero mean, variance of
-/// the residual on the data — at measurement points spread over the whole state-action box, so
-/// that away from the data the model falls back to SIM2GP with honest uncertainty instead of
-/// extrapolating the network.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ResidualFsvi {
-    /// Lower corner of the measurement box of raw `(s, a)` (`d_s + d_a` entries); empty (the
-    /// default) in a run file: `gprl mbrl` fills in the plant's state box and action bounds.
-    pub measurement_low: Vec<f64>,
-    /// Upper corner of the measurement box.
-    pub measurement_high: Vec<f64>,
-    /// Uniform measurement points per step (default 32).
-    pub measurement_uniform: usize,
-    /// Data inputs added to the measurement points per step (default 16).
-    pub measurement_data: usize,
-    /// Jitter of the KL's covariances (standardised units, default 1e-3).
-    pub kl_jitter: f64,
-    /// Weight of the KL term (default 1).
-    pub kl_weight: f64,
-    /// Initial standard deviation of `q(w)` (default 0.1).
-    pub init_weight_std: f64,
-    /// Prior lengthscale of each input as a fraction of the box's width (default 0.25).
-    pub lengthscale_fraction: f64,
-    /// Prior variance of each output as a multiple of the variance of SIM2GP's residual on
-    /// the training data (default 1).
-    pub variance_scale: f64,
-}
-
-impl Default for ResidualFsvi {
-    fn default() -> Self {
-        let f = FsviConfig::default();
-        Self {
-            measurement_low: Vec::new(),
-            measurement_high: Vec::new(),
-            measurement_uniform: f.measurement_uniform,
-            measurement_data: f.measurement_data,
-            kl_jitter: f.kl_jitter,
-            kl_weight: f.kl_weight,
-            init_weight_std: f.init_weight_std,
-            lengthscale_fraction: 0.25,
-            variance_scale: 1.0,
-        }
-    }
-}
-
-impl ResidualFsvi {
-    /// The FSVI configuration with `nlm`'s network and optimiser.
-    pub fn fsvi_config(&self, nlm: &NlmConfig) -> FsviConfig {
-        FsviConfig {
-            nlm: nlm.clone(),
-            measurement_low: self.measurement_low.clone(),
-            measurement_high: self.measurement_high.clone(),
-            measurement_uniform: self.measurement_uniform,
-            measurement_data: self.measurement_data,
-            kl_jitter: self.kl_jitter,
-            kl_weight: self.kl_weight,
-            init_weight_std: self.init_weight_std,
-        }
-    }
-
-    /// The box is set (`gprl mbrl` sets it from the plant when a run file leaves it empty).
-    pub fn has_box(&self) -> bool {
-        !self.measurement_low.is_empty() || !self.measurement_high.is_empty()
-    }
-
-    fn validate(&self, nlm: &NlmConfig) -> Result<()> {
-        for (field, v) in [
-            ("fsvi.lengthscale_fraction", self.lengthscale_fraction),
-            ("fsvi.variance_scale", self.variance_scale),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ModelError::InvalidConfig {
-                    field,
-                    value: v.to_string(),
-                    reason: "must be positive and finite",
-                });
-            }
-        }
-        if self.has_box() {
-            let dim = self.measurement_low.len();
-            self.fsvi_config(nlm).validate(dim)?;
-            check_len("fsvi.measurement_high", dim, self.measurement_high.len())?;
-        } else {
-            let mut c = self.fsvi_config(nlm);
-            c.measurement_low = vec![0.0];
-            c.measurement_high = vec![1.0];
-            c.validate(1)?;
-        }
-        Ok(())
-    }
+    pub fsvi: Option<FsviSpec>,
 }
 
 impl Default for ResidualConfig {
@@ -286,7 +192,7 @@ impl Residual {
     }
 
     /// Fit the black-box part to `Δ − base_delta` (the NLM's marginal likelihood, or FSVI
-    /// against the residual prior of [`ResidualFsvi`]).
+    /// against the residual prior of [`FsviSpec`]).
     fn fit_part(
         &mut self,
         data: &Transitions,
@@ -309,12 +215,7 @@ impl Residual {
 
     /// The zero-mean SE-ARD prior on the residual: lengthscales a fraction of the measurement
     /// box's widths, variances a multiple of the residual's variance on `data`.
-    fn residual_prior(
-        &self,
-        f: &ResidualFsvi,
-        data: &Transitions,
-        base_delta: &[f64],
-    ) -> SeArdPrior {
+    fn residual_prior(&self, f: &FsviSpec, data: &Transitions, base_delta: &[f64]) -> SeArdPrior {
         let ds = data.state_dim;
         let n = data.len().max(1);
         let target = self.encoding.deltas(data);
