@@ -29,7 +29,7 @@ pub struct MbrlArgs {
     /// The plant: pendulum-swingup, cartpole-swingup (MC-PILCO's cart-pole) or qube-swingup.
     #[arg(long)]
     pub env: Option<String>,
-    /// The dynamics model: sim2gp, sim2gp-nlm, sim2gp-fsvi, nlm, gp, ensemble or nominal.
+    /// The dynamics model: sim2gp, sim2gp-nlm, sim2gp-fsvi, nlm, nlm-fsvi, gp, ensemble or nominal.
     #[arg(long)]
     pub model: Option<String>,
     /// The planner: a method of the control crate (cem, icem, mppi, ais, reps, lbps, essps).
