@@ -36,7 +36,7 @@ use gprl_nn::{Adam, Cache};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::config::FsviConfig;
+use super::config::{FsviConfig, FsviSpec};
 use super::features::FeatureNet;
 use super::fit::{gather, minibatch, prepare, DimCov, Fitted};
 use super::objective::Posterior;
@@ -76,6 +76,33 @@ pub struct SeArdPrior {
     pub lengthscales: Vec<f64>,
     /// `σ_j²`, one per output (`d_s`).
     pub variances: Vec<f64>,
+}
+
+impl SeArdPrior {
+    /// The data-scaled prior of an [`FsviSpec`]: per output the variance of `targets`
+    /// (`[N, d_s]`, the fitted `Δ` or residual) times `variance_scale`, per input a lengthscale
+    /// of `lengthscale_fraction` of the measurement box's width.
+    pub fn scaled_to(spec: &FsviSpec, targets: &[f64], ds: usize) -> Self {
+        let n = (targets.len() / ds.max(1)).max(1) as f64;
+        let variances = (0..ds)
+            .map(|j| {
+                let col = || targets.iter().skip(j).step_by(ds.max(1));
+                let mean = col().sum::<f64>() / n;
+                let var = col().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+                spec.variance_scale * var.max(1e-12)
+            })
+            .collect();
+        let lengthscales = spec
+            .measurement_low
+            .iter()
+            .zip(&spec.measurement_high)
+            .map(|(lo, hi)| (spec.lengthscale_fraction * (hi - lo)).max(1e-6))
+            .collect();
+        Self {
+            lengthscales,
+            variances,
+        }
+    }
 }
 
 impl FunctionPrior for SeArdPrior {

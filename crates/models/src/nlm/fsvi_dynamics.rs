@@ -192,33 +192,6 @@ impl FsviDynamics {
         })
     }
 
-    /// The zero-mean SE prior with the data's scale: variances of the `Δ` targets times
-    /// `variance_scale`, lengthscales a fraction of the box.
-    fn se_prior(&self, data: &Transitions) -> SeArdPrior {
-        let f = &self.cfg.fsvi;
-        let ds = data.state_dim;
-        let n = data.len().max(1) as f64;
-        let y = self.encoding.deltas(data);
-        let variances = (0..ds)
-            .map(|j| {
-                let col: Vec<f64> = y.iter().skip(j).step_by(ds).copied().collect();
-                let mean = col.iter().sum::<f64>() / n;
-                let var = col.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
-                f.variance_scale * var.max(1e-12)
-            })
-            .collect();
-        let lengthscales = f
-            .measurement_low
-            .iter()
-            .zip(&f.measurement_high)
-            .map(|(lo, hi)| (f.lengthscale_fraction * (hi - lo)).max(1e-6))
-            .collect();
-        SeArdPrior {
-            lengthscales,
-            variances,
-        }
-    }
-
     fn inner(&self) -> Result<&FsviNeuralLinear> {
         self.fitted
             .as_ref()
@@ -287,7 +260,11 @@ impl DynamicsModel for FsviDynamics {
         check_len("data state_dim", self.state_dim(), data.state_dim)?;
         check_len("data action_dim", self.action_dim(), data.action_dim)?;
         let se = match self.cfg.prior {
-            FsviPriorKind::Se => Some(self.se_prior(data)),
+            FsviPriorKind::Se => Some(SeArdPrior::scaled_to(
+                &self.cfg.fsvi,
+                &self.encoding.deltas(data),
+                data.state_dim,
+            )),
             FsviPriorKind::Sim2gp => None,
         };
         let prior = self.prior(se.as_ref())?;

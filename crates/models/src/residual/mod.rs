@@ -216,29 +216,14 @@ impl Residual {
     /// The zero-mean SE-ARD prior on the residual: lengthscales a fraction of the measurement
     /// box's widths, variances a multiple of the residual's variance on `data`.
     fn residual_prior(&self, f: &FsviSpec, data: &Transitions, base_delta: &[f64]) -> SeArdPrior {
-        let ds = data.state_dim;
-        let n = data.len().max(1);
-        let target = self.encoding.deltas(data);
-        let variances = (0..ds)
-            .map(|j| {
-                let r: Vec<f64> = (0..data.len())
-                    .map(|i| target[i * ds + j] - base_delta[i * ds + j])
-                    .collect();
-                let mean = r.iter().sum::<f64>() / n as f64;
-                let var = r.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
-                f.variance_scale * var.max(1e-12)
-            })
-            .collect();
-        let lengthscales = f
-            .measurement_low
+        let residual: Vec<f64> = self
+            .encoding
+            .deltas(data)
             .iter()
-            .zip(&f.measurement_high)
-            .map(|(lo, hi)| (f.lengthscale_fraction * (hi - lo)).max(1e-6))
+            .zip(base_delta)
+            .map(|(t, b)| t - b)
             .collect();
-        SeArdPrior {
-            lengthscales,
-            variances,
-        }
+        SeArdPrior::scaled_to(f, &residual, data.state_dim)
     }
 
     fn fsvi_part(&self) -> Result<&FsviNeuralLinear> {
