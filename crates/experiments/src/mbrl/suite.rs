@@ -14,11 +14,12 @@ use super::run::{read_summary, run_to_folder, MbrlSummary};
 use crate::error::{ExpError, Result};
 
 /// The suite's default presets: the cart-pole swing-up with every model, the same planner.
-pub const DEFAULT_PRESETS: [&str; 7] = [
+pub const DEFAULT_PRESETS: [&str; 8] = [
     "cartpole-swingup-sim2gp",
     "cartpole-swingup-sim2gp-nlm",
     "cartpole-swingup-sim2gp-fsvi",
     "cartpole-swingup-nlm",
+    "cartpole-swingup-nlm-fsvi",
     "cartpole-swingup-gp",
     "cartpole-swingup-ensemble",
     "cartpole-swingup-nominal",
