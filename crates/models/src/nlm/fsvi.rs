@@ -56,6 +56,17 @@ const LN_2PI: f64 = 1.837_877_066_409_345_3;
 pub trait FunctionPrior: Send + Sync {
     /// `(mean [M], cov [M, M])` of output `output` at `x_m`.
     fn at(&self, output: usize, x_m: &[f64], m: usize) -> Result<(Vec<f64>, Vec<f64>)>;
+
+    /// [`FunctionPrior::at`] for outputs `0..outputs` at once (a prior that shares work across
+    /// outputs, such as SIM2GP's Jacobians, overrides it).
+    fn at_outputs(
+        &self,
+        outputs: usize,
+        x_m: &[f64],
+        m: usize,
+    ) -> Result<Vec<(Vec<f64>, Vec<f64>)>> {
+        (0..outputs).map(|j| self.at(j, x_m, m)).collect()
+    }
 }
 
 impl<F> FunctionPrior for F
@@ -535,8 +546,9 @@ impl FsviNeuralLinear {
             }
             prep.x_scaler.apply(&mut xm);
             let mut priors = Vec::with_capacity(d);
-            for j in 0..d {
-                let (mean, cov) = self.prior.at(j, &xm_raw, m)?;
+            let at_m = self.prior.at_outputs(d, &xm_raw, m)?;
+            check_len("prior outputs [d_s]", d, at_m.len())?;
+            for (j, (mean, cov)) in at_m.into_iter().enumerate() {
                 check_len("prior mean [M]", m, mean.len())?;
                 let (mu_j, sd) = (ysc.mean[j], ysc.std[j]);
                 let mean = mean.iter().map(|v| (v - mu_j) / sd).collect();

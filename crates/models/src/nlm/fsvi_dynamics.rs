@@ -96,8 +96,9 @@ impl Sim2GpFunctionPrior {
     }
 }
 
-impl FunctionPrior for Sim2GpFunctionPrior {
-    fn at(&self, output: usize, x_m: &[f64], m: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+impl Sim2GpFunctionPrior {
+    /// Mean `Δ` (`[M, d_s]`) and the Jacobian rows `∂Δ/∂θ` (`[M, d_s, d_θ]`) at `x_m`.
+    fn linearise(&self, x_m: &[f64], m: usize) -> Result<(Vec<f64>, Vec<f64>)> {
         let (ds, da, dt) = (
             self.sim.state_dim(),
             self.sim.action_dim(),
@@ -108,6 +109,56 @@ impl FunctionPrior for Sim2GpFunctionPrior {
             m * (ds + da),
             x_m.len(),
         )?;
+        let mut next = vec![0.0; ds];
+        let mut delta = vec![0.0; m * ds];
+        let mut jac = vec![0.0; m * ds * dt];
+        for (i, r) in x_m.chunks_exact(ds + da).enumerate() {
+            let (s, a) = r.split_at(ds);
+            self.sim.step_jacobians(
+                &self.theta0,
+                s,
+                a,
+                &mut next,
+                &mut jac[i * ds * dt..(i + 1) * ds * dt],
+                &mut [],
+                &mut [],
+            )?;
+            self.encoding
+                .delta(s, &next, &mut delta[i * ds..(i + 1) * ds]);
+        }
+        Ok((delta, jac))
+    }
+
+    /// Output `output`'s mean and covariance from [`Self::linearise`]'s numbers.
+    fn output_of(
+        &self,
+        delta: &[f64],
+        jac: &[f64],
+        output: usize,
+        m: usize,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (ds, dt) = (self.sim.state_dim(), self.theta0.len());
+        let mean = (0..m).map(|i| delta[i * ds + output]).collect();
+        let row = |i: usize| &jac[(i * ds + output) * dt..(i * ds + output + 1) * dt];
+        let mut cov = vec![0.0; m * m];
+        for a in 0..m {
+            for b in 0..=a {
+                let (ra, rb) = (row(a), row(b));
+                let v: f64 = (0..dt)
+                    .map(|q| ra[q] * self.weights[q] * rb[q])
+                    .sum::<f64>()
+                    * self.scale;
+                cov[a * m + b] = v;
+                cov[b * m + a] = v;
+            }
+        }
+        (mean, cov)
+    }
+}
+
+impl FunctionPrior for Sim2GpFunctionPrior {
+    fn at(&self, output: usize, x_m: &[f64], m: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+        let ds = self.sim.state_dim();
         if output >= ds {
             return Err(ModelError::ShapeMismatch {
                 what: "SIM2GP prior output",
@@ -115,29 +166,22 @@ impl FunctionPrior for Sim2GpFunctionPrior {
                 got: output + 1,
             });
         }
-        let (mut next, mut jac, mut delta) = (vec![0.0; ds], vec![0.0; ds * dt], vec![0.0; ds]);
-        let mut mean = Vec::with_capacity(m);
-        let mut rows = Vec::with_capacity(m * dt);
-        for r in x_m.chunks_exact(ds + da) {
-            let (s, a) = r.split_at(ds);
-            self.sim
-                .step_jacobians(&self.theta0, s, a, &mut next, &mut jac, &mut [], &mut [])?;
-            self.encoding.delta(s, &next, &mut delta);
-            mean.push(delta[output]);
-            rows.extend_from_slice(&jac[output * dt..(output + 1) * dt]);
-        }
-        let mut cov = vec![0.0; m * m];
-        for a in 0..m {
-            for b in 0..=a {
-                let v: f64 = (0..dt)
-                    .map(|q| rows[a * dt + q] * self.weights[q] * rows[b * dt + q])
-                    .sum::<f64>()
-                    * self.scale;
-                cov[a * m + b] = v;
-                cov[b * m + a] = v;
-            }
-        }
-        Ok((mean, cov))
+        let (delta, jac) = self.linearise(x_m, m)?;
+        Ok(self.output_of(&delta, &jac, output, m))
+    }
+
+    /// One linearisation for every output (the FSVI fit asks for all of them each step).
+    fn at_outputs(
+        &self,
+        outputs: usize,
+        x_m: &[f64],
+        m: usize,
+    ) -> Result<Vec<(Vec<f64>, Vec<f64>)>> {
+        check_len("SIM2GP prior outputs", self.sim.state_dim(), outputs)?;
+        let (delta, jac) = self.linearise(x_m, m)?;
+        Ok((0..outputs)
+            .map(|j| self.output_of(&delta, &jac, j, m))
+            .collect())
     }
 }
 

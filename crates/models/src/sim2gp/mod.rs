@@ -180,7 +180,12 @@ impl Sim2Gp {
 
     /// The model as JSON: configuration, prior, posterior and the simulator's name.
     pub fn to_json(&self) -> Result<String> {
-        let file = Sim2GpFile {
+        Ok(serde_json::to_string_pretty(&self.file())?)
+    }
+
+    /// The model-file content.
+    fn file(&self) -> Sim2GpFile {
+        Sim2GpFile {
             format: FILE_FORMAT.to_string(),
             simulator: self.sim.name().to_string(),
             param_names: self
@@ -194,14 +199,17 @@ impl Sim2Gp {
             config: self.config.clone(),
             prior: self.prior.clone(),
             posterior: self.posterior.clone(),
-        };
-        Ok(serde_json::to_string_pretty(&file)?)
+        }
     }
 
     /// A model from [`Sim2Gp::to_json`]'s output for `sim`: a file written for another
     /// simulator (name or parameter names) is [`ModelError::WrongEnvironment`].
     pub fn from_json(sim: Arc<dyn Simulator>, json: &str) -> Result<Self> {
-        let file: Sim2GpFile = serde_json::from_str(json)?;
+        Self::from_file(sim, serde_json::from_str(json)?)
+    }
+
+    /// A model from its parsed model-file content (every check of [`Sim2Gp::from_json`]).
+    fn from_file(sim: Arc<dyn Simulator>, file: Sim2GpFile) -> Result<Self> {
         if file.format != FILE_FORMAT {
             return Err(ModelError::InvalidConfig {
                 field: "format",
@@ -249,12 +257,12 @@ impl Sim2Gp {
 
     /// The model-file content ([`Sim2Gp::to_json`]) as a JSON value, for [`crate::file`].
     pub fn state_json(&self) -> Result<serde_json::Value> {
-        Ok(serde_json::from_str(&self.to_json()?)?)
+        Ok(serde_json::to_value(self.file())?)
     }
 
     /// [`Sim2Gp::from_json`] from a JSON value.
     pub fn from_state_json(sim: Arc<dyn Simulator>, state: &serde_json::Value) -> Result<Self> {
-        Self::from_json(sim, &state.to_string())
+        Self::from_file(sim, serde_json::from_value(state.clone())?)
     }
 
     /// Write [`Sim2Gp::to_json`] to `path` atomically (a temporary sibling renamed into place).
