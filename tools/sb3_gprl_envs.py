@@ -105,7 +105,9 @@ def main():
             row["first_differing_episode"] = int(diff[0]) if len(diff) else n
         rows.append(row)
         print(f"{algo.upper()} {env_id}: identical={same} episodes {len(r_gym)}/{len(r_gprl)} "
-              f"last-10 mean {row['last10_gym']:.1f} (gym) / {row['last10_gprl']:.1f} (gprl); "
+              f"first {r_gym[0]:.1f} / {r_gprl[0]:.1f}, episodes 10-20 mean {r_gym[10:20].mean():.1f} / "
+              f"{r_gprl[10:20].mean():.1f}, last-10 mean {row['last10_gym']:.1f} (gym) / "
+              f"{row['last10_gprl']:.1f} (gprl); "
               f"wall {t_gym:.1f} s (gym) / {t_gprl:.1f} s (gprl)", flush=True)
     import stable_baselines3
     import torch
