@@ -71,6 +71,16 @@ pub trait Callback {
     /// [`TrainOutcome::episodes`] (its steps count in [`TrainOutcome::steps`]) and the agent's
     /// `end_episode` is not called for it.
     fn on_step(&mut self, ctx: &Ctx<'_>) -> ControlFlow<()>;
+
+    /// Called after every solve check with its record (`steps`, `mean_return`); `Break` ends
+    /// training right after the check (every callback of the check still runs): what a
+    /// hyperparameter search's pruner uses (the Optuna search of docs/design/sweeps.md). The
+    /// run then ends as if its step budget were spent: the episode is recorded, the best check
+    /// kept (`keep_best`), and the run is evaluated. Default: continue.
+    fn on_check(&mut self, check: &CheckRecord) -> ControlFlow<()> {
+        let _ = check;
+        ControlFlow::Continue(())
+    }
 }
 
 /// A callback from a closure.
@@ -512,6 +522,11 @@ pub fn train_agent_resumable(
                     wall_s: now,
                     mean_return: r.mean_return,
                 };
+                for cb in callbacks.iter_mut() {
+                    if cb.on_check(&rec).is_break() {
+                        stop = true;
+                    }
+                }
                 checks.push(rec.clone());
                 if best_check
                     .as_ref()

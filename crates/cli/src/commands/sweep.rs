@@ -82,6 +82,10 @@ fn load(file: &str) -> Result<(SweepSpec, Plan)> {
 }
 
 fn run_plan(a: PlanArgs, out: Out) -> Result<()> {
+    let spec = SweepSpec::load(&a.file).with_context(|| a.file.clone())?;
+    if spec.search.is_some() {
+        return plan_search(&a, &spec, out);
+    }
     let (_, p) = load(&a.file)?;
     if let Some(dir) = &a.out {
         check_dir(dir, &p)?;
@@ -175,6 +179,10 @@ fn check_ray_backend() -> Result<String> {
 }
 
 fn run_run(a: RunArgs, out: Out) -> Result<()> {
+    let spec = SweepSpec::load(&a.file).with_context(|| a.file.clone())?;
+    if spec.search.is_some() {
+        return run_search(a, &spec, out);
+    }
     let (_, p) = load(&a.file)?;
     if a.address.is_some() && a.backend != Backend::Ray {
         bail!("--address applies to --backend ray only");
@@ -278,34 +286,7 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
         abandoned,
         not_started,
     });
-    let report_dir = dir.join("report");
-    let (best, figures, report_path) = match sweep_report(&dir, &p, interrupted)? {
-        Some((report, best)) => {
-            let mut md = format!(
-                "Sweep {} ({} runs planned, {} finished).\n\n{}",
-                p.name,
-                p.runs.len(),
-                report.runs.len(),
-                report.to_markdown()
-            );
-            if let Some(b) = &best {
-                md.push_str(&format!(
-                    "\nBest by {}: {} ({:.3} over {} seeds).\n",
-                    b.metric.name(),
-                    b.variant,
-                    b.value,
-                    b.seeds
-                ));
-            }
-            md.push_str(&super::rl_compare::interruption_note(&report));
-            let figures = replace_dir(&report_dir, |tmp| {
-                super::rl_compare::write_report_files(tmp, &report, &md)
-            })?;
-            out.say(md.trim_end());
-            (best, figures, Some(report_dir))
-        }
-        None => (None, Vec::new(), None),
-    };
+    let (best, figures, report_path) = write_report(&dir, &p, interrupted, out)?;
     for f in &failed {
         out.progress(format!(
             "warning: run {} ({} seed {}) failed: {}",
@@ -345,6 +326,52 @@ fn run_run(a: RunArgs, out: Out) -> Result<()> {
         "runs_failed": failed.len(), "runs_other_shards": other_shards, "failed": failed,
         "best": best, "report": report_path, "figures": figures, "wall_s": wall,
     }))
+}
+
+/// The best variant, the figures and the report folder of [`write_report`].
+type ReportOut = (
+    Option<gprl_experiments::sweep::Best>,
+    Vec<PathBuf>,
+    Option<PathBuf>,
+);
+
+/// The sweep's report over its finished runs (the tables, tests and figures of `gprl compare`,
+/// plus the best variant) into `DIR/report/`, rebuilt whole; printed unless `--quiet`.
+fn write_report(
+    dir: &Path,
+    p: &Plan,
+    interrupted: Option<Interruption>,
+    out: Out,
+) -> Result<ReportOut> {
+    let report_dir = dir.join("report");
+    let r = match sweep_report(dir, p, interrupted)? {
+        Some((report, best)) => {
+            let mut md = format!(
+                "Sweep {} ({} runs planned, {} finished).\n\n{}",
+                p.name,
+                p.runs.len(),
+                report.runs.len(),
+                report.to_markdown()
+            );
+            if let Some(b) = &best {
+                md.push_str(&format!(
+                    "\nBest by {}: {} ({:.3} over {} seeds).\n",
+                    b.metric.name(),
+                    b.variant,
+                    b.value,
+                    b.seeds
+                ));
+            }
+            md.push_str(&super::rl_compare::interruption_note(&report));
+            let figures = replace_dir(&report_dir, |tmp| {
+                super::rl_compare::write_report_files(tmp, &report, &md)
+            })?;
+            out.say(md.trim_end());
+            (best, figures, Some(report_dir))
+        }
+        None => (None, Vec::new(), None),
+    };
+    Ok(r)
 }
 
 /// Rebuild the sweep's `report/` folder: written whole into a hidden temporary sibling, then
@@ -514,4 +541,188 @@ fn run_ray(
             (r.id.clone(), end)
         })
         .collect())
+}
+
+/// `gprl sweep plan` of an Optuna search: its search space (the runs are chosen as it goes).
+fn plan_search(a: &PlanArgs, spec: &SweepSpec, out: Out) -> Result<()> {
+    let space = gprl_experiments::sweep::search_space(spec).with_context(|| a.file.clone())?;
+    let s = &space.search;
+    if !out.json {
+        out.say(format!(
+            "search {}: Optuna {} over {} axes of {}, {} trials x {} seeds (runs chosen by the \
+             sampler as results come in), maximising {}, pruner {}{}",
+            space.name,
+            s.sampler,
+            space.axes.len(),
+            space.preset,
+            s.trials,
+            space.seeds.len(),
+            space.metric.name(),
+            s.pruner.kind,
+            if s.pruner.kind == "none" {
+                String::new()
+            } else {
+                format!(
+                    " (min_resource {} env steps, reduction factor {})",
+                    s.pruner.min_resource, s.pruner.reduction_factor
+                )
+            }
+        ));
+        for (path, d) in &space.axes {
+            out.say(format!("  {path}: {}", serde_json::to_string(d)?));
+        }
+        if let Some(dir) = &a.out {
+            let p = dir.join("search.json");
+            if let Ok(text) = std::fs::read_to_string(&p) {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+                let n = v["trials"].as_array().map(|t| t.len()).unwrap_or(0);
+                out.say(format!("{}: {n} trials recorded", dir.display()));
+            }
+        }
+    }
+    out.summary(&serde_json::json!({
+        "sweep": space.name, "gprl_version": GPRL_VERSION, "search": space,
+    }))
+}
+
+/// `gprl sweep run` of an Optuna search: hand it to `PYTHON -m gprl.tune run FILE --out DIR`
+/// (docs/design/sweeps.md, "The Optuna search"), read its event lines, then make the report over
+/// the finished trials' runs from the plan it wrote (`DIR/search-plan.json`).
+fn run_search(a: RunArgs, spec: &SweepSpec, out: Out) -> Result<()> {
+    use std::io::BufRead;
+    let space = gprl_experiments::sweep::search_space(spec).with_context(|| a.file.clone())?;
+    if a.backend != Backend::Ray {
+        bail!(
+            "sweep {} is an Optuna search: its trials run as Ray tasks of the Python package's \
+             driver. Use --backend ray (without --address it starts a private Ray instance on \
+             this machine); nothing was run or written",
+            space.name
+        );
+    }
+    if a.threads.is_some() {
+        bail!(
+            "--threads applies to --backend local only (a Ray task runs one single-threaded run)"
+        );
+    }
+    if a.shard.is_some() {
+        bail!("--shard does not apply to an Optuna search (its trials depend on each other's results)");
+    }
+    let py = check_ray_backend()?;
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/sweep-{}", space.name)));
+    let file = if a.file.ends_with(".toml") {
+        std::path::absolute(&a.file)
+            .unwrap_or_else(|_| PathBuf::from(&a.file))
+            .display()
+            .to_string()
+    } else {
+        a.file.clone()
+    };
+    out.progress(format!(
+        "search {}: {} trials x {} seeds on Ray -> {}",
+        space.name,
+        space.search.trials,
+        space.seeds.len(),
+        dir.display()
+    ));
+    let mut cmd = std::process::Command::new(&py);
+    cmd.args(["-m", "gprl.tune", "run", &file, "--out"])
+        .arg(&dir);
+    if let Some(addr) = &a.address {
+        cmd.args(["--address", addr]);
+    }
+    if out.quiet {
+        cmd.arg("--quiet");
+    }
+    let t0 = std::time::Instant::now();
+    let mut child = cmd
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .with_context(|| format!("cannot start {py} -m gprl.tune"))?;
+    let (mut done, mut reused, mut finished) = (0u64, 0u64, 0u64);
+    let mut failed: Vec<serde_json::Value> = Vec::new();
+    let mut driver_error: Option<String> = None;
+    let mut interrupted = false;
+    if let Some(stdout) = child.stdout.take() {
+        for line in std::io::BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            let Ok(ev) = serde_json::from_str::<serde_json::Value>(&line) else {
+                continue;
+            };
+            match ev["event"].as_str() {
+                Some("run_failed") => failed.push(ev.clone()),
+                Some("error") => driver_error = ev["error"].as_str().map(str::to_string),
+                Some("end") => {
+                    interrupted = ev["interrupted"].as_bool().unwrap_or(false);
+                    done = ev["runs_done"].as_u64().unwrap_or(0);
+                    reused = ev["runs_reused"].as_u64().unwrap_or(0);
+                    finished = ev["trials_finished"].as_u64().unwrap_or(0);
+                }
+                _ => {}
+            }
+        }
+    }
+    let status = child.wait().context("waiting for the Optuna driver")?;
+    if let Some(e) = driver_error {
+        bail!(
+            "the Optuna driver stopped: {e} (finished runs are kept in {})",
+            dir.display()
+        );
+    }
+    if !status.success() && !interrupted && !crate::interrupt::requested() {
+        bail!(
+            "the Optuna driver ({py} -m gprl.tune) exited with {status} without saying why \
+             (finished runs are kept in {})",
+            dir.display()
+        );
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let plan_file = dir.join("search-plan.json");
+    let (best, figures, report_path) = match std::fs::read_to_string(&plan_file) {
+        Ok(text) => {
+            let p: Plan = serde_json::from_str(&text)
+                .with_context(|| format!("{} does not parse", plan_file.display()))?;
+            write_report(&dir, &p, None, out)?
+        }
+        Err(_) => (None, Vec::new(), None),
+    };
+    let search: serde_json::Value = std::fs::read_to_string(dir.join("search.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    for f in &failed {
+        out.progress(format!(
+            "warning: run {} (trial {}) failed: {}",
+            f["id"].as_str().unwrap_or(""),
+            f["trial"],
+            f["error"].as_str().unwrap_or("")
+        ));
+    }
+    if interrupted || crate::interrupt::requested() {
+        return Err(Interrupted(format!(
+            "kept the {finished} finished trial(s) in {}: run the same command again to finish \
+             the search",
+            dir.display()
+        ))
+        .into());
+    }
+    out.say(format!(
+        "search {}: {finished} trial(s) finished, {done} run(s) done, {reused} reused, {} \
+         failed; best trial {} ({} {}); wrote {} ({wall:.1} s)",
+        space.name,
+        failed.len(),
+        search["best"]["number"],
+        space.metric.name(),
+        search["best"]["value"],
+        dir.display()
+    ));
+    out.summary(&serde_json::json!({
+        "sweep": space.name, "out": dir, "backend": "ray", "trials_finished": finished,
+        "runs_done": done, "runs_skipped": reused, "runs_failed": failed.len(), "failed": failed,
+        "best_trial": search["best"], "best": best, "report": report_path, "figures": figures,
+        "wall_s": wall,
+    }))
 }

@@ -2,6 +2,7 @@
 //! ([`run_planned`], what a Ray task calls on a worker), and the local backend ([`run_local`]:
 //! the pending runs of a plan on a thread pool, each folder written as its run finishes).
 
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -13,6 +14,7 @@ use super::plan::{run_id, Plan, PlannedRun, GPRL_VERSION};
 use crate::error::{ExpError, Result};
 use crate::results::{run_files, train_and_eval_interruptible};
 use crate::rl_compare::{run_result, RunResult};
+use gprl_rl::runner::{Callback, CheckRecord, Ctx};
 
 /// Run one planned run, single-threaded, and return its run folder's files in memory: the
 /// ordinary files ([`crate::results::run_files`] and `config.toml`), `run.json` (the planned
@@ -20,6 +22,18 @@ use crate::rl_compare::{run_result, RunResult};
 /// of an unfinished run). Refused: a run planned by another gprl version, or whose id does not
 /// match its config.
 pub fn run_planned(run: &PlannedRun, stop: &AtomicBool) -> Result<Option<RunFiles>> {
+    run_planned_checked(run, stop, &mut |_| ControlFlow::Continue(()))
+}
+
+/// [`run_planned`] that hands every solve check to `on_check` (an Optuna search's pruner, in
+/// the Python package's driver); `Break` ends training after that check, and the run is then
+/// evaluated and returned as usual, with a `pruned.json` file (`{"steps", "check"}`: where it
+/// stopped).
+pub fn run_planned_checked(
+    run: &PlannedRun,
+    stop: &AtomicBool,
+    on_check: &mut dyn FnMut(&CheckRecord) -> ControlFlow<()>,
+) -> Result<Option<RunFiles>> {
     if run.gprl_version != GPRL_VERSION {
         return Err(ExpError::invalid(
             "gprl_version",
@@ -39,7 +53,13 @@ pub fn run_planned(run: &PlannedRun, stop: &AtomicBool) -> Result<Option<RunFile
         ));
     }
     let meter = crate::energy::EnergyMeter::start();
-    let (summary, outcome) = train_and_eval_interruptible(&run.config, None, &mut [], stop)?;
+    let mut hook = CheckHook {
+        on_check,
+        pruned_at: None,
+    };
+    let (summary, outcome) =
+        train_and_eval_interruptible(&run.config, None, &mut [&mut hook], stop)?;
+    let pruned_at = hook.pruned_at.take();
     if summary.interrupted.is_some() {
         return Ok(None);
     }
@@ -52,11 +72,49 @@ pub fn run_planned(run: &PlannedRun, stop: &AtomicBool) -> Result<Option<RunFile
     files.insert("config.toml".into(), run.config.to_toml()?);
     files.insert("run.json".into(), serde_json::to_string_pretty(run)?);
     files.insert("result.json".into(), serde_json::to_string(&result)?);
+    if let Some(check) = pruned_at {
+        files.insert(
+            "pruned.json".into(),
+            serde_json::to_string_pretty(
+                &serde_json::json!({"steps": check.steps, "check": check}),
+            )?,
+        );
+    }
     Ok(Some(RunFiles {
         id: run.id.clone(),
         folder: run.folder.clone(),
         files,
     }))
+}
+
+/// Forwards solve checks to a closure and remembers the one it stopped at.
+struct CheckHook<'a> {
+    on_check: &'a mut dyn FnMut(&CheckRecord) -> ControlFlow<()>,
+    pruned_at: Option<CheckRecord>,
+}
+
+impl Callback for CheckHook<'_> {
+    fn on_step(&mut self, _: &Ctx<'_>) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+    fn on_check(&mut self, check: &CheckRecord) -> ControlFlow<()> {
+        let flow = (self.on_check)(check);
+        if flow.is_break() && self.pruned_at.is_none() {
+            self.pruned_at = Some(check.clone());
+        }
+        flow
+    }
+}
+
+/// [`run_planned_checked`] from and to JSON, never stopped by `stop`.
+pub fn run_planned_json_checked(
+    planned: &str,
+    on_check: &mut dyn FnMut(&CheckRecord) -> ControlFlow<()>,
+) -> Result<String> {
+    let run: PlannedRun = serde_json::from_str(planned)?;
+    let files = run_planned_checked(&run, &AtomicBool::new(false), on_check)?
+        .ok_or_else(|| ExpError::invalid("run", &run.id, "stopped before it finished"))?;
+    Ok(serde_json::to_string(&files)?)
 }
 
 /// [`run_planned`] from and to JSON: a [`PlannedRun`] in, a [`RunFiles`] out (the hand-off of

@@ -36,9 +36,9 @@ pub mod spec;
 
 pub use folder::{check_dir, write_manifest, Manifest, RunFiles, RunState};
 pub use local::{
-    pending, run_local, run_planned, run_planned_json, write_run_files_json, LocalOutcome, RunEnd,
-    Shard,
+    pending, run_local, run_planned, run_planned_checked, run_planned_json,
+    run_planned_json_checked, write_run_files_json, LocalOutcome, RunEnd, Shard,
 };
-pub use plan::{plan, Plan, PlannedRun, GPRL_VERSION};
+pub use plan::{plan, plan_trials, search_space, Plan, PlannedRun, SearchSpace, GPRL_VERSION};
 pub use report::{sweep_report, Best};
-pub use spec::{Metric, SweepSpec};
+pub use spec::{Metric, PrunerSpec, SearchSpec, SweepSpec};

@@ -67,6 +67,127 @@ pub struct Plan {
 /// name a field the preset's config has (else [`ExpError::UnknownConfigPath`]) and the result
 /// must validate. Two runs with the same id (a grid listing a value twice) are refused.
 pub fn plan(spec: &SweepSpec) -> Result<Plan> {
+    if spec.search.is_some() {
+        return Err(ExpError::SweepParse(format!(
+            "sweep {} is an Optuna search ([search]): its runs are chosen by the sampler as \
+             results come in, so there is no plan to list; `gprl sweep plan` prints its search \
+             space and `gprl sweep run FILE --backend ray` runs it",
+            spec.name
+        )));
+    }
+    plan_with(spec, &|axes| points(spec, axes))
+}
+
+/// The search space of an Optuna sweep (`[search]`), checked against its preset: every axis
+/// names a field of the preset's config, and the config validates at each axis' lower end.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SearchSpace {
+    /// The sweep's name.
+    pub name: String,
+    /// The tuned preset.
+    pub preset: String,
+    /// Dotted config path → where its values come from.
+    pub axes: BTreeMap<String, Distribution>,
+    /// The seeds every trial runs.
+    pub seeds: Vec<u64>,
+    /// The `[search]` table.
+    pub search: super::spec::SearchSpec,
+    /// The sampler's seed (`sampler_seed`).
+    pub sampler_seed: u64,
+    /// The objective (the report's metric; maximised).
+    pub metric: Metric,
+}
+
+/// The search space of an Optuna sweep; refused for a sweep without `[search]`.
+pub fn search_space(spec: &SweepSpec) -> Result<SearchSpace> {
+    let Some(search) = &spec.search else {
+        return Err(ExpError::SweepParse(format!(
+            "sweep {} has no [search] table: it is a planned sweep (`gprl sweep plan` lists its runs)",
+            spec.name
+        )));
+    };
+    let preset = spec.presets[0].clone();
+    let own = spec.preset.get(&preset).cloned().unwrap_or_default();
+    let axes = merge_axes(&preset, &spec.axes(), &own)?;
+    // The lower end of every axis must make a valid run (paths exist, values are accepted).
+    let low: BTreeMap<String, Value> = axes
+        .random
+        .iter()
+        .map(|(k, d)| Ok((k.clone(), lower_end(d)?)))
+        .collect::<Result<_>>()?;
+    plan_trials(spec, &[low])?;
+    Ok(SearchSpace {
+        name: spec.name.clone(),
+        preset,
+        axes: axes.random,
+        seeds: spec.seeds.list(),
+        search: search.clone(),
+        sampler_seed: spec.sampler_seed,
+        metric: spec.metric(),
+    })
+}
+
+fn lower_end(d: &Distribution) -> Result<Value> {
+    Ok(match d {
+        Distribution::Uniform([lo, _]) | Distribution::LogUniform([lo, _]) => Value::from(*lo),
+        Distribution::Int([lo, _]) => Value::from(*lo),
+        Distribution::Choice(v) => toml_to_json(&v[0])?,
+    })
+}
+
+/// The runs of an Optuna sweep's trials: each point (a value for every `[random]` axis, from the
+/// sampler) × every seed, planned as [`plan`] plans a draw (the same overrides, checks and ids).
+/// A point must give every axis a value inside its distribution and nothing else.
+pub fn plan_trials(spec: &SweepSpec, trials: &[BTreeMap<String, Value>]) -> Result<Plan> {
+    if spec.search.is_none() {
+        return Err(ExpError::SweepParse(format!(
+            "sweep {} has no [search] table: its runs come from `plan`",
+            spec.name
+        )));
+    }
+    plan_with(spec, &|axes| {
+        for t in trials {
+            check_point(&axes.random, t)?;
+        }
+        Ok(trials.to_vec())
+    })
+}
+
+fn check_point(
+    axes: &BTreeMap<String, Distribution>,
+    point: &BTreeMap<String, Value>,
+) -> Result<()> {
+    let bad =
+        |path: &str, why: String| Err(ExpError::SweepParse(format!("trial point `{path}`: {why}")));
+    for path in point.keys() {
+        if !axes.contains_key(path) {
+            return bad(path, "is not an axis of the search's [random] table".into());
+        }
+    }
+    for (path, d) in axes {
+        let Some(v) = point.get(path) else {
+            return bad(path, "has no value".into());
+        };
+        let ok = match d {
+            Distribution::Uniform([lo, hi]) | Distribution::LogUniform([lo, hi]) => {
+                v.as_f64().is_some_and(|x| x >= *lo && x <= *hi)
+            }
+            Distribution::Int([lo, hi]) => v.as_i64().is_some_and(|x| x >= *lo && x <= *hi),
+            Distribution::Choice(vs) => vs
+                .iter()
+                .filter_map(|c| toml_to_json(c).ok())
+                .any(|c| values_equal(&c, v)),
+        };
+        if !ok {
+            return bad(path, format!("{v} is outside {d:?}"));
+        }
+    }
+    Ok(())
+}
+
+type PointsOf<'a> = dyn Fn(&Axes) -> Result<Vec<BTreeMap<String, Value>>> + 'a;
+
+fn plan_with(spec: &SweepSpec, points_of: &PointsOf<'_>) -> Result<Plan> {
     let mut runs = Vec::new();
     let mut variants = Vec::new();
     let seeds = spec.seeds.list();
@@ -87,7 +208,7 @@ pub fn plan(spec: &SweepSpec) -> Result<Plan> {
         for (path, v) in &axes.set {
             set_path(preset, &mut cfg, path, toml_to_json(v)?)?;
         }
-        let points = points(spec, &axes)?;
+        let points = points_of(&axes)?;
         for point in points {
             let mut c = cfg.clone();
             for (path, v) in &point {

@@ -32,7 +32,7 @@ macro_rules! sweeps {
     };
 }
 
-sweeps!("smoke");
+sweeps!("smoke", "smoke-optuna", "lunarlander-dqn-optuna");
 
 /// Seeds of every variant: a count (`seeds = 3` is 0, 1, 2) or a list.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -130,6 +130,80 @@ pub struct SweepSpec {
     /// The report.
     #[serde(default)]
     pub report: ReportSpec,
+    /// An Optuna search instead of a planned grid / random draw: the `[random]` axes are its
+    /// search space, each trial runs every seed, and the trials are chosen by the sampler as
+    /// results come in (run by the Python package's driver, `python -m gprl.tune`).
+    #[serde(default)]
+    pub search: Option<SearchSpec>,
+}
+
+/// The `[search]` table: an Optuna study over the sweep's `[random]` axes (docs/design/sweeps.md,
+/// "The Optuna search"). Its objective is the report's metric (`eval_mean` or `train_mean`),
+/// the mean over the trial's seeds, maximised.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpec {
+    /// Trials to finish (complete or pruned); a resumed search runs until this many have.
+    pub trials: u64,
+    /// The sampler: `tpe` (Optuna's `TPESampler`, seeded by the sweep's `sampler_seed`).
+    #[serde(default = "default_sampler")]
+    pub sampler: String,
+    /// Trials drawn at random before TPE models the results (`n_startup_trials`).
+    #[serde(default = "default_startup_trials")]
+    pub startup_trials: u64,
+    /// Trials running at once (default: the cluster's CPUs / the number of seeds, at least 1).
+    #[serde(default)]
+    pub concurrency: Option<u64>,
+    /// The pruner fed by the solve checks' mean returns.
+    #[serde(default)]
+    pub pruner: PrunerSpec,
+}
+
+/// The `[search.pruner]` table: Optuna's `SuccessiveHalvingPruner` on env steps, or none. The
+/// intermediate value of a trial is the mean over its seeds of each seed's latest solve-check
+/// return, reported at the smallest of their steps whenever that advances.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrunerSpec {
+    /// `successive-halving` (default) or `none`.
+    #[serde(default = "default_pruner")]
+    pub kind: String,
+    /// Env steps of the first rung (`min_resource`).
+    #[serde(default = "default_min_resource")]
+    pub min_resource: u64,
+    /// `reduction_factor`: rungs at min_resource · η^k, the top 1/η promoted.
+    #[serde(default = "default_reduction_factor")]
+    pub reduction_factor: u64,
+    /// `min_early_stopping_rate`.
+    #[serde(default)]
+    pub min_early_stopping_rate: u64,
+}
+
+impl Default for PrunerSpec {
+    fn default() -> Self {
+        PrunerSpec {
+            kind: default_pruner(),
+            min_resource: default_min_resource(),
+            reduction_factor: default_reduction_factor(),
+            min_early_stopping_rate: 0,
+        }
+    }
+}
+
+fn default_sampler() -> String {
+    "tpe".into()
+}
+fn default_startup_trials() -> u64 {
+    10
+}
+fn default_pruner() -> String {
+    "successive-halving".into()
+}
+fn default_min_resource() -> u64 {
+    10_000
+}
+fn default_reduction_factor() -> u64 {
+    3
 }
 
 /// A metric a sweep's report ranks its variants by, with its direction.
@@ -290,16 +364,20 @@ impl SweepSpec {
             }
             any_random |= !axes.random.is_empty();
         }
-        match (self.samples, any_random) {
-            (Some(0), _) => Err(ExpError::EmptySweep("samples = 0".into())),
-            (Some(_), false) => Err(ExpError::SweepParse(
-                "samples is set but no [random] table names an axis to draw".into(),
-            )),
-            (None, true) => Err(ExpError::SweepParse(
-                "a [random] table needs samples = N (points to draw)".into(),
-            )),
-            _ => Ok(()),
-        }?;
+        if let Some(search) = &self.search {
+            self.check_search(search, any_random)?;
+        } else {
+            match (self.samples, any_random) {
+                (Some(0), _) => Err(ExpError::EmptySweep("samples = 0".into())),
+                (Some(_), false) => Err(ExpError::SweepParse(
+                    "samples is set but no [random] table names an axis to draw".into(),
+                )),
+                (None, true) => Err(ExpError::SweepParse(
+                    "a [random] table needs samples = N (points to draw)".into(),
+                )),
+                _ => Ok(()),
+            }?;
+        }
         if let Some(m) = &self.report.metric {
             Metric::parse(m)?;
         }
@@ -308,6 +386,62 @@ impl SweepSpec {
                 .map_err(|e| ExpError::SweepParse(format!("report.suite: {e}")))?;
         }
         Ok(())
+    }
+
+    fn check_search(&self, search: &SearchSpec, any_random: bool) -> Result<()> {
+        let bad = |why: String| Err(ExpError::SweepParse(format!("[search]: {why}")));
+        if self.presets.len() != 1 {
+            return bad(format!(
+                "a search tunes one preset; presets lists {}",
+                self.presets.len()
+            ));
+        }
+        if !any_random {
+            return bad("needs a [random] table: its axes are the search space".into());
+        }
+        let grids = !self.grid.is_empty() || self.preset.values().any(|a| !a.grid.is_empty());
+        if grids {
+            return bad("a [grid] table does not apply to a search (list the values as { choice = [...] } in [random])".into());
+        }
+        if self.samples.is_some() {
+            return bad(
+                "samples does not apply to a search: [search] trials = N counts its points".into(),
+            );
+        }
+        if search.trials == 0 {
+            return Err(ExpError::EmptySweep("[search]: trials = 0".into()));
+        }
+        if search.sampler != "tpe" {
+            return bad(format!("sampler = \"{}\": must be \"tpe\"", search.sampler));
+        }
+        if search.concurrency == Some(0) {
+            return bad("concurrency = 0: must be at least 1".into());
+        }
+        let p = &search.pruner;
+        match p.kind.as_str() {
+            "successive-halving" | "none" => {}
+            k => {
+                return bad(format!(
+                    "pruner.kind = \"{k}\": must be \"successive-halving\" or \"none\""
+                ))
+            }
+        }
+        if p.min_resource == 0 {
+            return bad("pruner.min_resource = 0: must be at least 1 env step".into());
+        }
+        if p.reduction_factor < 2 {
+            return bad(format!(
+                "pruner.reduction_factor = {}: must be at least 2",
+                p.reduction_factor
+            ));
+        }
+        match self.metric() {
+            Metric::EvalMean | Metric::TrainMean => Ok(()),
+            m => bad(format!(
+                "report.metric = \"{}\": a search maximises eval_mean or train_mean",
+                m.name()
+            )),
+        }
     }
 
     /// The sweep-wide axes.

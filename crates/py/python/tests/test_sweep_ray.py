@@ -428,3 +428,138 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_next_invocation_runs_the_rest(cl
     assert again.returncode == 0, again.stderr[-3000:]
     done, skipped, failed = _counts(_summary(again))
     assert (done + skipped, failed) == (4, 0) and skipped >= len(kept), _summary(again)
+
+
+# ---- the Optuna search (issue 15 item 4; docs/design/sweeps.md, "The Optuna search") ----
+
+
+def _has_optuna() -> bool:
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+needs_optuna = pytest.mark.skipif(not _has_optuna(), reason="optuna is not installed")
+
+SMOKE_SEARCH = REPO / "crates" / "experiments" / "configs" / "sweeps" / "smoke-optuna.toml"
+
+
+def _trial_run(lr: float = 3e-3, batch: int = 32, seed: int = 0) -> dict:
+    plan = json.loads(
+        _gprl.sweep_plan_trials_json(
+            "smoke-optuna", json.dumps([{"agent.learning_rate": lr, "agent.batch_size": batch}])
+        )
+    )
+    return next(r for r in plan["runs"] if r["seed"] == seed)
+
+
+def test_a_check_hook_sees_the_checks_and_stops_the_run():
+    run = json.dumps(_trial_run())
+    plain = json.loads(_gprl.run_planned_json(run))
+    seen = []
+    hooked = json.loads(_gprl.run_planned_json(run, lambda s, e, v: seen.append((s, e, v)) and False))
+    assert hooked["files"]["checkpoint.json"] == plain["files"]["checkpoint.json"]
+    assert len(seen) == len(plain["files"]["checks.csv"].splitlines()) - 1 >= 3
+    cut = json.loads(_gprl.run_planned_json(run, lambda s, e, v: s >= seen[1][0]))
+    assert json.loads(cut["files"]["pruned.json"])["steps"] == seen[1][0]
+    assert len(cut["files"]["checks.csv"].splitlines()) == 3
+
+    def boom(*_):
+        raise KeyError("from the hook")
+
+    with pytest.raises(KeyError, match="from the hook"):
+        _gprl.run_planned_json(run, boom)
+    with pytest.raises(ValueError, match="outside"):
+        _gprl.sweep_plan_trials_json("smoke-optuna", json.dumps([{"agent.learning_rate": 1.0, "agent.batch_size": 32}]))
+    with pytest.raises(ValueError, match="no \\[search\\]"):
+        _gprl.sweep_search_space_json("smoke")
+
+
+@needs_optuna
+def test_the_keeper_reports_the_seed_mean_and_prunes_the_losers(tmp_path):
+    from gprl.tune import StudyKeeper
+
+    space = json.loads(_gprl.sweep_search_space_json("smoke-optuna"))
+    space["search"]["pruner"].update(min_resource=100, reduction_factor=2)
+    k = StudyKeeper(space, str(tmp_path / "j.journal"))
+    n0, p0 = k.ask()
+    assert set(p0) == {"agent.learning_rate", "agent.batch_size"}
+    assert 1e-4 <= p0["agent.learning_rate"] <= 1e-2 and p0["agent.batch_size"] in (32, 64)
+    # a value is reported once both seeds have checked: the mean of their latest checks, at the
+    # smaller of their steps, whenever that advances
+    assert k.report(n0, 0, 120, 50.0) is False
+    assert k.study.trials[n0].intermediate_values == {}
+    assert k.report(n0, 1, 150, 30.0) is False
+    assert k.study.trials[n0].intermediate_values == {120: 40.0}
+    assert k.report(n0, 0, 300, 90.0) is False and k.report(n0, 1, 310, 70.0) is False
+    assert k.study.trials[n0].intermediate_values == {120: 40.0, 150: 60.0, 300: 80.0}
+    assert k.tell(n0, 80.0, False, {"point": p0}) == "COMPLETE"
+    # a worse trial is pruned at the first rung, and both of its seeds are told to stop
+    n1, _ = k.ask()
+    k.report(n1, 0, 110, 5.0)
+    assert k.report(n1, 1, 130, 5.0) is True
+    assert k.report(n1, 0, 200, 500.0) is True
+    assert k.tell(n1, 5.0, False, {}) == "PRUNED"
+    assert k.finished() == 2
+    # a trial left running by a stopped driver is failed and enqueued again with its params
+    n2, p2 = k.ask()
+    k2 = StudyKeeper(space, str(tmp_path / "j.journal"))
+    assert k2.recover() == 1
+    n3, p3 = k2.ask()
+    assert p3 == p2 and n3 != n2
+    assert [t["state"] for t in k2.table()][:3] == ["COMPLETE", "PRUNED", "FAIL"]
+
+
+def _tune(args, timeout=240):
+    env = _ray_env()
+    return subprocess.run(
+        [sys.executable, "-m", "gprl.tune", "run", *[str(a) for a in args]],
+        env=env, capture_output=True, text=True, timeout=timeout,
+    )
+
+
+@needs_ray
+@needs_optuna
+def test_the_optuna_search_runs_on_ray_resumes_extends_and_reports(cluster, gprl_bin, tmp_path):
+    out = tmp_path / "tune"
+    p = _sweep(gprl_bin, "smoke-optuna", out, "--backend", "ray", "--address", cluster.address)
+    assert p.returncode == 0, p.stderr[-3000:]
+    v = _summary(p)
+    assert (v["trials_finished"], v["runs_done"], v["runs_failed"]) == (4, 8, 0), v
+    search = json.loads((out / "search.json").read_text())
+    assert len(search["trials"]) == 4
+    best = search["best"]
+    assert best["value"] == max(t["value"] for t in search["trials"] if t["state"] == "COMPLETE")
+    assert v["best_trial"]["number"] == best["number"]
+    # the report is gprl compare's, over every finished trial's runs
+    report = json.loads((out / "report" / "report.json").read_text())
+    assert len(report["runs"]) == 8
+    # a trial's run equals the same planned run outside Ray, bit for bit
+    plan = json.loads((out / "search-plan.json").read_text())
+    r0 = plan["runs"][0]
+    if not (out / "runs" / r0["folder"] / "pruned.json").exists():
+        again = json.loads(_gprl.run_planned_json(json.dumps(r0)))
+        assert (out / "runs" / r0["folder"] / "checkpoint.json").read_text() == again["files"]["checkpoint.json"]
+    # best.toml is a run file of the best trial's values
+    text = (out / "best.toml").read_text()
+    assert f"learning_rate = {best['point']['agent.learning_rate']}" in text
+    # a second invocation has nothing to do; --trials 6 extends the study by two trials
+    again = _sweep(gprl_bin, "smoke-optuna", out, "--backend", "ray", "--address", cluster.address)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (_summary(again)["trials_finished"], _summary(again)["runs_done"]) == (4, 0)
+    more = _tune([SMOKE_SEARCH, "--out", out, "--address", cluster.address, "--trials", "6", "--quiet"])
+    assert more.returncode == 0, more.stderr[-3000:]
+    end = json.loads(more.stdout.splitlines()[-1])
+    assert (end["trials_finished"], end["runs_done"]) == (6, 4), end
+    assert len(json.loads((out / "search.json").read_text())["trials"]) == 6
+    # the folder belongs to this search: another one, or a changed file, is refused
+    other = tmp_path / "other.toml"
+    other.write_text(SMOKE_SEARCH.read_text().replace("log_uniform = [1e-4, 1e-2]", "log_uniform = [1e-4, 1e-1]"))
+    bad = _sweep(gprl_bin, other, out, "--backend", "ray", "--address", cluster.address)
+    assert bad.returncode == 1
+    assert "changed since" in _summary(bad)["error"], _summary(bad)
+    local = _sweep(gprl_bin, "smoke-optuna", tmp_path / "l", "--backend", "local")
+    assert local.returncode == 1 and "--backend ray" in _summary(local)["error"]
+    assert not (tmp_path / "l").exists()
