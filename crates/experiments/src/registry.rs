@@ -39,7 +39,7 @@ impl AgentConfig {
     /// Whether the agent saves a whole training state
     /// ([`gprl_rl::agent::Agent::save_training`]), so that its runs can be resumed.
     pub fn resumable(&self) -> bool {
-        matches!(self, AgentConfig::Sac(_))
+        matches!(self, AgentConfig::Sac(_) | AgentConfig::Imitation(_))
     }
 
     /// Validate the agent's hyperparameters.

@@ -623,7 +623,7 @@ pub fn resume_run(
         let why = match read_summary(dir) {
             Ok(s) if s.interrupted.is_none() => "holds a finished run; nothing to resume".into(),
             _ if !cfg.agent.resumable() => format!(
-                "cannot be resumed: {} saves no training state (only SAC runs are resumable)",
+                "cannot be resumed: {} saves no training state (only SAC and imitation runs are resumable)",
                 cfg.agent_label()
             ),
             _ => format!(

@@ -27,6 +27,10 @@ pub enum Suite {
     /// Model-based RL: the cart-pole swing-up with SIM2GP, SIM2GP + NLM, NLM, GP, ensemble and
     /// the nominal simulator, the same planner (PSRL).
     Mbrl,
+    /// Continuous imitation: CSIL, BC, IQ-Learn and SAC on the true reward, per task x
+    /// demonstrations x seed (Pendulum 1/5/25 demos x 10 seeds; LunarLanderContinuous and
+    /// MountainCarContinuous 5 demos x 5 seeds), normalised returns.
+    Csil,
 }
 
 /// `gprl compare`.
@@ -75,6 +79,24 @@ pub struct CompareArgs {
     /// (comma separated) into one report: tables, p-values vs random and figures recomputed.
     #[arg(long, value_delimiter = ',')]
     pub merge: Option<Vec<PathBuf>>,
+    /// Tasks (csil; comma separated: pendulum, lunarlandercontinuous, mountaincarcontinuous;
+    /// default all).
+    #[arg(long, value_delimiter = ',')]
+    pub tasks: Option<Vec<String>>,
+    /// Numbers of demonstrations (csil; comma separated; default: Pendulum 1,5,25, the others 5).
+    #[arg(long, value_delimiter = ',')]
+    pub demos: Option<Vec<usize>>,
+    /// Methods (csil; comma separated: csil, bc, iqlearn, sac; default all).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
+    /// Online env steps per run (csil; default: Pendulum 3e4, LunarLanderContinuous 3e5,
+    /// MountainCarContinuous 5e4).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// A task's demonstrator, TASK=EXPERT (csil; EXPERT as `gprl demos record --expert`;
+    /// LunarLanderContinuous has no default).
+    #[arg(long)]
+    pub expert: Vec<String>,
     /// Output folder (default runs/compare-SUITE).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -109,6 +131,41 @@ pub fn run(a: CompareArgs, out: Out) -> Result<()> {
                 a.seeds.unwrap_or(10),
                 a.episodes,
                 a.threads,
+                &dir,
+                out,
+            )
+        }
+        Suite::Csil => {
+            let dir = a
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("runs/compare-csil"));
+            // A folder of an earlier csil suite is resumed; any other non-empty folder is refused.
+            if !dir.join("runs").is_dir() {
+                check_dir_writable(&dir, "--out")?;
+            }
+            let mut experts = std::collections::BTreeMap::new();
+            for e in &a.expert {
+                let Some((task, path)) = e.split_once('=') else {
+                    bail!("--expert {e}: must be TASK=EXPERT (for example lunarlandercontinuous=runs/llc-sac)");
+                };
+                experts.insert(task.to_string(), path.to_string());
+            }
+            let threads = a.threads.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            super::imitate::compare_csil_suite(
+                gprl_experiments::imitation::suite::SuiteOptions {
+                    tasks: a.tasks.clone().unwrap_or_default(),
+                    demos: a.demos.clone(),
+                    methods: a.methods.clone().unwrap_or_default(),
+                    seeds: a.seeds.map(|s| s as u64),
+                    steps: a.steps,
+                    threads,
+                    experts,
+                },
                 &dir,
                 out,
             )
@@ -163,13 +220,44 @@ fn suite_name(s: Suite) -> &'static str {
         Suite::Mountaincarcontinuous => "mountaincarcontinuous",
         Suite::Lunarlandercontinuous => "lunarlandercontinuous",
         Suite::Mbrl => "mbrl",
+        Suite::Csil => "csil",
     }
 }
 
 /// Options that the chosen suite does not read are refused, naming the suites they apply to.
 fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
-    let rl = !matches!(a.suite, Suite::Blackbox | Suite::Mpc | Suite::Mbrl);
     let suite = suite_name(a.suite);
+    let csil_only = [
+        ("--tasks", a.tasks.is_some()),
+        ("--demos", a.demos.is_some()),
+        ("--methods", a.methods.is_some()),
+        ("--steps", a.steps.is_some()),
+        ("--expert", !a.expert.is_empty()),
+    ];
+    if a.suite == Suite::Csil {
+        let refused = [
+            ("--merge", a.merge.is_some()),
+            ("--train-episodes", a.train_episodes.is_some()),
+            ("--eval-episodes", a.eval_episodes.is_some()),
+            ("--presets", a.presets.is_some()),
+            ("--solve-check-every", a.solve_check_every.is_some()),
+            ("--stop-when-solved", a.stop_when_solved),
+            ("--keep-best", a.keep_best),
+            ("--solve-check-episodes", a.solve_check_episodes.is_some()),
+            ("--episodes", a.episodes.is_some()),
+            ("--env", a.env.is_some()),
+        ];
+        if let Some((flag, _)) = refused.iter().find(|(_, set)| *set) {
+            bail!("{flag} does not apply to --suite csil (it takes --tasks, --demos, --methods, --seeds, --steps, --expert, --threads, --out)");
+        }
+        if a.seeds == Some(0) || a.threads == Some(0) || a.steps == Some(0) {
+            bail!("--seeds, --threads and --steps must be at least 1");
+        }
+        return Ok(());
+    } else if let Some((flag, _)) = csil_only.iter().find(|(_, set)| *set) {
+        bail!("{flag} does not apply to --suite {suite} (it is for csil)");
+    }
+    let rl = !matches!(a.suite, Suite::Blackbox | Suite::Mpc | Suite::Mbrl);
     if a.suite == Suite::Mbrl {
         let refused = [
             ("--merge", a.merge.is_some()),

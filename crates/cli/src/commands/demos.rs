@@ -1,27 +1,40 @@
 //! `gprl demos record`: demonstrations for continuous imitation, recorded from an expert into
 //! the versioned demonstration file (`gprl_imitation::demos`). Default experts, one per task:
-//! Pendulum-v1 MPC on the true model (iCEM, GP-SE prior, K = 128, H = 40);
-//! MountainCarContinuous-v0 the committed SAC actor
-//! `crates/imitation/experts/mountaincarcontinuous-sac-actor.json`; LunarLanderContinuous-v3 has
-//! none committed yet (`--expert PATH`: a SAC run folder, its `checkpoint.json`, or an actor
-//! file).
+//! the committed SAC actors of Pendulum-v1 and MountainCarContinuous-v0 (`--expert mpc`: MPC on
+//! Pendulum's true model); LunarLanderContinuous-v3 has none committed yet (`--expert PATH`: a
+//! SAC run folder, its `checkpoint.json`, or an actor file); see
+//! `gprl_imitation::demos::experts`. `gprl demos actor` exports a SAC run's actor as the small
+//! committed file.
 
 use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
-use gprl_imitation::demos::{record, Expert, MpcExpert, SacActorExpert};
+use gprl_imitation::demos::{expert_for, record, SacActorExpert};
 use std::path::PathBuf;
 
 use crate::output::Out;
-
-/// The committed MountainCarContinuous SAC actor (the default expert of that task).
-const MCC_ACTOR: &str =
-    include_str!("../../../imitation/experts/mountaincarcontinuous-sac-actor.json");
 
 /// `gprl demos`.
 #[derive(Subcommand, Debug)]
 pub enum DemosCommand {
     /// Record demonstration episodes from an expert into a new file.
     Record(RecordArgs),
+    /// Export a SAC run's actor as a `gprl-sac-actor` file (the committed form of the default
+    /// experts).
+    Actor(ActorArgs),
+}
+
+/// `gprl demos actor`.
+#[derive(Args, Debug)]
+pub struct ActorArgs {
+    /// A SAC run folder (or its checkpoint.json).
+    #[arg(long)]
+    pub run: PathBuf,
+    /// The run's environment.
+    #[arg(long)]
+    pub env: String,
+    /// The actor file to write (must not exist).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `gprl demos record`.
@@ -36,8 +49,8 @@ pub struct RecordArgs {
     /// The demonstration file to write (must not exist).
     #[arg(long)]
     pub out: PathBuf,
-    /// The expert: `mpc` (Pendulum's default), or a SAC run folder / checkpoint.json / actor
-    /// file. Default: the task's documented expert.
+    /// The expert: `mpc` (MPC on Pendulum's true model), or a SAC run folder / checkpoint.json
+    /// / actor file. Default: the task's committed SAC actor.
     #[arg(long)]
     pub expert: Option<String>,
     /// First episode seed.
@@ -49,28 +62,7 @@ pub struct RecordArgs {
 pub fn run(c: DemosCommand, out: Out) -> Result<()> {
     match c {
         DemosCommand::Record(a) => run_record(a, out),
-    }
-}
-
-fn expert_for(a: &RecordArgs) -> Result<Box<dyn Expert>> {
-    let env = gprl_envs::make(&a.env)?;
-    let space = env.action_space();
-    match a.expert.as_deref() {
-        Some("mpc") if a.env == "Pendulum-v1" => Ok(Box::new(MpcExpert::pendulum())),
-        Some("mpc") => bail!("--expert mpc is the default of Pendulum-v1 only; for {} pass a SAC run folder or checkpoint", a.env),
-        Some(path) => Ok(Box::new(SacActorExpert::load(std::path::Path::new(path), &space)?)),
-        None => match a.env.as_str() {
-            "Pendulum-v1" => Ok(Box::new(MpcExpert::pendulum())),
-            "MountainCarContinuous-v0" => Ok(Box::new(SacActorExpert::from_text(
-                MCC_ACTOR,
-                "crates/imitation/experts/mountaincarcontinuous-sac-actor.json",
-                &space,
-            )?)),
-            "LunarLanderContinuous-v3" => bail!(
-                "no default expert for LunarLanderContinuous-v3 is committed yet: pass --expert PATH (a SAC run folder, e.g. from gprl train --preset lunarlandercontinuous-sac, its checkpoint.json, or a gprl-sac-actor file)"
-            ),
-            other => bail!("no default expert for {other}: pass --expert PATH (a SAC run folder or checkpoint)"),
-        },
+        DemosCommand::Actor(a) => run_actor(a, out),
     }
 }
 
@@ -81,7 +73,7 @@ fn run_record(a: RecordArgs, out: Out) -> Result<()> {
     if a.out.exists() {
         bail!("{} exists; refusing to overwrite", a.out.display());
     }
-    let mut expert = expert_for(&a)?;
+    let mut expert = expert_for(&a.env, a.expert.as_deref())?;
     out.progress(format!(
         "recording {} episode(s) of {} on {} (seeds {}..) -> {}",
         a.episodes,
@@ -108,4 +100,26 @@ fn run_record(a: RecordArgs, out: Out) -> Result<()> {
         "out": a.out, "env": a.env, "expert": d.expert, "episodes": d.episodes.len(),
         "steps": steps, "mean_return": d.mean_return(), "returns": returns, "wall_s": wall,
     }))
+}
+
+fn run_actor(a: ActorArgs, out: Out) -> Result<()> {
+    let env = gprl_envs::make(&a.env)?;
+    let expert = SacActorExpert::load(&a.run, &env.action_space())?;
+    // The source names the run: its preset, seed and evaluation, when the folder has them.
+    let mut source = a.run.display().to_string();
+    if let (Ok(cfg), Ok(s)) = (
+        gprl_experiments::results::read_config(&a.run),
+        gprl_experiments::results::read_summary(&a.run),
+    ) {
+        if let Some(e) = &s.eval {
+            source = format!(
+                "{} seed {} ({}): evaluation {:.1} ± {:.1} over {} episodes",
+                cfg.name, cfg.seed, source, e.mean_return, e.std_return, e.episodes
+            );
+        }
+    }
+    let file = expert.to_file(&a.env, &source);
+    file.write(&a.out)?;
+    out.say(format!("wrote {}", a.out.display()));
+    out.summary(&serde_json::json!({"out": a.out, "env": a.env, "source": a.run}))
 }

@@ -172,3 +172,65 @@ fn run_continuous(a: ImitateArgs, out: Out) -> Result<()> {
     crate::commands::rl::train_config(&run, &dir, out)?;
     Ok(())
 }
+
+/// `gprl compare --suite csil`: run (or resume) the suite into `dir`, print its table, write
+/// `report.json`, `csil.md` and one learning-curve figure per task (`curves-TASK.svg`: the mean
+/// normalised check return over seeds against env steps, one line per method and number of
+/// demonstrations).
+pub fn compare_csil_suite(
+    o: gprl_experiments::imitation::suite::SuiteOptions,
+    dir: &std::path::Path,
+    out: Out,
+) -> Result<()> {
+    use gprl_plot::{Chart, Legend, Series};
+    out.progress(format!(
+        "csil suite: {} at a time, into {}",
+        o.threads,
+        dir.display()
+    ));
+    std::fs::create_dir_all(dir)?;
+    let stop = crate::interrupt::stop_flag();
+    let report =
+        gprl_experiments::imitation::suite::run_suite(dir, &o, &|line| out.progress(line), stop)?;
+    let md = report.to_markdown();
+    out.say(md.trim_end());
+    super::mbrl::write_atomic(
+        &dir.join("report.json"),
+        &serde_json::to_string_pretty(&report)?,
+    )?;
+    super::mbrl::write_atomic(&dir.join("csil.md"), &md)?;
+    let mut figures = Vec::new();
+    for b in &report.baselines {
+        let mut chart = Chart::new(
+            format!(
+                "{}: normalised return during learning (mean over seeds)",
+                b.env
+            ),
+            "env steps",
+            "normalised return",
+        )
+        .legend(Legend::LowerRight);
+        for c in report.cells.iter().filter(|c| c.task == b.task) {
+            let label = match c.demos {
+                Some(n) => format!("{} ({n} demos)", c.method),
+                None => format!("{} (true reward)", c.method),
+            };
+            let x = c.curve.iter().map(|p| p.0 as f64).collect();
+            let y = c.curve.iter().map(|p| p.1).collect();
+            chart = chart.with(Series::line(label, x, y));
+        }
+        let p = dir.join(format!("curves-{}.svg", b.task));
+        chart.save(&p)?;
+        figures.push(p);
+    }
+    if crate::interrupt::requested() {
+        return Err(crate::interrupt::Interrupted(format!(
+            "kept the {} finished run(s) in {} (the report covers those only): run the same \
+             command again to finish the suite",
+            report.runs.len(),
+            dir.display()
+        ))
+        .into());
+    }
+    out.summary(&serde_json::json!({ "report": report, "dir": dir, "figures": figures }))
+}

@@ -343,7 +343,7 @@ pub fn compare_suite(
 
 /// Write `text` to `path` through a temporary file and a rename (a resumed suite rewrites its
 /// report; a reader never sees half of one).
-fn write_atomic(path: &std::path::Path, text: &str) -> Result<()> {
+pub(super) fn write_atomic(path: &std::path::Path, text: &str) -> Result<()> {
     let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
     std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;

@@ -57,6 +57,19 @@ pub struct ImitationAgent {
     batch: ContinuousBatch,
 }
 
+/// Everything training needs to continue bit for bit (a run's resume point): the checkpoint
+/// state, the replay buffer, the three random streams and the pretraining statistics. The
+/// demonstrations are read again from their file.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct TrainingState {
+    agent: serde_json::Value,
+    buffer: gprl_rl::buffer::ContinuousBufferState,
+    pretrain_rng: ChaCha8Rng,
+    act_rng: ChaCha8Rng,
+    train_rng: ChaCha8Rng,
+    pretrain_stats: Vec<(String, f64)>,
+}
+
 #[derive(serde::Serialize, serde::Deserialize)]
 struct State {
     agent: String,
@@ -139,11 +152,9 @@ impl ImitationAgent {
         self.n_updates
     }
 
-    /// Read the demonstrations and pretrain (idempotent); called by the first training action.
-    pub fn pretrain(&mut self) -> crate::Result<()> {
-        if self.pretrained {
-            return Ok(());
-        }
+    /// The demonstrations as SARSA transitions: the file read, cut to `n_demos` and checked
+    /// against this agent's dimensions and bounds.
+    fn read_demos(&self) -> crate::Result<DemoTransitions> {
         let mut d = Demonstrations::read(std::path::Path::new(&self.cfg.demos))?;
         if let Some(n) = self.cfg.n_demos {
             if n > d.episodes.len() {
@@ -167,7 +178,15 @@ impl ImitationAgent {
             path: self.cfg.demos.clone(),
             why,
         })?;
-        let t = d.transitions();
+        Ok(d.transitions())
+    }
+
+    /// Read the demonstrations and pretrain (idempotent); called by the first training action.
+    pub fn pretrain(&mut self) -> crate::Result<()> {
+        if self.pretrained {
+            return Ok(());
+        }
+        let t = self.read_demos()?;
         if self.cfg.method != Method::Iqlearn {
             let (mse, nll) = train_bc(
                 &mut self.nets.policy,
@@ -369,6 +388,42 @@ impl Agent for ImitationAgent {
             num_timesteps: self.num_timesteps,
             n_updates: self.n_updates,
         })?)
+    }
+
+    fn save_training(&self) -> RlResult<Option<serde_json::Value>> {
+        Ok(Some(serde_json::to_value(TrainingState {
+            agent: self.save()?,
+            buffer: self.buffer.to_state(),
+            pretrain_rng: self.pretrain_rng.clone(),
+            act_rng: self.act_rng.clone(),
+            train_rng: self.train_rng.clone(),
+            pretrain_stats: self.pretrain_stats.clone(),
+        })?))
+    }
+
+    fn can_resume(&self) -> bool {
+        true
+    }
+
+    fn load_training(&mut self, state: &serde_json::Value) -> RlResult<()> {
+        let s: TrainingState = serde_json::from_value(state.clone())?;
+        // Everything that can fail first, so that an error changes nothing.
+        let saved: State = serde_json::from_value(s.agent.clone())?;
+        let demos = if saved.pretrained {
+            Some(self.read_demos().map_err(rl)?)
+        } else {
+            None
+        };
+        let mut buffer = self.buffer.clone();
+        buffer.load_state(&s.buffer)?;
+        self.load(&s.agent)?;
+        self.buffer = buffer;
+        self.demos = demos;
+        self.pretrain_rng = s.pretrain_rng;
+        self.act_rng = s.act_rng;
+        self.train_rng = s.train_rng;
+        self.pretrain_stats = s.pretrain_stats;
+        Ok(())
     }
 
     fn load(&mut self, state: &serde_json::Value) -> RlResult<()> {

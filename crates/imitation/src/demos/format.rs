@@ -316,29 +316,8 @@ impl Demonstrations {
         };
         self.validate()
             .map_err(|w| bad(format!("refusing to write an invalid set: {w}")))?;
-        if path.exists() {
-            return Err(bad("exists; refusing to overwrite".into()));
-        }
-        let parent = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent)
-            .map_err(|e| bad(format!("cannot create {}: {e}", parent.display())))?;
-        let name = path
-            .file_name()
-            .map(|s| s.to_string_lossy().to_string())
-            .unwrap_or_else(|| "demos".into());
-        let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
         let text = serde_json::to_string(self).map_err(|e| bad(e.to_string()))?;
-        std::fs::write(&tmp, text).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            bad(format!("cannot write: {e}"))
-        })?;
-        // hard_link fails if the target exists (no overwrite race), then drop the temporary name.
-        let r = std::fs::hard_link(&tmp, path);
-        let _ = std::fs::remove_file(&tmp);
-        r.map_err(|e| bad(format!("cannot publish: {e}")))
+        write_new(path, &text).map_err(bad)
     }
 
     /// The first `n` episodes (all when `n` is larger).
@@ -376,4 +355,31 @@ impl Demonstrations {
         }
         t
     }
+}
+
+/// Write `text` to `path`, which must not exist: a temporary sibling, then a hard link that
+/// refuses to replace (no overwrite race), then the temporary name removed; the parent folder is
+/// created. Nothing is left on any error. The error is a sentence (the caller names the file).
+pub(crate) fn write_new(path: &Path, text: &str) -> std::result::Result<(), String> {
+    if path.exists() {
+        return Err("exists; refusing to overwrite".into());
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent)
+        .map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "file".into());
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, text).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot write: {e}")
+    })?;
+    let r = std::fs::hard_link(&tmp, path);
+    let _ = std::fs::remove_file(&tmp);
+    r.map_err(|e| format!("cannot publish: {e}"))
 }

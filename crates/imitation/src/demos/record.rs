@@ -95,6 +95,15 @@ pub struct SacActorFile {
     pub actor: Actor,
 }
 
+impl SacActorFile {
+    /// Write the file (JSON) to `path`, which must not exist; nothing is left on any error.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let bad = |why: String| ImitationError::Expert(format!("{}: {why}", path.display()));
+        let text = serde_json::to_string(self).map_err(|e| bad(e.to_string()))?;
+        super::format::write_new(path, &text).map_err(bad)
+    }
+}
+
 /// A trained SAC actor acting on its mode.
 pub struct SacActorExpert {
     actor: Actor,
@@ -158,6 +167,8 @@ impl SacActorExpert {
     }
 
     /// The committed form of this actor.
+    ///
+    /// Written by `gprl demos actor`; see [`SacActorFile::write`].
     pub fn to_file(&self, env: &str, source: &str) -> SacActorFile {
         SacActorFile {
             format: "gprl-sac-actor".into(),
