@@ -32,7 +32,9 @@ use super::run::ImitationRun;
 use crate::config::RunConfig;
 use crate::error::{ExpError, Result};
 use crate::presets::preset_config;
-use crate::results::{read_summary, train_and_eval_interruptible};
+use crate::results::{
+    read_summary, resume_run, train_and_eval_interruptible, DEFAULT_RESUME_EVERY_S,
+};
 
 /// One task of the suite with its defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -422,8 +424,8 @@ fn read_run(folder: &Path, j: &Job, b: &Baseline) -> Result<Option<CsilRun>> {
 }
 
 /// Run the suite into `dir` (module docs): the demonstrations and baselines first, then every
-/// run not finished there (`threads` at a time; an unfinished folder of the suite is replaced:
-/// imitation runs cannot resume mid-run), then the report. `progress` gets one line per run.
+/// run not finished there (`threads` at a time; an interrupted run continues from its resume
+/// point, and an unfinished folder without one is replaced), then the report. `progress` gets one line per run.
 /// After `stop` the runs in flight end early and the report covers the finished runs.
 pub fn run_suite(
     dir: &Path,
@@ -465,10 +467,15 @@ pub fn run_suite(
                 if stop.load(std::sync::atomic::Ordering::Relaxed) {
                     return Ok(None);
                 }
-                if folder.exists() {
-                    std::fs::remove_dir_all(&folder).map_err(|e| ExpError::io(&folder, e))?;
-                }
-                let (s, _) = train_and_eval_interruptible(cfg, Some(&folder), &mut [], stop)?;
+                let (s, _) = if folder.join("resume.json").is_file() {
+                    // An interrupted run with a resume point continues where it stopped.
+                    resume_run(&folder, &mut [], stop, DEFAULT_RESUME_EVERY_S)?
+                } else {
+                    if folder.exists() {
+                        std::fs::remove_dir_all(&folder).map_err(|e| ExpError::io(&folder, e))?;
+                    }
+                    train_and_eval_interruptible(cfg, Some(&folder), &mut [], stop)?
+                };
                 if s.interrupted.is_some() {
                     return Ok(None);
                 }
