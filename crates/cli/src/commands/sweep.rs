@@ -612,6 +612,9 @@ fn run_search(a: RunArgs, spec: &SweepSpec, out: Out) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/sweep-{}", space.name)));
+    // Ctrl-C reaches the driver too (the same process group): it cancels the trials in flight,
+    // writes what finished and exits 130; this process waits for it, then reports.
+    let _ = crate::interrupt::stop_flag();
     let file = if a.file.ends_with(".toml") {
         std::path::absolute(&a.file)
             .unwrap_or_else(|_| PathBuf::from(&a.file))
@@ -702,9 +705,18 @@ fn run_search(a: RunArgs, spec: &SweepSpec, out: Out) -> Result<()> {
         ));
     }
     if interrupted || crate::interrupt::requested() {
+        let kept = search["trials"]
+            .as_array()
+            .map(|t| {
+                t.iter()
+                    .filter(|x| matches!(x["state"].as_str(), Some("COMPLETE" | "PRUNED")))
+                    .count()
+            })
+            .unwrap_or(0);
         return Err(Interrupted(format!(
-            "kept the {finished} finished trial(s) in {}: run the same command again to finish \
-             the search",
+            "kept the {kept} finished trial(s) of {} in {}: run the same command again to \
+             finish the search",
+            space.search.trials,
             dir.display()
         ))
         .into());

@@ -113,9 +113,21 @@ class StudyKeeper:
         self.optuna = optuna
         self.space = space
         s = space["search"]
-        sampler = optuna.samplers.TPESampler(
-            seed=int(space["sampler_seed"]), n_startup_trials=int(s["startup_trials"])
-        )
+        from optuna.storages import JournalStorage
+        from optuna.storages.journal import JournalFileBackend
+
+        storage = JournalStorage(JournalFileBackend(journal))
+        # The sampler's seed: sampler_seed for a new study; for a resumed one, mixed with the
+        # number of trials it holds, so that a resumed search does not draw its first points
+        # again (its random stream would otherwise restart where the first invocation began).
+        try:
+            held = len(optuna.load_study(study_name=space["name"], storage=storage).trials)
+        except KeyError:
+            held = 0
+        seed = int(space["sampler_seed"])
+        if held:
+            seed = (seed * 1_000_003 + held) % 2**32
+        sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=int(s["startup_trials"]))
         p = s["pruner"]
         if p["kind"] == "none":
             pruner: Any = optuna.pruners.NopPruner()
@@ -125,10 +137,6 @@ class StudyKeeper:
                 reduction_factor=int(p["reduction_factor"]),
                 min_early_stopping_rate=int(p["min_early_stopping_rate"]),
             )
-        from optuna.storages import JournalStorage
-        from optuna.storages.journal import JournalFileBackend
-
-        storage = JournalStorage(JournalFileBackend(journal))
         self.study = optuna.create_study(
             study_name=space["name"],
             storage=storage,
@@ -473,22 +481,26 @@ def run(
         table = ray.get(keeper.table.remote())
         _write_outputs(out, sweep, space, table, _gprl)
     finally:
-        signal.signal(signal.SIGINT, previous)
+        # (our handler stays until the end event is out: a late Ctrl-C only sets the flag)
         try:
             if "ray" in sys.modules and ray.is_initialized():
                 ray.shutdown()
         except Exception:
             pass
-    emit(
-        {
-            "event": "end",
-            "runs_done": done,
-            "runs_reused": reused,
-            "runs_failed": failed,
-            "trials_finished": finished,
-            "interrupted": interrupted,
-        }
-    )
+    interrupted = interrupted or stop["requested"]
+    try:
+        emit(
+            {
+                "event": "end",
+                "runs_done": done,
+                "runs_reused": reused,
+                "runs_failed": failed,
+                "trials_finished": finished,
+                "interrupted": interrupted,
+            }
+        )
+    finally:
+        signal.signal(signal.SIGINT, previous)
     return EXIT_INTERRUPTED if interrupted else 0
 
 
@@ -497,7 +509,12 @@ def _write_outputs(out: str, sweep: str, space: dict[str, Any], table: list, _gp
     ended = [t for t in table if t["state"] in ("COMPLETE", "PRUNED")]
     complete = [t for t in ended if t["state"] == "COMPLETE" and t["value"] is not None]
     best = max(complete, key=lambda t: t["value"], default=None)
-    points = [t["user_attrs"].get("point") or point_of_params(space, t["params"]) for t in ended]
+    points: list[dict[str, Any]] = []
+    for t in ended:
+        # a point drawn twice shares its runs (the same ids): plan it once
+        p = t["user_attrs"].get("point") or point_of_params(space, t["params"])
+        if all(json.dumps(p, sort_keys=True) != json.dumps(q, sort_keys=True) for q in points):
+            points.append(p)
     doc = {
         "format": 1,
         "search": space["name"],

@@ -563,3 +563,65 @@ def test_the_optuna_search_runs_on_ray_resumes_extends_and_reports(cluster, gprl
     local = _sweep(gprl_bin, "smoke-optuna", tmp_path / "l", "--backend", "local")
     assert local.returncode == 1 and "--backend ray" in _summary(local)["error"]
     assert not (tmp_path / "l").exists()
+
+
+SLOW_SEARCH = """
+name = "slow-optuna"
+presets = ["cartpole-dqn-mlp"]
+seeds = 2
+
+[set]
+episodes = 2000
+max_steps = 30000
+eval_episodes = 2
+"agent.learning_starts" = 1000
+"agent.total_timesteps" = 30000
+"agent.net_arch" = [64, 64]
+solve_check = { every_episodes = 20, episodes = 2, threshold = 475.0 }
+
+[random]
+"agent.learning_rate" = { log_uniform = [1e-4, 1e-2] }
+
+[search]
+trials = 3
+startup_trials = 3
+concurrency = 1
+pruner = { kind = "none" }
+"""
+
+
+@needs_ray
+@needs_optuna
+def test_ctrl_c_stops_a_search_and_the_next_invocation_finishes_it(cluster, gprl_bin, tmp_path):
+    sweep = tmp_path / "slow-optuna.toml"
+    sweep.write_text(SLOW_SEARCH)
+    env = _ray_env()
+    env["GPRL_PYTHON"] = sys.executable
+    out = tmp_path / "tune"
+    args = [str(gprl_bin), "sweep", "run", str(sweep), "--out", str(out), "--json", "-q",
+            "--backend", "ray", "--address", cluster.address]
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if [p for p in out.glob("runs/*") if not p.name.startswith(".")]:
+            break  # the first trial's first run is in
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr[-3000:]
+    assert "run the same command again" in _summary(subprocess.CompletedProcess(args, 130, stdout, stderr))["error"]
+    assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
+    kept = len(list((out / "runs").iterdir()))
+    assert kept >= 1
+    first = json.loads((out / "search.json").read_text())["trials"]
+    finished_first = sum(t["state"] == "COMPLETE" for t in first)
+    again = _sweep(gprl_bin, sweep, out, "--backend", "ray", "--address", cluster.address)
+    assert again.returncode == 0, again.stderr[-3000:]
+    v = _summary(again)
+    assert v["trials_finished"] == 3, v
+    # the runs of the trial cut short are reused (runs_skipped), not rerun; in all 3 x 2 runs
+    assert v["runs_skipped"] == kept - 2 * finished_first, (v, kept, finished_first)
+    assert v["runs_done"] + v["runs_skipped"] + 2 * finished_first == 6, v
+    states = [t["state"] for t in json.loads((out / "search.json").read_text())["trials"]]
+    assert states.count("COMPLETE") == 3 and states.count("FAIL") <= 1, states
