@@ -89,8 +89,17 @@ impl ReplayBuffer {
 
     /// Sample `n` indices uniformly with replacement (SB3: `np.random.randint(0, upper, n)`).
     pub fn sample_indices<R: Rng>(&self, n: usize, rng: &mut R) -> Vec<usize> {
+        let mut out = Vec::with_capacity(n);
+        self.sample_indices_into(n, rng, &mut out);
+        out
+    }
+
+    /// [`Self::sample_indices`] into `out` (cleared first; the same draws, no allocation once
+    /// `out` is large enough).
+    pub fn sample_indices_into<R: Rng>(&self, n: usize, rng: &mut R, out: &mut Vec<usize>) {
         let len = self.len();
-        (0..n).map(|_| rng.random_range(0..len)).collect()
+        out.clear();
+        out.extend((0..n).map(|_| rng.random_range(0..len)));
     }
 
     /// Gather a batch for the given indices into `out` (reusing its allocations).
@@ -290,8 +299,17 @@ impl ContinuousReplayBuffer {
 
     /// Sample `n` indices uniformly with replacement (SB3: `np.random.randint(0, upper, n)`).
     pub fn sample_indices<R: Rng>(&self, n: usize, rng: &mut R) -> Vec<usize> {
+        let mut out = Vec::with_capacity(n);
+        self.sample_indices_into(n, rng, &mut out);
+        out
+    }
+
+    /// [`Self::sample_indices`] into `out` (cleared first; the same draws, no allocation once
+    /// `out` is large enough).
+    pub fn sample_indices_into<R: Rng>(&self, n: usize, rng: &mut R, out: &mut Vec<usize>) {
         let len = self.len();
-        (0..n).map(|_| rng.random_range(0..len)).collect()
+        out.clear();
+        out.extend((0..n).map(|_| rng.random_range(0..len)));
     }
 
     /// Gather the transitions at `idx` into `out` (reusing its allocations).

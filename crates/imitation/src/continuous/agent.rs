@@ -55,6 +55,10 @@ pub struct ImitationAgent {
     pretrain_stats: Vec<(String, f64)>,
     ws: Work,
     batch: ContinuousBatch,
+    mb: Minibatch,
+    oi: Vec<usize>,
+    act_noise: Vec<f32>,
+    act_pass: PolicyPass,
 }
 
 /// Everything training needs to continue bit for bit (a run's resume point): the checkpoint
@@ -135,6 +139,10 @@ impl ImitationAgent {
             pretrain_stats: Vec::new(),
             ws: Work::default(),
             batch: ContinuousBatch::default(),
+            mb: Minibatch::default(),
+            oi: Vec::new(),
+            act_noise: Vec::new(),
+            act_pass: PolicyPass::default(),
             cfg,
         })
     }
@@ -223,28 +231,29 @@ impl ImitationAgent {
         Ok(())
     }
 
-    fn minibatch(&mut self) -> Minibatch {
+    /// Fill `self.mb` with `batch_size` demonstration rows, then `batch_size` online rows
+    /// (reusing every buffer).
+    fn minibatch(&mut self) {
         let b = self.cfg.batch_size;
         let demos = self.demos.as_ref().expect("pretrained");
         let (od, ad) = (demos.obs_dim, demos.action_dim);
-        let di: Vec<usize> = (0..b)
-            .map(|_| self.train_rng.random_range(0..demos.len()))
-            .collect();
-        let oi = self.buffer.sample_indices(b, &mut self.train_rng);
-        self.buffer.gather(&oi, &mut self.batch);
-        let mut mb = Minibatch {
-            n_demo: b,
-            ..Default::default()
-        };
-        gather(&demos.obs, od, &di, &mut mb.obs);
-        gather(&demos.actions, ad, &di, &mut mb.actions);
-        gather(&demos.next_obs, od, &di, &mut mb.next_obs);
-        mb.dones = di.iter().map(|&i| demos.dones[i]).collect();
+        let di = &mut self.ws.s.idx;
+        di.clear();
+        di.extend((0..b).map(|_| self.train_rng.random_range(0..demos.len())));
+        let mb = &mut self.mb;
+        mb.n_demo = b;
+        gather(&demos.obs, od, di, &mut mb.obs);
+        gather(&demos.actions, ad, di, &mut mb.actions);
+        gather(&demos.next_obs, od, di, &mut mb.next_obs);
+        mb.dones.clear();
+        mb.dones.extend(di.iter().map(|&i| demos.dones[i]));
+        self.buffer
+            .sample_indices_into(b, &mut self.train_rng, &mut self.oi);
+        self.buffer.gather(&self.oi, &mut self.batch);
         mb.obs.extend_from_slice(&self.batch.obs);
         mb.actions.extend_from_slice(&self.batch.actions);
         mb.next_obs.extend_from_slice(&self.batch.next_obs);
         mb.dones.extend_from_slice(&self.batch.dones);
-        mb
     }
 
     fn env_action(&self, a: &[f32]) -> RlResult<Action> {
@@ -274,14 +283,15 @@ impl Agent for ImitationAgent {
             Mode::Explore => {
                 self.pretrain().map_err(rl)?;
                 let d = self.nets.policy.act_dim();
-                let noise: Vec<f32> = super::csil::update::normals(&mut self.act_rng, d);
-                let mut pass = PolicyPass::default();
+                super::actor::normals_into(&mut self.act_rng, d, &mut self.act_noise);
                 self.nets
                     .policy
-                    .sample(&o, 1, &noise, &mut pass)
+                    .sample(&o, 1, &self.act_noise, &mut self.act_pass)
                     .map_err(rl)?;
-                let a = pass.sample.actions.clone();
-                self.env_action(&a)
+                let a = std::mem::take(&mut self.act_pass.sample.actions);
+                let action = self.env_action(&a);
+                self.act_pass.sample.actions = a;
+                action
             }
         }
     }
@@ -322,7 +332,8 @@ impl Agent for ImitationAgent {
         {
             return Ok(Metrics::none());
         }
-        let mb = self.minibatch();
+        self.minibatch();
+        let mb = &self.mb;
         let mut m = Metrics {
             updated: true,
             ..Metrics::default()
@@ -339,7 +350,7 @@ impl Agent for ImitationAgent {
                     grad_penalty: self.cfg.grad_penalty as f32,
                     kl_scale: self.cfg.kl_scale as f32,
                 };
-                let st = csil_step(&mut self.nets, &mb, &sc, &mut self.ws, &mut self.train_rng)
+                let st = csil_step(&mut self.nets, mb, &sc, &mut self.ws, &mut self.train_rng)
                     .map_err(rl)?;
                 if log {
                     m = m
@@ -354,7 +365,7 @@ impl Agent for ImitationAgent {
             Method::Iqlearn => {
                 let st = iqlearn_step(
                     &mut self.nets,
-                    &mb,
+                    mb,
                     self.cfg.gamma as f32,
                     self.cfg.ent_coef as f32,
                     &mut self.ws,

@@ -8,8 +8,10 @@
 //! - [`critic`]: the LayerNorm critic and its `‖∂Q/∂a‖` penalty (second order);
 //! - [`csil`]: the coherent reward, critic pretraining, the online step;
 //! - [`iqlearn`]: IQ-Learn's online inverse soft-Q step;
+//! - `actor`: the actor step both share (their priors differ);
 //! - [`nets`], [`config`], [`agent`]: the agent behind `gprl imitate --method csil|bc|iqlearn`.
 
+mod actor;
 pub mod agent;
 pub mod bc;
 pub mod config;

@@ -101,4 +101,51 @@ pub struct Work {
     pub cgrad2: Vec<f32>,
     /// Penalty buffers.
     pub penalty: super::critic::PenaltyWork,
+    /// The step's vectors.
+    pub s: Scratch,
+}
+
+/// The per-step vectors of an update, reused so that a step allocates nothing once warm.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    /// Standard normal draws of a policy sample.
+    pub noise: Vec<f32>,
+    /// Rewards.
+    pub r: Vec<f32>,
+    /// Gradient of the reward refinement loss in the rewards.
+    pub dr: Vec<f32>,
+    /// Target Q at the next states.
+    pub qn: Vec<f32>,
+    /// Soft values at the next states.
+    pub vn: Vec<f32>,
+    /// TD targets.
+    pub y: Vec<f32>,
+    /// Q at the minibatch's actions.
+    pub q: Vec<f32>,
+    /// Q at the initial-state draws (IQ-Learn).
+    pub q0: Vec<f32>,
+    /// Loss gradients in Q.
+    pub dq: Vec<f32>,
+    /// Loss gradients in the next-state Q (IQ-Learn).
+    pub dqn: Vec<f32>,
+    /// Loss gradients in the initial-state Q (IQ-Learn).
+    pub dv0: Vec<f32>,
+    /// Q at the actor's draws.
+    pub qa: Vec<f32>,
+    /// The actor's prior log-density per row.
+    pub prior_lp: Vec<f32>,
+    /// Actor loss gradient in the draws' log-densities.
+    pub d_logp: Vec<f32>,
+    /// Actor loss gradient in Q.
+    pub d_minq: Vec<f32>,
+    /// Critic input gradient.
+    pub gin: Vec<f32>,
+    /// Actor loss gradient in the draws' actions.
+    pub d_action: Vec<f32>,
+    /// Minibatch row indices.
+    pub idx: Vec<usize>,
+    /// The critic loss's per-critic gradient (one critic).
+    pub dq1: Vec<Vec<f32>>,
+    /// Q of the one critic, as the loss takes it.
+    pub q1: Vec<Vec<f32>>,
 }

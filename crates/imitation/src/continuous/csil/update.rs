@@ -12,14 +12,14 @@
 //!    reparameterised, with the **updated** critic, Adam.
 
 use super::reward::{coherent_reward, refine_grads, refine_loss, MAX_REWARD};
+use crate::continuous::actor::{actor_step, normals_into, Prior};
 use crate::continuous::critic::{action_gradient_penalty, critic_input};
 use crate::continuous::nets::{Minibatch, Nets, Work};
 use crate::continuous::policy::nn;
 use crate::error::{ImitationError, Result};
 use gprl_nn::polyak_update;
-use gprl_rl::sac::losses::{actor_loss, critic_loss, soft_target, SoftTerms};
+use gprl_rl::sac::losses::{critic_loss, soft_target, SoftTerms};
 use rand::Rng;
-use rand_distr::StandardNormal;
 
 /// The future-value clip of CSIL as SAC's [`SoftTerms::future_value`].
 struct Clip(f32);
@@ -65,13 +65,8 @@ pub struct CsilStats {
     pub kl: f32,
 }
 
-pub(crate) fn normals<R: Rng + ?Sized>(rng: &mut R, n: usize) -> Vec<f32> {
-    (0..n)
-        .map(|_| rng.sample::<f32, _>(StandardNormal))
-        .collect()
-}
-
-/// One CSIL step on `mb`; the noise of the two policy draws comes from `rng`.
+/// One CSIL step on `mb`; the noise of the two policy draws comes from `rng`. Nothing is
+/// allocated once `ws` is warm.
 pub fn csil_step<R: Rng + ?Sized>(
     nets: &mut Nets,
     mb: &Minibatch,
@@ -87,7 +82,6 @@ pub fn csil_step<R: Rng + ?Sized>(
         || ImitationError::Network("CSIL needs π_BC and the reward policy (pretrain first)".into());
     let mut st = CsilStats::default();
     // 1. rewards and the reward refinement.
-    let mut r = Vec::new();
     {
         let rp = nets.reward_policy.as_mut().ok_or_else(missing)?;
         coherent_reward(
@@ -97,15 +91,14 @@ pub fn csil_step<R: Rng + ?Sized>(
             n,
             cfg.negative,
             &mut ws.prior,
-            &mut r,
+            &mut ws.s.r,
         )?;
-        let mut dr = Vec::new();
-        let (lr_, er, kl) = refine_loss(&r, ne, cfg.negative, cfg.kl_scale, &mut dr);
+        let (lr_, er, kl) = refine_loss(&ws.s.r, ne, cfg.negative, cfg.kl_scale, &mut ws.s.dr);
         st.reward = lr_;
         st.expert_reward = er;
         st.kl = kl;
         let g = ws.rgrads.get_or_insert_with(|| rp.zero_grads());
-        refine_grads(rp, &mut ws.prior, &dr, g)?;
+        refine_grads(rp, &mut ws.prior, &ws.s.dr, g)?;
         for (p, gi) in rp.trunk.params.iter_mut().zip(&g.trunk) {
             *p -= cfg.reward_lr * gi;
         }
@@ -113,51 +106,58 @@ pub fn csil_step<R: Rng + ?Sized>(
             *p -= cfg.reward_lr * gi;
         }
     }
-    let bc = nets.bc_policy.as_ref().ok_or_else(missing)?;
+    let Nets {
+        policy,
+        policy_adam,
+        critic,
+        critic_target,
+        critic_adam,
+        bc_policy,
+        ..
+    } = nets;
+    let bc = bc_policy.as_ref().ok_or_else(missing)?;
     // 2. the soft target.
-    let noise = normals(rng, n * ad);
-    nets.policy.sample(&mb.next_obs, n, &noise, &mut ws.pass2)?;
+    normals_into(rng, n * ad, &mut ws.s.noise);
+    policy.sample(&mb.next_obs, n, &ws.s.noise, &mut ws.pass2)?;
     bc.log_prob(&mb.next_obs, &ws.pass2.sample.actions, n, &mut ws.prior)?;
     critic_input(&mb.next_obs, &ws.pass2.sample.actions, od, ad, &mut ws.x);
-    let qn = nets
-        .critic_target
+    let qn = critic_target
         .forward(&ws.x, n, &mut ws.cache2)
-        .map_err(nn)?
-        .to_vec();
+        .map_err(nn)?;
+    ws.s.qn.clear();
+    ws.s.qn.extend_from_slice(qn);
     let max_v = if cfg.negative {
         0.0
     } else {
         MAX_REWARD as f32 / (1.0 - cfg.gamma)
     };
-    let mut y = Vec::new();
     soft_target(
-        &r,
+        &ws.s.r,
         &mb.dones,
         cfg.gamma,
-        &qn,
+        &ws.s.qn,
         &ws.pass2.sample.log_prob,
         Some(&ws.prior.log_prob),
         cfg.ent_coef,
         &Clip(max_v),
-        &mut y,
+        &mut ws.s.y,
     );
     // 3. the critic.
     critic_input(&mb.obs, &mb.actions, od, ad, &mut ws.x);
-    let q = nets
-        .critic
-        .forward(&ws.x, n, &mut ws.cache)
-        .map_err(nn)?
-        .to_vec();
-    let mut dq = vec![Vec::new()];
+    let q = critic.forward(&ws.x, n, &mut ws.cache).map_err(nn)?;
+    ws.s.q1.resize_with(1, Vec::new);
+    ws.s.q1[0].clear();
+    ws.s.q1[0].extend_from_slice(q);
+    ws.s.dq1.resize_with(1, Vec::new);
     // SAC's ½ mean; the reference's loss is the mean: twice it, and twice the gradient.
-    st.td = 2.0 * critic_loss(&[q], &y, &mut dq);
-    dq[0].iter_mut().for_each(|g| *g *= 2.0);
-    ws.cgrad.resize(nets.critic.num_params(), 0.0);
-    nets.critic
-        .backward(&mut ws.cache, &dq[0], &mut ws.cgrad)
+    st.td = 2.0 * critic_loss(&ws.s.q1, &ws.s.y, &mut ws.s.dq1);
+    ws.s.dq1[0].iter_mut().for_each(|g| *g *= 2.0);
+    ws.cgrad.resize(critic.num_params(), 0.0);
+    critic
+        .backward(&mut ws.cache, &ws.s.dq1[0], &mut ws.cgrad)
         .map_err(nn)?;
     st.penalty = action_gradient_penalty(
-        &nets.critic,
+        critic,
         &mb.obs[..ne * od],
         &mb.actions[..ne * ad],
         od,
@@ -166,44 +166,22 @@ pub fn csil_step<R: Rng + ?Sized>(
         &mut ws.penalty,
         &mut ws.cgrad,
     )?;
-    nets.critic_adam
-        .step(&mut nets.critic.params, &ws.cgrad)
+    critic_adam
+        .step(&mut critic.params, &ws.cgrad)
         .map_err(nn)?;
-    polyak_update(&mut nets.critic_target.params, &nets.critic.params, cfg.tau).map_err(nn)?;
+    polyak_update(&mut critic_target.params, &critic.params, cfg.tau).map_err(nn)?;
     // 4. the actor against the updated critic.
-    let noise = normals(rng, n * ad);
-    nets.policy.sample(&mb.obs, n, &noise, &mut ws.pass)?;
-    bc.log_prob(&mb.obs, &ws.pass.sample.actions, n, &mut ws.prior)?;
-    critic_input(&mb.obs, &ws.pass.sample.actions, od, ad, &mut ws.x);
-    let qa = nets
-        .critic
-        .forward(&ws.x, n, &mut ws.cache3)
-        .map_err(nn)?
-        .to_vec();
-    let (mut d_logp, mut d_minq) = (Vec::new(), Vec::new());
-    st.actor = actor_loss(
+    st.actor = actor_step(
+        policy,
+        policy_adam,
+        critic,
+        Prior::Policy(bc),
+        &mb.obs,
+        n,
         cfg.ent_coef,
-        &ws.pass.sample.log_prob,
-        Some(&ws.prior.log_prob),
-        &qa,
-        &mut d_logp,
-        &mut d_minq,
-    );
-    let mut gin = vec![0.0f32; n * (od + ad)];
-    nets.critic
-        .input_gradient(&mut ws.cache3, &d_minq, &mut gin)
-        .map_err(nn)?;
-    let c = cfg.ent_coef / n as f32;
-    let mut d_action = Vec::with_capacity(n * ad);
-    for b in 0..n {
-        for j in 0..ad {
-            d_action.push(gin[b * (od + ad) + od + j] - c * ws.prior.dlp_daction[b * ad + j]);
-        }
-    }
-    let g = ws.grads.get_or_insert_with(|| nets.policy.zero_grads());
-    nets.policy
-        .sample_backward(&mut ws.pass, &d_action, &d_logp, g)?;
-    nets.policy_adam.step(&mut nets.policy, g)?;
+        ws,
+        rng,
+    )?;
     if !(st.td.is_finite() && st.actor.is_finite() && st.reward.is_finite()) {
         return Err(ImitationError::Network(format!("CSIL diverged: {st:?}")));
     }

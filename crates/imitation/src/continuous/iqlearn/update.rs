@@ -9,12 +9,11 @@
 //! * actor loss `mean [β (log π(ã|s) − log p) − Q(s, ã)]` over all rows (SAC's with a uniform
 //!   prior), with the updated critic.
 
+use crate::continuous::actor::{actor_step, normals_into, Prior};
 use crate::continuous::critic::critic_input;
-use crate::continuous::csil::update::normals;
 use crate::continuous::nets::{Minibatch, Nets, Work};
 use crate::continuous::policy::nn;
 use crate::error::{ImitationError, Result};
-use gprl_rl::sac::losses::actor_loss;
 use rand::Rng;
 
 /// The losses of a step.
@@ -28,7 +27,7 @@ pub struct IqStats {
     pub actor: f32,
 }
 
-/// One IQ-Learn step on `mb` (γ, β).
+/// One IQ-Learn step on `mb` (γ, β); nothing is allocated once `ws` is warm.
 pub fn iqlearn_step<R: Rng + ?Sized>(
     nets: &mut Nets,
     mb: &Minibatch,
@@ -43,23 +42,26 @@ pub fn iqlearn_step<R: Rng + ?Sized>(
     let no = n - ne;
     let log_p = -(ad as f32) * std::f32::consts::LN_2;
     let mut st = IqStats::default();
+    let Nets {
+        policy,
+        policy_adam,
+        critic,
+        critic_adam,
+        ..
+    } = nets;
     // V(s') on all rows, V(s) on the demonstration rows (draws fixed).
-    let noise = normals(rng, n * ad);
-    nets.policy.sample(&mb.next_obs, n, &noise, &mut ws.pass2)?;
+    normals_into(rng, n * ad, &mut ws.s.noise);
+    policy.sample(&mb.next_obs, n, &ws.s.noise, &mut ws.pass2)?;
     critic_input(&mb.next_obs, &ws.pass2.sample.actions, od, ad, &mut ws.x);
-    let qn = nets
-        .critic
-        .forward(&ws.x, n, &mut ws.cache2)
-        .map_err(nn)?
-        .to_vec();
-    let vn: Vec<f32> = qn
-        .iter()
-        .zip(&ws.pass2.sample.log_prob)
-        .map(|(q, lp)| q - beta * (lp - log_p))
-        .collect();
-    let noise = normals(rng, ne * ad);
-    nets.policy
-        .sample(&mb.obs[..ne * od], ne, &noise, &mut ws.pass)?;
+    let qn = critic.forward(&ws.x, n, &mut ws.cache2).map_err(nn)?;
+    ws.s.vn.clear();
+    ws.s.vn.extend(
+        qn.iter()
+            .zip(&ws.pass2.sample.log_prob)
+            .map(|(q, lp)| q - beta * (lp - log_p)),
+    );
+    normals_into(rng, ne * ad, &mut ws.s.noise);
+    policy.sample(&mb.obs[..ne * od], ne, &ws.s.noise, &mut ws.pass)?;
     critic_input(
         &mb.obs[..ne * od],
         &ws.pass.sample.actions,
@@ -67,11 +69,7 @@ pub fn iqlearn_step<R: Rng + ?Sized>(
         ad,
         &mut ws.x,
     );
-    let q0 = nets
-        .critic
-        .forward(&ws.x, ne, &mut ws.cache3)
-        .map_err(nn)?
-        .to_vec();
+    let q0 = critic.forward(&ws.x, ne, &mut ws.cache3).map_err(nn)?;
     let v0: f32 = q0
         .iter()
         .zip(&ws.pass.sample.log_prob)
@@ -79,16 +77,15 @@ pub fn iqlearn_step<R: Rng + ?Sized>(
         .sum::<f32>()
         / ne.max(1) as f32;
     critic_input(&mb.obs, &mb.actions, od, ad, &mut ws.x);
-    let q = nets
-        .critic
-        .forward(&ws.x, n, &mut ws.cache)
-        .map_err(nn)?
-        .to_vec();
-    let (mut dq, mut dqn) = (vec![0.0f32; n], vec![0.0f32; n]);
+    let q = critic.forward(&ws.x, n, &mut ws.cache).map_err(nn)?;
+    ws.s.dq.clear();
+    ws.s.dq.resize(n, 0.0);
+    ws.s.dqn.clear();
+    ws.s.dqn.resize(n, 0.0);
     let (mut phi, mut reg, mut er) = (0.0f32, 0.0f32, 0.0f32);
-    for b in 0..n {
+    for (b, &qb) in q.iter().enumerate().take(n) {
         let disc = gamma * (1.0 - mb.dones[b]);
-        let r = q[b] - disc * vn[b];
+        let r = qb - disc * ws.s.vn[b];
         let dr = if b < ne {
             phi += r - 0.5 * r * r;
             er += r;
@@ -97,64 +94,46 @@ pub fn iqlearn_step<R: Rng + ?Sized>(
             reg += 0.5 * r * r;
             r / no.max(1) as f32
         };
-        dq[b] = dr;
-        dqn[b] = -disc * dr;
+        ws.s.dq[b] = dr;
+        ws.s.dqn[b] = -disc * dr;
     }
     st.critic = -phi / ne as f32 + (1.0 - gamma) * v0 + reg / no.max(1) as f32;
     st.expert_reward = er / ne as f32;
-    let np = nets.critic.num_params();
+    let np = critic.num_params();
     ws.cgrad.resize(np, 0.0);
     ws.cgrad2.resize(np, 0.0);
-    nets.critic
-        .backward(&mut ws.cache, &dq, &mut ws.cgrad)
+    critic
+        .backward(&mut ws.cache, &ws.s.dq, &mut ws.cgrad)
         .map_err(nn)?;
-    nets.critic
-        .backward(&mut ws.cache2, &dqn, &mut ws.cgrad2)
-        .map_err(nn)?;
-    for (a, b) in ws.cgrad.iter_mut().zip(&ws.cgrad2) {
-        *a += *b;
-    }
-    let dv0 = vec![(1.0 - gamma) / ne as f32; ne];
-    nets.critic
-        .backward(&mut ws.cache3, &dv0, &mut ws.cgrad2)
+    critic
+        .backward(&mut ws.cache2, &ws.s.dqn, &mut ws.cgrad2)
         .map_err(nn)?;
     for (a, b) in ws.cgrad.iter_mut().zip(&ws.cgrad2) {
         *a += *b;
     }
-    nets.critic_adam
-        .step(&mut nets.critic.params, &ws.cgrad)
+    ws.s.dv0.clear();
+    ws.s.dv0.resize(ne, (1.0 - gamma) / ne as f32);
+    critic
+        .backward(&mut ws.cache3, &ws.s.dv0, &mut ws.cgrad2)
         .map_err(nn)?;
-    // The actor.
-    let noise = normals(rng, n * ad);
-    nets.policy.sample(&mb.obs, n, &noise, &mut ws.pass)?;
-    critic_input(&mb.obs, &ws.pass.sample.actions, od, ad, &mut ws.x);
-    let qa = nets
-        .critic
-        .forward(&ws.x, n, &mut ws.cache3)
-        .map_err(nn)?
-        .to_vec();
-    let prior = vec![log_p; n];
-    let (mut d_logp, mut d_minq) = (Vec::new(), Vec::new());
-    st.actor = actor_loss(
+    for (a, b) in ws.cgrad.iter_mut().zip(&ws.cgrad2) {
+        *a += *b;
+    }
+    critic_adam
+        .step(&mut critic.params, &ws.cgrad)
+        .map_err(nn)?;
+    // The actor, against the updated critic, with the uniform prior.
+    st.actor = actor_step(
+        policy,
+        policy_adam,
+        critic,
+        Prior::Constant(log_p),
+        &mb.obs,
+        n,
         beta,
-        &ws.pass.sample.log_prob,
-        Some(&prior),
-        &qa,
-        &mut d_logp,
-        &mut d_minq,
-    );
-    let mut gin = vec![0.0f32; n * (od + ad)];
-    nets.critic
-        .input_gradient(&mut ws.cache3, &d_minq, &mut gin)
-        .map_err(nn)?;
-    let d_action: Vec<f32> = gin
-        .chunks_exact(od + ad)
-        .flat_map(|row| row[od..].to_vec())
-        .collect();
-    let g = ws.grads.get_or_insert_with(|| nets.policy.zero_grads());
-    nets.policy
-        .sample_backward(&mut ws.pass, &d_action, &d_logp, g)?;
-    nets.policy_adam.step(&mut nets.policy, g)?;
+        ws,
+        rng,
+    )?;
     if !(st.critic.is_finite() && st.actor.is_finite()) {
         return Err(ImitationError::Network(format!(
             "IQ-Learn diverged: {st:?}"
