@@ -419,6 +419,59 @@ fn replace_dir(
     published
 }
 
+/// Start a Python driver (`cmd`, running `PYTHON -m MODULE`), hand each JSON event line of its
+/// stdout to `on_event`, wait for it, and turn its `error` event or a silent failure into one
+/// error line (`what` names it). Returns whether it reported an interruption (`end` with
+/// `"interrupted": true`).
+fn drive(
+    mut cmd: std::process::Command,
+    py: &str,
+    module: &str,
+    what: &str,
+    dir: &Path,
+    on_event: &mut dyn FnMut(&serde_json::Value),
+) -> Result<bool> {
+    use std::io::BufRead;
+    let mut child = cmd
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .with_context(|| format!("cannot start {py} -m {module}"))?;
+    let mut driver_error: Option<String> = None;
+    let mut interrupted = false;
+    if let Some(stdout) = child.stdout.take() {
+        for line in std::io::BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            let Ok(ev) = serde_json::from_str::<serde_json::Value>(&line) else {
+                continue; // not an event line
+            };
+            match ev["event"].as_str() {
+                Some("error") => driver_error = ev["error"].as_str().map(str::to_string),
+                Some("end") => interrupted = ev["interrupted"].as_bool().unwrap_or(false),
+                _ => {}
+            }
+            on_event(&ev);
+        }
+    }
+    let status = child
+        .wait()
+        .with_context(|| format!("waiting for {what}"))?;
+    if let Some(e) = driver_error {
+        bail!(
+            "{what} stopped: {e} (finished runs are kept in {})",
+            dir.display()
+        );
+    }
+    if !status.success() && !interrupted && !crate::interrupt::requested() {
+        bail!(
+            "{what} ({py} -m {module}) exited with {status} without saying why \
+             (finished runs are kept in {})",
+            dir.display()
+        );
+    }
+    Ok(interrupted)
+}
+
 /// The Ray hand-off (docs/design/sweeps.md): write `DIR/ray-plan.json` with the pending runs,
 /// start `PYTHON -m gprl.sweep run --plan DIR/ray-plan.json [--address A]`, read its JSON
 /// event lines, and after it exits read the run folders it wrote.
@@ -430,7 +483,6 @@ fn run_ray(
     address: Option<&str>,
     out: Out,
 ) -> Result<Vec<(String, RunEnd)>> {
-    use std::io::BufRead;
     let before: Vec<RunState> = p
         .runs
         .iter()
@@ -474,48 +526,16 @@ fn run_ray(
     if out.quiet {
         cmd.arg("--quiet");
     }
-    let mut child = cmd
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .with_context(|| format!("cannot start {py} -m gprl.sweep"))?;
     let failures: Mutex<std::collections::BTreeMap<String, String>> = Mutex::default();
-    let mut driver_error: Option<String> = None;
-    let mut interrupted = false;
-    if let Some(stdout) = child.stdout.take() {
-        for line in std::io::BufReader::new(stdout).lines() {
-            let Ok(line) = line else { break };
-            let Ok(ev) = serde_json::from_str::<serde_json::Value>(&line) else {
-                continue; // not an event line
-            };
-            match ev["event"].as_str() {
-                Some("run_failed") => {
-                    if let (Some(id), Some(e)) = (ev["id"].as_str(), ev["error"].as_str()) {
-                        if let Ok(mut f) = failures.lock() {
-                            f.insert(id.to_string(), e.to_string());
-                        }
-                    }
+    let interrupted = drive(cmd, py, "gprl.sweep", "the Ray driver", dir, &mut |ev| {
+        if ev["event"].as_str() == Some("run_failed") {
+            if let (Some(id), Some(e)) = (ev["id"].as_str(), ev["error"].as_str()) {
+                if let Ok(mut f) = failures.lock() {
+                    f.insert(id.to_string(), e.to_string());
                 }
-                Some("error") => driver_error = ev["error"].as_str().map(str::to_string),
-                Some("end") => interrupted = ev["interrupted"].as_bool().unwrap_or(false),
-                _ => {}
             }
         }
-    }
-    let status = child.wait().context("waiting for the Ray driver")?;
-    if let Some(e) = driver_error {
-        bail!(
-            "the Ray driver stopped: {e} (finished runs are kept in {})",
-            dir.display()
-        );
-    }
-    if !status.success() && !interrupted && !crate::interrupt::requested() {
-        bail!(
-            "the Ray driver ({py} -m gprl.sweep) exited with {status} without saying why \
-             (finished runs are kept in {})",
-            dir.display()
-        );
-    }
+    })?;
     let failures = failures.into_inner().unwrap_or_default();
     let stopped = interrupted || crate::interrupt::requested();
     Ok(p.runs
@@ -589,7 +609,6 @@ fn plan_search(a: &PlanArgs, spec: &SweepSpec, out: Out) -> Result<()> {
 /// (docs/design/sweeps.md, "The Optuna search"), read its event lines, then make the report over
 /// the finished trials' runs from the plan it wrote (`DIR/search-plan.json`).
 fn run_search(a: RunArgs, spec: &SweepSpec, out: Out) -> Result<()> {
-    use std::io::BufRead;
     let space = gprl_experiments::sweep::search_space(spec).with_context(|| a.file.clone())?;
     if a.backend != Backend::Ray {
         bail!(
@@ -640,48 +659,24 @@ fn run_search(a: RunArgs, spec: &SweepSpec, out: Out) -> Result<()> {
         cmd.arg("--quiet");
     }
     let t0 = std::time::Instant::now();
-    let mut child = cmd
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .with_context(|| format!("cannot start {py} -m gprl.tune"))?;
     let (mut done, mut reused, mut finished) = (0u64, 0u64, 0u64);
     let mut failed: Vec<serde_json::Value> = Vec::new();
-    let mut driver_error: Option<String> = None;
-    let mut interrupted = false;
-    if let Some(stdout) = child.stdout.take() {
-        for line in std::io::BufReader::new(stdout).lines() {
-            let Ok(line) = line else { break };
-            let Ok(ev) = serde_json::from_str::<serde_json::Value>(&line) else {
-                continue;
-            };
-            match ev["event"].as_str() {
-                Some("run_failed") => failed.push(ev.clone()),
-                Some("error") => driver_error = ev["error"].as_str().map(str::to_string),
-                Some("end") => {
-                    interrupted = ev["interrupted"].as_bool().unwrap_or(false);
-                    done = ev["runs_done"].as_u64().unwrap_or(0);
-                    reused = ev["runs_reused"].as_u64().unwrap_or(0);
-                    finished = ev["trials_finished"].as_u64().unwrap_or(0);
-                }
-                _ => {}
+    let interrupted = drive(
+        cmd,
+        &py,
+        "gprl.tune",
+        "the Optuna driver",
+        &dir,
+        &mut |ev| match ev["event"].as_str() {
+            Some("run_failed") => failed.push(ev.clone()),
+            Some("end") => {
+                done = ev["runs_done"].as_u64().unwrap_or(0);
+                reused = ev["runs_reused"].as_u64().unwrap_or(0);
+                finished = ev["trials_finished"].as_u64().unwrap_or(0);
             }
-        }
-    }
-    let status = child.wait().context("waiting for the Optuna driver")?;
-    if let Some(e) = driver_error {
-        bail!(
-            "the Optuna driver stopped: {e} (finished runs are kept in {})",
-            dir.display()
-        );
-    }
-    if !status.success() && !interrupted && !crate::interrupt::requested() {
-        bail!(
-            "the Optuna driver ({py} -m gprl.tune) exited with {status} without saying why \
-             (finished runs are kept in {})",
-            dir.display()
-        );
-    }
+            _ => {}
+        },
+    )?;
     let wall = t0.elapsed().as_secs_f64();
     let plan_file = dir.join("search-plan.json");
     let (best, figures, report_path) = match std::fs::read_to_string(&plan_file) {

@@ -233,6 +233,23 @@ class _Progress:
             self.stream.flush()
 
 
+def import_ray(address: Optional[str]) -> Any:
+    """Import Ray for a driver connecting to ``address`` (None / ``local``: a private instance):
+    on this machine Ray is kept on the loopback address (recent Ray turns 127.0.0.1 into the
+    machine's outward address unless multi-node clusters are off), and a private instance sends
+    no usage statistics. Raises DriverError without Ray."""
+    private = address == "local" or (address in (None, "") and not os.environ.get("RAY_ADDRESS"))
+    if private or (address not in (None, "", "auto", "local") and _is_local_address(address)):
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    if private:
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    try:
+        import ray
+    except ImportError as e:
+        raise DriverError(f"Ray is not installed here ({e}): pip install ray") from None
+    return ray
+
+
 def _task_error(ray: Any, e: BaseException) -> str:
     """The one-line error of a task that raised: the run's own message when it failed, Ray's
     when its worker died more often than ``max_retries`` allows."""
@@ -269,18 +286,7 @@ def run(
     runtime_env = runtime_env_for(address)
     from gprl import _gprl
 
-    private = address == "local" or (address in (None, "") and not os.environ.get("RAY_ADDRESS"))
-    if private or (address not in (None, "", "auto", "local") and _is_local_address(address)):
-        # A cluster on this machine: keep Ray on the loopback address (recent Ray turns
-        # 127.0.0.1 into the machine's outward address unless multi-node clusters are off).
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-    if private:
-        # the instance this driver starts sends no usage statistics
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    try:
-        import ray
-    except ImportError as e:
-        raise DriverError(f"Ray is not installed here ({e}): pip install ray") from None
+    ray = import_ray(address)
 
     stop = {"requested": False}
 

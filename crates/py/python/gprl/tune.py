@@ -48,8 +48,8 @@ from gprl.sweep import (
     EXIT_INTERRUPTED,
     DriverError,
     _connect,
-    _is_local_address,
     _task_error,
+    import_ray,
     one_line,
     runtime_env_for,
 )
@@ -341,16 +341,8 @@ def run(
     runs_dir = os.path.join(out, "runs")
     os.makedirs(runs_dir, exist_ok=True)
 
-    private = address == "local" or (address in (None, "") and not os.environ.get("RAY_ADDRESS"))
-    if private or (address not in (None, "", "auto", "local") and _is_local_address(address)):
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-    if private:
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    try:
-        import ray
-        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-    except ImportError as e:
-        raise DriverError(f"Ray is not installed here ({e}): pip install ray") from None
+    ray = import_ray(address)
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     stop = {"requested": False}
 
