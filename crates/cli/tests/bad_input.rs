@@ -404,3 +404,36 @@ fn compare_folders_are_published_whole_with_nothing_left_beside_them() {
         .collect();
     assert_eq!(names, ["bb"]);
 }
+
+#[test]
+fn the_csil_suite_refuses_bad_options_before_writing_anything() {
+    let dir = tmp("csil-suite");
+    let d = s(&dir);
+    let cases: [(&[&str], &str); 6] = [
+        (&["--tasks", "cartpole"], "task = cartpole"),
+        (&["--methods", "gail"], "method = gail"),
+        (&["--demos", "0"], "demos = 0"),
+        (
+            &["--presets", "pendulum-sac"],
+            "--presets does not apply to --suite csil",
+        ),
+        (&["--expert", "nope"], "must be TASK=EXPERT"),
+        (
+            &["--tasks", "lunarlandercontinuous"],
+            "no default expert for LunarLanderContinuous-v3",
+        ),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec!["compare", "--suite", "csil", "--out", &d];
+        args.extend_from_slice(extra);
+        refused(&args, want);
+        assert!(!dir.exists(), "{extra:?} wrote {d}");
+    }
+    // and a csil-only option on another suite
+    refused(
+        &[
+            "compare", "--suite", "cartpole", "--demos", "5", "--out", &d,
+        ],
+        "--demos does not apply to --suite cartpole",
+    );
+}

@@ -188,7 +188,6 @@ pub fn compare_csil_suite(
         o.threads,
         dir.display()
     ));
-    std::fs::create_dir_all(dir)?;
     let stop = crate::interrupt::stop_flag();
     let report =
         gprl_experiments::imitation::suite::run_suite(dir, &o, &|line| out.progress(line), stop)?;

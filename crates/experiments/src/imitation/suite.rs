@@ -434,6 +434,18 @@ pub fn run_suite(
     stop: &AtomicBool,
 ) -> Result<CsilReport> {
     let jobs = jobs(o)?;
+    // Every task's expert is found before anything is written (a missing one is one error).
+    for j in &jobs {
+        if !demos_file(dir, &j.task).is_file() {
+            gprl_imitation::demos::expert_for(
+                j.task.env,
+                o.experts.get(j.task.key).map(String::as_str),
+            )?;
+        }
+    }
+    for k in o.experts.keys() {
+        task(k)?;
+    }
     std::fs::create_dir_all(dir.join("runs")).map_err(|e| ExpError::io(dir, e))?;
     let mut baselines: BTreeMap<&str, Baseline> = BTreeMap::new();
     for j in &jobs {
