@@ -36,6 +36,7 @@ presets!(
     "lunarlander-gpsarsa-dgp",
     "lunarlander-gpsarsa-dgp-refit",
     "lunarlander-dqn-mlp",
+    "lunarlander-dqn-tuned",
     "lunarlander-dqn-linear",
     "lunarlander-random",
     "chain-gpq-exact",

@@ -32,7 +32,12 @@ macro_rules! sweeps {
     };
 }
 
-sweeps!("smoke", "smoke-optuna", "lunarlander-dqn-optuna");
+sweeps!(
+    "smoke",
+    "smoke-optuna",
+    "lunarlander-dqn-optuna",
+    "lunarlander-dqn-confirm"
+);
 
 /// Seeds of every variant: a count (`seeds = 3` is 0, 1, 2) or a list.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
