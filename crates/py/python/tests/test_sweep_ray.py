@@ -401,16 +401,10 @@ def test_a_plan_of_another_format_or_version_is_refused(tmp_path):
     assert gprl.__version__ == _gprl.__version__
 
 
-@needs_ray
-def test_ctrl_c_keeps_the_finished_runs_and_the_next_invocation_runs_the_rest(cluster, gprl_bin, tmp_path):
-    sweep = tmp_path / "slow.toml"
-    sweep.write_text(SLOW_SWEEP)
-    env = _ray_env()
-    env["GPRL_PYTHON"] = sys.executable
-    out = tmp_path / "ray"
-    args = [str(gprl_bin), "sweep", "run", str(sweep), "--out", str(out), "--json", "-q",
-            "--backend", "ray", "--address", cluster.address]
-    # the CLI and the driver in one process group, as in a terminal
+def _interrupt_after_the_first_run(args, env, out):
+    """Start ``args`` (the CLI and its driver in one process group, as in a terminal), send the
+    group SIGINT once the first run folder is in ``out/runs``, and return its (stdout, stderr)
+    after checking that it exited 130."""
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 120
@@ -421,6 +415,19 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_next_invocation_runs_the_rest(cl
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr[-3000:]
+    return stdout, stderr
+
+
+@needs_ray
+def test_ctrl_c_keeps_the_finished_runs_and_the_next_invocation_runs_the_rest(cluster, gprl_bin, tmp_path):
+    sweep = tmp_path / "slow.toml"
+    sweep.write_text(SLOW_SWEEP)
+    env = _ray_env()
+    env["GPRL_PYTHON"] = sys.executable
+    out = tmp_path / "ray"
+    args = [str(gprl_bin), "sweep", "run", str(sweep), "--out", str(out), "--json", "-q",
+            "--backend", "ray", "--address", cluster.address]
+    _interrupt_after_the_first_run(args, env, out)
     kept = [p for p in (out / "runs").iterdir()]
     assert 1 <= len(kept) < 4, kept
     assert not [p for p in kept if p.name.startswith(".")], "a temporary folder was left behind"
@@ -600,16 +607,7 @@ def test_ctrl_c_stops_a_search_and_the_next_invocation_finishes_it(cluster, gprl
     out = tmp_path / "tune"
     args = [str(gprl_bin), "sweep", "run", str(sweep), "--out", str(out), "--json", "-q",
             "--backend", "ray", "--address", cluster.address]
-    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if [p for p in out.glob("runs/*") if not p.name.startswith(".")]:
-            break  # the first trial's first run is in
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr[-3000:]
+    stdout, stderr = _interrupt_after_the_first_run(args, env, out)
     assert "run the same command again" in _summary(subprocess.CompletedProcess(args, 130, stdout, stderr))["error"]
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
     kept = len(list((out / "runs").iterdir()))
