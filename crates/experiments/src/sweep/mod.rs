@@ -12,6 +12,10 @@
 //!   the local backend [`run_local`] (a thread pool, one single-threaded run per thread).
 //! - [`report`]: the report over the finished runs, through the same code as `gprl compare`
 //!   ([`crate::rl_compare::build_report`]).
+//! - An Optuna search (a `[search]` table, [`SearchSpec`]): [`search_space`] checks its space
+//!   against the preset, [`plan_trials`] plans the sampler's points exactly as a sweep plans its
+//!   runs, and [`run_planned_checked`] hands each solve check to the pruner; the study and its
+//!   driver live in the Python package (`python -m gprl.tune`).
 //!
 //! The Ray backend lives in the Python package; the hand-off is specified in
 //! docs/design/sweeps.md.
