@@ -49,5 +49,18 @@ fn a_tiny_suite_runs_reports_and_resumes() {
     let again = run_suite(&dir, &o, &log, &AtomicBool::new(false)).unwrap();
     assert_eq!(again, r);
     assert!(!lines.lock().unwrap().iter().any(|l| l.contains("done:")));
+    // The suite's SAC learns for the suite's budget, not the preset's.
+    let cfg = gprl_experiments::results::read_config(&dir.join("runs/pendulum-sac-s0")).unwrap();
+    match cfg.agent {
+        gprl_experiments::config::AgentConfig::Sac(s) => assert_eq!(s.total_timesteps, 400),
+        other => panic!("{other:?}"),
+    }
+    // Other settings never reuse a finished run of the old ones.
+    let o2 = SuiteOptions {
+        steps: Some(500),
+        ..o.clone()
+    };
+    let e = run_suite(&dir, &o2, &log, &AtomicBool::new(false)).unwrap_err();
+    assert!(e.to_string().contains("another config"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

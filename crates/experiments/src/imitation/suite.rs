@@ -366,6 +366,11 @@ fn job_config(dir: &Path, j: &Job, b: &Baseline) -> Result<RunConfig> {
         let mut c = preset_config(&format!("{}-sac", j.task.key))?;
         c.seed = j.seed;
         c.max_steps = Some(j.steps);
+        // SAC learns for the suite's whole budget (its schedule and last update follow
+        // total_timesteps, SB3's `learn(total_timesteps)`).
+        if let crate::config::AgentConfig::Sac(s) = &mut c.agent {
+            s.total_timesteps = j.steps;
+        }
         // the step budget binds, not the preset's episode count
         c.episodes = c.episodes.max(j.steps);
         c
@@ -473,13 +478,24 @@ pub fn run_suite(
             .map(|(j, cfg)| {
                 let b = &baselines[j.task.key];
                 let folder = dir.join("runs").join(j.name());
+                // A folder of this run with another config (the suite's settings or gprl
+                // changed) is never reused: a finished one is an error, an unfinished one rerun.
+                let same = crate::results::read_config(&folder).is_ok_and(|c| c == *cfg);
                 if let Some(r) = read_run(&folder, j, b)? {
+                    if !same {
+                        return Err(ExpError::RunDir {
+                            path: folder.display().to_string(),
+                            why: "holds a finished run of another config (the suite's settings \
+                                  or gprl changed since): remove it, or use another --out"
+                                .into(),
+                        });
+                    }
                     return Ok(Some(r));
                 }
                 if stop.load(std::sync::atomic::Ordering::Relaxed) {
                     return Ok(None);
                 }
-                let (s, _) = if folder.join("resume.json").is_file() {
+                let (s, _) = if same && folder.join("resume.json").is_file() {
                     // An interrupted run with a resume point continues where it stopped.
                     resume_run(&folder, &mut [], stop, DEFAULT_RESUME_EVERY_S)?
                 } else {
