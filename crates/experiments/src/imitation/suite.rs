@@ -601,12 +601,11 @@ pub fn report(baselines: Vec<Baseline>, mut runs: Vec<CsilRun>) -> CsilReport {
                 .map(|(g, v)| (*g, v.iter().sum::<f64>() / v.len() as f64))
                 .collect();
             let steps_to_09: Vec<Option<u64>> = rs.iter().map(|r| r.steps_to_09).collect();
-            let mut st: Vec<f64> = steps_to_09
+            let st: Vec<f64> = steps_to_09
                 .iter()
                 .map(|s| s.map_or(f64::INFINITY, |v| v as f64))
                 .collect();
             let median_steps_to_09 = Some(percentile(&st, 50.0)).filter(|v| v.is_finite());
-            st.clear();
             let mut walls: Vec<f64> = rs.iter().map(|r| r.train_wall_s).collect();
             walls.sort_by(|a, b| a.total_cmp(b));
             CsilCell {

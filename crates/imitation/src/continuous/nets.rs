@@ -120,10 +120,6 @@ pub struct Scratch {
     pub vn: Vec<f32>,
     /// TD targets.
     pub y: Vec<f32>,
-    /// Q at the minibatch's actions.
-    pub q: Vec<f32>,
-    /// Q at the initial-state draws (IQ-Learn).
-    pub q0: Vec<f32>,
     /// Loss gradients in Q.
     pub dq: Vec<f32>,
     /// Loss gradients in the next-state Q (IQ-Learn).

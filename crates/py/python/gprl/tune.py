@@ -405,20 +405,18 @@ def run(
             if len(tr["files"]) + len(tr["errors"]) < len(tr["runs"]):
                 return
             live.pop(number)
+            seed_values = {s: _objective(f, metric) for s, f in sorted(tr["files"].items())}
             attrs = {
                 "folders": [tr["runs"][s]["folder"] for s in sorted(tr["runs"])],
                 "point": tr["point"],
-                "seed_values": {
-                    str(s): _objective(f, metric) for s, f in sorted(tr["files"].items())
-                },
+                "seed_values": {str(s): v for s, v in seed_values.items()},
             }
             if tr["errors"]:
                 attrs["errors"] = {str(s): e for s, e in tr["errors"].items()}
                 state = ray.get(keeper.tell.remote(number, None, True, attrs))
                 value = None
             else:
-                vals = [_objective(f, metric) for f in tr["files"].values()]
-                value = sum(vals) / len(vals)
+                value = sum(seed_values.values()) / len(seed_values)
                 state = ray.get(keeper.tell.remote(number, value, False, attrs))
             if state != "FAIL":
                 finished += 1
