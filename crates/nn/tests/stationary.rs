@@ -27,6 +27,21 @@ fn triangle_wave_is_the_references() {
     );
     assert!(triangle(std::f64::consts::PI - 1e-9).0.abs() < 1e-8);
     assert_eq!(triangle(std::f64::consts::PI + 0.1).1, -1.1107207345);
+    // the branchless floor inside is libm's floor: the same bits as the textbook formula
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let pi = std::f64::consts::PI;
+    for i in 0..20000 {
+        let x: f64 = match i % 4 {
+            0 => rng.random_range(-10.0..10.0),
+            1 => rng.random_range(-1e6..1e6),
+            2 => (rng.random_range(-50i64..50) as f64 - 0.5) * pi, // at the kinks
+            _ => rng.random_range(-1e-3..1e-3),
+        };
+        let n = (x / pi + 0.5).floor();
+        let sign = if (n as i64).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+        let want = (1.1107207345 * (x - pi * n) * sign, 1.1107207345 * sign);
+        assert_eq!(triangle(x), want, "x = {x}");
+    }
     for x in [-7.3, -1.0, 0.4, 2.9, 11.0] {
         let fd = (triangle(x + H).0 - triangle(x - H).0) / (2.0 * H);
         assert!((fd - triangle(x).1).abs() < 1e-6, "{x}");
@@ -93,11 +108,6 @@ fn head_gradients_match_finite_differences() {
     h.backward(&mut c, &wm, &ws, true, &mut g, &mut gx).unwrap();
     let mut checked = 0;
     for i in 0..h.num_params() {
-        let mut hp = h.clone();
-        hp.params[i] += H;
-        let mut hm = h.clone();
-        hm.params[i] -= H;
-        let fd = (loss(&hp, &x, &wm, &ws) - loss(&hm, &x, &wm, &ws)) / (2.0 * H);
         let n = h.num_params();
         let upper = i >= n - 128 && {
             let r = (i - (n - 128)) % 64 / 8;
@@ -106,8 +116,19 @@ fn head_gradients_match_finite_differences() {
         };
         if upper {
             assert_eq!(g[i], 0.0, "the strict upper triangle of L gets no gradient");
+            // and a head whose L is not lower triangular is refused
+            let mut hu = h.clone();
+            hu.params[i] = 0.5;
+            let mut c = StationaryCache::default();
+            let err = hu.forward(&x, batch, &mut c).unwrap_err().to_string();
+            assert!(err.contains("lower triangular"), "{err}");
             continue;
         }
+        let mut hp = h.clone();
+        hp.params[i] += H;
+        let mut hm = h.clone();
+        hm.params[i] -= H;
+        let fd = (loss(&hp, &x, &wm, &ws) - loss(&hm, &x, &wm, &ws)) / (2.0 * H);
         assert!(rel(fd, g[i]) < 1e-6, "param {i}: fd {fd} vs {}", g[i]);
         checked += 1;
     }
