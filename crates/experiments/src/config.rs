@@ -95,7 +95,32 @@ impl RunConfig {
                 ));
             }
         }
+        if let (Some(m), AgentConfig::Sac(s)) = (self.max_steps, &self.agent) {
+            if m < s.total_timesteps {
+                return Err(ExpError::invalid(
+                    "max_steps",
+                    m,
+                    format!(
+                        "is below agent.total_timesteps = {}: SAC's learning-rate schedule and \
+                         last update follow total_timesteps (SB3's learn(total_timesteps)), so a \
+                         smaller cap would cut the run short of its own schedule; set \
+                         agent.total_timesteps to it too (`gprl train --max-steps` does)",
+                        s.total_timesteps
+                    ),
+                ));
+            }
+        }
         self.agent.validate()
+    }
+
+    /// Cap the run at `steps` env steps: `max_steps`, and for an agent with a training horizon
+    /// of its own (SAC's `total_timesteps`) that horizon too, so that its schedule ends where
+    /// the run does (`gprl train --max-steps`, the suites' budgets).
+    pub fn set_max_steps(&mut self, steps: u64) {
+        self.max_steps = Some(steps);
+        if let AgentConfig::Sac(s) = &mut self.agent {
+            s.total_timesteps = steps;
+        }
     }
 
     /// The training loop's part of the run.
@@ -140,6 +165,24 @@ learning_rate = 1e-3
             }
             _ => panic!("wrong agent"),
         }
+    }
+
+    #[test]
+    fn a_sac_step_cap_moves_its_horizon_or_is_refused() {
+        let mut c = crate::presets::preset_config("pendulum-sac").unwrap();
+        c.max_steps = Some(5_000);
+        let e = c.validate().unwrap_err();
+        assert_eq!(e.invalid_field(), Some("max_steps"), "{e}");
+        assert!(e.to_string().contains("total_timesteps"), "{e}");
+        c.set_max_steps(5_000);
+        c.validate().unwrap();
+        match &c.agent {
+            AgentConfig::Sac(s) => assert_eq!(s.total_timesteps, 5_000),
+            _ => unreachable!(),
+        }
+        // a cap above the horizon changes nothing SAC uses
+        c.max_steps = Some(9_000);
+        c.validate().unwrap();
     }
 
     #[test]

@@ -435,6 +435,7 @@ pub fn compare_interruptible(
                     threshold: opts.suite.solved_threshold(),
                     stop_when_solved: opts.stop_when_solved,
                     keep_best: opts.keep_best,
+                    keep_checking: false,
                 });
             }
             cfg.validate()?;

@@ -21,6 +21,7 @@ fn gpq_svgp_refit_reaches_a_modest_cartpole_threshold() {
         threshold: 475.0,
         stop_when_solved: true,
         keep_best: false,
+        keep_checking: false,
     });
     // The runner's evaluation: the training env's observation normaliser, frozen.
     let (summary, _) = train_and_eval(&cfg, None, &mut []).unwrap();
@@ -47,6 +48,7 @@ fn keep_best_returns_the_policy_of_the_best_check() {
         threshold: 1e9,
         stop_when_solved: false,
         keep_best: true,
+        keep_checking: false,
     });
     let mut out = train(&cfg, &mut []).unwrap();
     assert!(out.kept_best);

@@ -98,7 +98,7 @@ fn sac_and_continuous_random_runs_reload_to_the_same_evaluation() {
         ("lunarlandercontinuous-sac", 300),
     ] {
         let mut cfg = preset_config(preset).unwrap();
-        cfg.max_steps = Some(steps);
+        cfg.set_max_steps(steps);
         cfg.eval_episodes = 2;
         if let gprl_experiments::config::AgentConfig::Sac(s) = &mut cfg.agent {
             s.net_arch = vec![16, 16];

@@ -38,7 +38,11 @@ fn triangle_wave_is_the_references() {
             _ => rng.random_range(-1e-3..1e-3),
         };
         let n = (x / pi + 0.5).floor();
-        let sign = if (n as i64).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+        let sign = if (n as i64).rem_euclid(2) == 0 {
+            1.0
+        } else {
+            -1.0
+        };
         let want = (1.1107207345 * (x - pi * n) * sign, 1.1107207345 * sign);
         assert_eq!(triangle(x), want, "x = {x}");
     }

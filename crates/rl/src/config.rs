@@ -26,6 +26,12 @@ pub struct SolveCheck {
     /// (191.7 at 150 k steps, 126.5 at 200 k in one measured run; docs/design/gpq.md).
     #[serde(default)]
     pub keep_best: bool,
+    /// Keep checking for the whole run (a learning curve of checks, its best and its percentiles)
+    /// without restoring the best policy; without it (and without `keep_best`) the checks end at
+    /// the first solve. Written to a run file only when set, so that the files (and the plan ids
+    /// hashed from them) of runs without it are unchanged.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub keep_checking: bool,
 }
 
 impl SolveCheck {
@@ -136,6 +142,7 @@ mod tests {
             threshold: 1.0,
             stop_when_solved: false,
             keep_best: false,
+            keep_checking: false,
         });
         assert!(c.validate().is_err());
         c.solve_check = None;

@@ -506,7 +506,9 @@ pub fn train_agent_resumable(
             }
         }
         if let (Some(sc), Some(ee)) = (&cfg.solve_check, eval_env.as_mut()) {
-            if (time_to_solve.is_none() || sc.keep_best) && (ep + 1) % sc.every_episodes == 0 {
+            if (time_to_solve.is_none() || sc.keep_best || sc.keep_checking)
+                && (ep + 1) % sc.every_episodes == 0
+            {
                 let t0 = Instant::now();
                 ee.set_stats(env.stats())?;
                 let r = evaluate(

@@ -17,6 +17,7 @@ fn cfg() -> (TrainConfig, SacConfig) {
         threshold: 1e9,
         stop_when_solved: false,
         keep_best: true,
+        keep_checking: false,
     });
     let sac = SacConfig {
         net_arch: vec![16, 16],

@@ -32,6 +32,7 @@ pub fn run(out: Out) -> Result<()> {
         threshold: 475.0,
         stop_when_solved: true,
         keep_best: false,
+        keep_checking: false,
     });
     cfg.validate()?;
     let dir = fresh_dir();

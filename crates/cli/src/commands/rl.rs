@@ -98,8 +98,8 @@ pub fn run_train(a: TrainArgs, out: Out) -> Result<()> {
     if let Some(e) = a.episodes {
         cfg.episodes = e;
     }
-    if a.max_steps.is_some() {
-        cfg.max_steps = a.max_steps;
+    if let Some(m) = a.max_steps {
+        cfg.set_max_steps(m);
     }
     if let Some(e) = a.eval_episodes {
         cfg.eval_episodes = e;

@@ -365,12 +365,8 @@ fn job_config(dir: &Path, j: &Job, b: &Baseline) -> Result<RunConfig> {
     let mut cfg = if j.method == "sac" {
         let mut c = preset_config(&format!("{}-sac", j.task.key))?;
         c.seed = j.seed;
-        c.max_steps = Some(j.steps);
-        // SAC learns for the suite's whole budget (its schedule and last update follow
-        // total_timesteps, SB3's `learn(total_timesteps)`).
-        if let crate::config::AgentConfig::Sac(s) = &mut c.agent {
-            s.total_timesteps = j.steps;
-        }
+        // SAC learns for the suite's whole budget (total_timesteps follows the cap)
+        c.set_max_steps(j.steps);
         // the step budget binds, not the preset's episode count
         c.episodes = c.episodes.max(j.steps);
         c
@@ -387,6 +383,7 @@ fn job_config(dir: &Path, j: &Job, b: &Baseline) -> Result<RunConfig> {
         threshold: b.random + 0.9 * (b.demonstrator - b.random),
         stop_when_solved: false,
         keep_best: false,
+        keep_checking: true,
     });
     cfg.validate()?;
     Ok(cfg)
