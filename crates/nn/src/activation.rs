@@ -28,21 +28,15 @@ impl Activation {
     /// ELU with PyTorch's default α = 1.
     pub const ELU: Activation = Activation::Elu { alpha: 1.0 };
 
-    /// Apply in place: `x ← σ(x)`.
+    /// Apply in place: `x ← σ(x)` (`f32`: vectorised `tanh` / `expm1` of a few ulp,
+    /// [`crate::vmath`]; `f64`: libm's).
     #[inline]
     pub fn apply<T: Float>(self, x: &mut [T]) {
         match self {
             Activation::Identity => {}
             Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(T::ZERO)),
-            Activation::Elu { alpha } => {
-                let al = T::from_f64(alpha);
-                x.iter_mut().for_each(|v| {
-                    if *v <= T::ZERO {
-                        *v = al * (v.exp() - T::ONE);
-                    }
-                });
-            }
-            Activation::Tanh => x.iter_mut().for_each(|v| *v = v.tanh()),
+            Activation::Elu { alpha } => T::elu_slice(x, T::from_f64(alpha)),
+            Activation::Tanh => T::tanh_slice(x),
         }
     }
 

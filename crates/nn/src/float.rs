@@ -74,10 +74,16 @@ pub trait Float:
     /// `dst (=|+=) a · b` through faer's gemm, sequential (`Par::Seq`): `dst` is `[rows, cols]`
     /// row-major.
     fn gemm(dst: &mut [Self], a: MatRef<'_, Self>, b: MatRef<'_, Self>, accum: Accum);
+    /// `x ← tanh(x)` elementwise (an activation): `f64` through libm, `f32` through
+    /// [`crate::vmath`]'s vectorised polynomial (a few ulp).
+    fn tanh_slice(x: &mut [Self]);
+    /// `x ← α (eˣ − 1)` where `x ≤ 0` (ELU), elementwise: `f64` as `α (exp(x) − 1)` through
+    /// libm, `f32` as `α expm1(x)` through [`crate::vmath`].
+    fn elu_slice(x: &mut [Self], alpha: Self);
 }
 
 macro_rules! impl_float {
-    ($t:ty) => {
+    ($t:ty, $tanh:path, $elu:path) => {
         impl Float for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -144,35 +150,37 @@ macro_rules! impl_float {
                 matmul(d, accum, a, b, 1.0 as $t, Par::Seq);
                 clear_simd_upper();
             }
+            #[inline]
+            fn tanh_slice(x: &mut [Self]) {
+                $tanh(x)
+            }
+            #[inline]
+            fn elu_slice(x: &mut [Self], alpha: Self) {
+                $elu(x, alpha)
+            }
         }
     };
 }
-impl_float!(f32);
-impl_float!(f64);
+impl_float!(
+    f32,
+    crate::vmath::tanh_slice_f32,
+    crate::vmath::elu_slice_f32
+);
+impl_float!(f64, tanh_slice_libm, elu_slice_libm);
 
-/// Clears the upper halves of the SIMD registers (`vzeroupper`) when the CPU has AVX, after
-/// every faer product.
-///
-/// faer's AVX-512 kernels return with dirty upper register state; every later non-VEX SSE
-/// instruction (all scalar code built for the baseline x86-64 target: activations, the policy
-/// heads, Adam) then pays a transition penalty (`gprl_gp::linalg` measured an `exp` loop 25×
-/// slower). A no-op on other CPUs and architectures.
-#[inline]
-pub(crate) fn clear_simd_upper() {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU supports AVX (detected), which is all vzeroupper needs.
-            unsafe { vzeroupper() }
+fn tanh_slice_libm(x: &mut [f64]) {
+    x.iter_mut().for_each(|v| *v = v.tanh());
+}
+
+fn elu_slice_libm(x: &mut [f64], alpha: f64) {
+    x.iter_mut().for_each(|v| {
+        if *v <= 0.0 {
+            *v = alpha * (v.exp() - 1.0);
         }
-    }
+    });
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-unsafe fn vzeroupper() {
-    std::arch::x86_64::_mm256_zeroupper();
-}
+pub(crate) use crate::vmath::clear_simd_upper;
 
 /// Runs the body of an elementwise kernel compiled for AVX2 when the CPU has it (detected at run
 /// time), else for the baseline target (AVX-512 target features need Rust 1.89, above the

@@ -81,6 +81,7 @@ pub mod mlp;
 pub mod penalty;
 pub mod stationary;
 pub mod tanh_gaussian;
+pub mod vmath;
 
 pub use activation::Activation;
 pub use adam::{clip_grad_norm, polyak_update, Adam};
