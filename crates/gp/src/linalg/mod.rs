@@ -21,6 +21,10 @@ mod triangular;
 pub use backward::{cholesky_backward, solve_lower_backward, solve_lower_transpose_backward};
 pub(crate) use cholesky::llt_in_place;
 pub use cholesky::{cholesky, cholesky_with_ladder, Cholesky, JITTER_LADDER};
+/// Vectorised elementwise kernels at the dispatched SIMD level ([`dispatch`]): `cos` for random
+/// Fourier features, squared-exponential values from squared distances, `axpy`, squared
+/// differences, an 8-lane dot product.
+pub use simd::{add_sq_diff, axpy, cos_in_place, dot8, se_from_sq_dists};
 pub use triangular::{
     log_det_from_factor, matmul, mm, mm_nt, mm_tn, solve_lower_in_place,
     solve_lower_transpose_in_place, symmetrize, symmetrize_from_lower,

@@ -370,6 +370,122 @@ multiversion_fma! {
     }
 }
 
+multiversion_fma! {
+    /// `v[i] ← scale · exp(−½ v[i])`: squared-exponential kernel values from squared scaled
+    /// distances (within 2 ulp of `f64::exp`, as [`exp_one`]).
+    pub fn se_from_sq_dists(v: &mut [f64], scale: f64) {
+        for x in v.iter_mut() {
+            *x = scale * exp_one::<FMA>(-0.5 * *x);
+        }
+    }
+}
+
+multiversion! {
+    /// `y ← y + a · x` (elementwise, the same bits at every level).
+    pub fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi += a * *xi;
+        }
+    }
+}
+
+multiversion! {
+    /// `acc ← acc + (x − c)²` (elementwise; one input dimension of squared distances from the
+    /// point `c` to points stored by dimension; the same bits at every level).
+    pub fn add_sq_diff(acc: &mut [f64], x: &[f64], c: f64) {
+        for (a, xi) in acc.iter_mut().zip(x) {
+            let t = *xi - c;
+            *a += t * t;
+        }
+    }
+}
+
+/// fdlibm's `π/2` in three parts (`e_rem_pio2.c`: `pio2_1`, `pio2_2`, `pio2_3`, 33 bits each),
+/// so that `n · PIO2_1` and `n · PIO2_2` are exact for `|n| < 2²⁰`.
+const PIO2_1: f64 = 1.570_796_326_734_125_6;
+const PIO2_2: f64 = 6.077_100_506_303_966e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_5e-21;
+/// Above this `|x|` the three-part reduction is not exact enough: libm's `cos` is used.
+const COS_REDUCE_MAX: f64 = 1.0e5;
+/// fdlibm's `__kernel_sin` coefficients (`k_sin.c`), `sin r ≈ r + r³ (S1 + r² (S2 + …))` on
+/// `|r| ≤ π/4`.
+const SIN_C: [f64; 6] = [
+    -1.666_666_666_666_663_2e-1,
+    8.333_333_333_322_49e-3,
+    -1.984_126_982_985_795e-4,
+    2.755_731_370_707_007e-6,
+    -2.505_076_025_340_686_3e-8,
+    1.589_690_995_211_55e-10,
+];
+/// fdlibm's `__kernel_cos` coefficients (`k_cos.c`).
+const COS_C: [f64; 6] = [
+    4.166_666_666_666_66e-2,
+    -1.388_888_888_887_411e-3,
+    2.480_158_728_947_673e-5,
+    -2.755_731_435_139_066_3e-7,
+    2.087_572_321_298_175e-9,
+    -1.135_964_755_778_819_5e-11,
+];
+
+/// An argument [`cos_one`] does not take: beyond [`COS_REDUCE_MAX`], infinite or NaN.
+#[inline(always)]
+fn is_far(x: f64) -> bool {
+    x.abs() > COS_REDUCE_MAX || x.is_nan()
+}
+
+/// `cos x` for `|x| ≤ 10⁵`, branch-free: `x = n π/2 + r` (three-part Cody-Waite), then fdlibm's
+/// `sin` / `cos` kernels on `r` and the quadrant `n mod 4` as a select.
+#[inline(always)]
+fn cos_one<const FMA: bool>(x: f64) -> f64 {
+    let t = x * std::f64::consts::FRAC_2_PI + SHIFTER;
+    let nf = t - SHIFTER;
+    // the low mantissa bits of t hold n (SHIFTER ≡ 0 mod 4)
+    let q = t.to_bits() & 3;
+    let r = ((x - nf * PIO2_1) - nf * PIO2_2) - nf * PIO2_3;
+    let z = r * r;
+    let mut ps = SIN_C[5];
+    for &c in SIN_C[..5].iter().rev() {
+        ps = mla::<FMA>(ps, z, c);
+    }
+    let sin_r = mla::<FMA>(r * z, ps, r);
+    let mut pc = COS_C[5];
+    for &c in COS_C[..5].iter().rev() {
+        pc = mla::<FMA>(pc, z, c);
+    }
+    // k_cos.c: w = 1 − z/2, cos r = w + (((1 − w) − z/2) + z² pc)
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let cos_r = w + (((1.0 - w) - hz) + z * z * pc);
+    let v = if q & 1 == 0 { cos_r } else { sin_r };
+    // negative in quadrants 1 and 2: flip the sign bit by ((q + 1) & 2) << 62
+    f64::from_bits(v.to_bits() ^ (((q + 1) & 2) << 62))
+}
+
+multiversion_fma! {
+    /// `v[i] ← cos v[i]` (random Fourier features): within 2 ulp (and 2e-16 absolute) of
+    /// `f64::cos`; `|x| > 10⁵`, infinities and NaN go through `f64::cos`.
+    pub fn cos_in_place(v: &mut [f64]) {
+        // the rare far arguments first (their slots then hold the answer, kept below), so that
+        // the main loop is a plain map
+        let far = v.iter().any(|x| is_far(*x));
+        let keep: Vec<(usize, f64)> = if far {
+            v.iter()
+                .enumerate()
+                .filter(|(_, x)| is_far(**x))
+                .map(|(i, x)| (i, x.cos()))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        for x in v.iter_mut() {
+            *x = cos_one::<FMA>(*x);
+        }
+        for (i, c) in keep {
+            v[i] = c;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -543,6 +659,61 @@ mod tests {
             return 0;
         }
         (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn cos_matches_std_at_every_level() {
+        let mut xs = noise(20_000, 11, -30.0, 30.0);
+        xs.extend(noise(5_000, 12, -1e5, 1e5));
+        xs.extend(noise(2_000, 13, -1e-6, 1e-6));
+        // near the zeros and the quadrant edges
+        for k in -200..200 {
+            let c = k as f64 * std::f64::consts::FRAC_PI_2;
+            xs.extend([c, c + 1e-9, c - 1e-9, c + std::f64::consts::FRAC_PI_4]);
+        }
+        xs.extend([0.0, -0.0, 2e5, -3e7, f64::INFINITY, f64::NAN, 1e300]);
+        let mut first: Option<Vec<u64>> = None;
+        for l in levels() {
+            let mut v = xs.clone();
+            with_isa(l, || cos_in_place(&mut v));
+            assert_eq!(last_ran(), Some(l));
+            for (x, c) in xs.iter().zip(&v) {
+                let want = x.cos();
+                if want.is_nan() {
+                    assert!(c.is_nan(), "cos({x}) = {c}");
+                    continue;
+                }
+                let ulp = (want.abs().max(f64::MIN_POSITIVE)).to_bits();
+                let ulp = f64::from_bits(ulp + 1) - f64::from_bits(ulp);
+                let err = (c - want).abs();
+                assert!(
+                    err <= (2.0 * ulp).max(2.0e-16),
+                    "{l:?}: cos({x}) = {c}, want {want} ({} ulp)",
+                    err / ulp
+                );
+            }
+            if l != Isa::Avx2Fma {
+                // every level without FMA gives the same bits
+                let b = bits(&v);
+                match &first {
+                    None => first = Some(b),
+                    Some(f) => assert_eq!(f, &b, "{l:?}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn se_from_sq_dists_is_the_kernel() {
+        let d2 = noise(301, 5, 0.0, 40.0);
+        for l in levels() {
+            let mut v = d2.clone();
+            with_isa(l, || se_from_sq_dists(&mut v, 1.7));
+            for (r2, k) in d2.iter().zip(&v) {
+                let want = 1.7 * (-0.5 * r2).exp();
+                assert!((k - want).abs() <= 4.0 * f64::EPSILON * want, "{l:?} {r2}");
+            }
+        }
     }
 
     #[test]

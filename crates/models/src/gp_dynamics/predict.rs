@@ -1,8 +1,9 @@
 //! Predictive mean and (diagonal) covariance, and the effective dimension.
 
-use gprl_gp::linalg::Mat;
+use gprl_gp::linalg::{dot8, Mat};
 
 use super::fit::se;
+use super::sample::{by_dimension, kernel_column};
 use super::state::GpFit;
 use crate::data::Transitions;
 use crate::effective_dim::effective_dim_dense;
@@ -28,9 +29,12 @@ pub(super) fn predict(
     let x = standardised_inputs(f, states, actions);
     cov.iter_mut().for_each(|c| *c = 0.0);
     let mut zl = vec![0.0; d];
+    let mut r = Vec::with_capacity(m);
     for (o, g) in f.outputs.iter().enumerate() {
-        // K* = k(X, X*) [M, K]
+        // K* = k(X, X*) [M, K], by the samples' kernel columns
+        let xt = by_dimension(&g.xl, d);
         let mut ks = Mat::<f64>::zeros(m, k);
+        let mut mu = Vec::with_capacity(k);
         for c in 0..k {
             for (z, (v, l)) in zl
                 .iter_mut()
@@ -38,19 +42,10 @@ pub(super) fn predict(
             {
                 *z = v / l;
             }
-            for j in 0..m {
-                ks[(j, c)] = se(&zl, &g.xl[j * d..(j + 1) * d], g.signal_var);
-            }
+            kernel_column(&zl, &xt, m, g.signal_var, &mut r);
+            ks.col_as_slice_mut(c).copy_from_slice(&r);
+            mu.push(dot8(&r, &g.alpha));
         }
-        let mu: Vec<f64> = (0..k)
-            .map(|c| {
-                ks.col_as_slice(c)
-                    .iter()
-                    .zip(&g.alpha)
-                    .map(|(a, b)| a * b)
-                    .sum()
-            })
-            .collect();
         g.chol.solve_lower_in_place(ks.as_mut());
         let (ym, ysd) = (f.y_scale.mean[o], f.y_scale.std[o]);
         for c in 0..k {
