@@ -409,13 +409,16 @@ fn compare_folders_are_published_whole_with_nothing_left_beside_them() {
 fn the_csil_suite_refuses_bad_options_before_writing_anything() {
     let dir = tmp("csil-suite");
     let d = s(&dir);
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 7] = [
         (&["--tasks", "cartpole"], "task = cartpole"),
+        (&["--steps", "0"], "--steps must be at least 1"),
         (&["--methods", "gail"], "method = gail"),
         (&["--demos", "0"], "demos = 0"),
         (
             &["--presets", "pendulum-sac"],
-            "--presets does not apply to --suite csil",
+            "--presets does not apply to --suite csil (it is for cartpole, lunarlander, pendulum, \
+             mountaincarcontinuous, lunarlandercontinuous, mbrl; --suite csil takes --threads, \
+             --tasks, --demos, --methods, --steps, --expert, --seeds, --out)",
         ),
         (&["--expert", "nope"], "must be TASK=EXPERT"),
         (

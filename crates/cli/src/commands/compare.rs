@@ -224,94 +224,99 @@ fn suite_name(s: Suite) -> &'static str {
     }
 }
 
-/// Options that the chosen suite does not read are refused, naming the suites they apply to.
+/// The suites that read each suite-specific option of `gprl compare` (with whether it was given):
+/// one table, from which every suite's refusals and its list of options both come. `--seeds`
+/// (all but mpc) and `--out` (all) are not in it.
+fn suite_options(a: &CompareArgs) -> [(&'static str, bool, &'static [Suite]); 16] {
+    use Suite::*;
+    const RL: &[Suite] = &[
+        Cartpole,
+        Lunarlander,
+        Pendulum,
+        Mountaincarcontinuous,
+        Lunarlandercontinuous,
+    ];
+    const RL_MBRL: &[Suite] = &[
+        Cartpole,
+        Lunarlander,
+        Pendulum,
+        Mountaincarcontinuous,
+        Lunarlandercontinuous,
+        Mbrl,
+    ];
+    const THREADS: &[Suite] = &[
+        Cartpole,
+        Lunarlander,
+        Pendulum,
+        Mountaincarcontinuous,
+        Lunarlandercontinuous,
+        Mbrl,
+        Csil,
+    ];
+    [
+        ("--merge", a.merge.is_some(), RL),
+        ("--train-episodes", a.train_episodes.is_some(), RL),
+        ("--eval-episodes", a.eval_episodes.is_some(), RL),
+        ("--solve-check-every", a.solve_check_every.is_some(), RL),
+        ("--stop-when-solved", a.stop_when_solved, RL),
+        ("--keep-best", a.keep_best, RL),
+        (
+            "--solve-check-episodes",
+            a.solve_check_episodes.is_some(),
+            RL,
+        ),
+        ("--presets", a.presets.is_some(), RL_MBRL),
+        ("--threads", a.threads.is_some(), THREADS),
+        ("--episodes", a.episodes.is_some(), &[Mpc, Mbrl]),
+        ("--env", a.env.is_some(), &[Mpc]),
+        ("--tasks", a.tasks.is_some(), &[Csil]),
+        ("--demos", a.demos.is_some(), &[Csil]),
+        ("--methods", a.methods.is_some(), &[Csil]),
+        ("--steps", a.steps.is_some(), &[Csil]),
+        ("--expert", !a.expert.is_empty(), &[Csil]),
+    ]
+}
+
+/// Options that the chosen suite does not read are refused, naming the suites they apply to and
+/// the options the suite takes; zero counts are refused.
 fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
     let suite = suite_name(a.suite);
-    let csil_only = [
-        ("--tasks", a.tasks.is_some()),
-        ("--demos", a.demos.is_some()),
-        ("--methods", a.methods.is_some()),
-        ("--steps", a.steps.is_some()),
-        ("--expert", !a.expert.is_empty()),
-    ];
-    if a.suite == Suite::Csil {
-        let refused = [
-            ("--merge", a.merge.is_some()),
-            ("--train-episodes", a.train_episodes.is_some()),
-            ("--eval-episodes", a.eval_episodes.is_some()),
-            ("--presets", a.presets.is_some()),
-            ("--solve-check-every", a.solve_check_every.is_some()),
-            ("--stop-when-solved", a.stop_when_solved),
-            ("--keep-best", a.keep_best),
-            ("--solve-check-episodes", a.solve_check_episodes.is_some()),
-            ("--episodes", a.episodes.is_some()),
-            ("--env", a.env.is_some()),
-        ];
-        if let Some((flag, _)) = refused.iter().find(|(_, set)| *set) {
-            bail!("{flag} does not apply to --suite csil (it takes --tasks, --demos, --methods, --seeds, --steps, --expert, --threads, --out)");
+    let table = suite_options(a);
+    if let Some((flag, _, suites)) = table
+        .iter()
+        .find(|(_, set, suites)| *set && !suites.contains(&a.suite))
+    {
+        let for_: Vec<&str> = suites.iter().map(|s| suite_name(*s)).collect();
+        let mut takes: Vec<&str> = table
+            .iter()
+            .filter(|(_, _, s)| s.contains(&a.suite))
+            .map(|(f, _, _)| *f)
+            .collect();
+        if a.suite != Suite::Mpc {
+            takes.push("--seeds");
         }
-        if a.seeds == Some(0) || a.threads == Some(0) || a.steps == Some(0) {
-            bail!("--seeds, --threads and --steps must be at least 1");
-        }
-        return Ok(());
-    } else if let Some((flag, _)) = csil_only.iter().find(|(_, set)| *set) {
-        bail!("{flag} does not apply to --suite {suite} (it is for csil)");
-    }
-    let rl = !matches!(a.suite, Suite::Blackbox | Suite::Mpc | Suite::Mbrl);
-    if a.suite == Suite::Mbrl {
-        let refused = [
-            ("--merge", a.merge.is_some()),
-            ("--train-episodes", a.train_episodes.is_some()),
-            ("--eval-episodes", a.eval_episodes.is_some()),
-            ("--solve-check-every", a.solve_check_every.is_some()),
-            ("--stop-when-solved", a.stop_when_solved),
-            ("--keep-best", a.keep_best),
-            ("--solve-check-episodes", a.solve_check_episodes.is_some()),
-            ("--env", a.env.is_some()),
-        ];
-        if let Some((flag, _)) = refused.iter().find(|(_, set)| *set) {
-            bail!("{flag} does not apply to --suite mbrl (it takes --presets, --seeds, --episodes, --threads, --out)");
-        }
-    }
-    let rl_only = [
-        ("--merge", a.merge.is_some()),
-        ("--train-episodes", a.train_episodes.is_some()),
-        ("--eval-episodes", a.eval_episodes.is_some()),
-        ("--presets", a.presets.is_some()),
-        ("--solve-check-every", a.solve_check_every.is_some()),
-        ("--stop-when-solved", a.stop_when_solved),
-        ("--keep-best", a.keep_best),
-        ("--solve-check-episodes", a.solve_check_episodes.is_some()),
-        ("--threads", a.threads.is_some()),
-    ];
-    let mpc_only = [
-        ("--episodes", a.episodes.is_some()),
-        ("--env", a.env.is_some()),
-    ];
-    if !rl && a.suite != Suite::Mbrl {
-        if let Some((flag, _)) = rl_only.iter().find(|(_, set)| *set) {
-            bail!("{flag} does not apply to --suite {suite} (it is for the RL suites: cartpole, lunarlander, pendulum, mountaincarcontinuous, lunarlandercontinuous)");
-        }
-    }
-    if !matches!(a.suite, Suite::Mpc | Suite::Mbrl) {
-        if let Some((flag, _)) = mpc_only.iter().find(|(_, set)| *set) {
-            bail!("{flag} does not apply to --suite {suite} (it is for mpc)");
-        }
-    }
-    if a.episodes == Some(0) {
-        bail!("--episodes must be at least 1");
-    }
-    if a.seeds == Some(0) {
-        bail!("--seeds must be at least 1");
-    }
-    if a.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    if a.eval_episodes == Some(0) {
-        bail!("--eval-episodes must be at least 1 (the tables compare evaluation returns)");
+        takes.push("--out");
+        bail!(
+            "{flag} does not apply to --suite {suite} (it is for {}; --suite {suite} takes {})",
+            for_.join(", "),
+            takes.join(", ")
+        );
     }
     if a.suite == Suite::Mpc && a.seeds.is_some() {
         bail!("--seeds does not apply to --suite mpc (use --episodes: one seed per episode)");
+    }
+    for (flag, v) in [
+        ("--episodes", a.episodes.map(|e| e as u64)),
+        ("--seeds", a.seeds.map(|s| s as u64)),
+        ("--threads", a.threads.map(|t| t as u64)),
+        ("--steps", a.steps),
+    ] {
+        if v == Some(0) {
+            bail!("{flag} must be at least 1");
+        }
+    }
+    if a.eval_episodes == Some(0) {
+        bail!("--eval-episodes must be at least 1 (the tables compare evaluation returns)");
     }
     Ok(())
 }
