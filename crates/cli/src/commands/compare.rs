@@ -224,56 +224,51 @@ fn suite_name(s: Suite) -> &'static str {
     }
 }
 
+/// Which suites read an option.
+type Reads = fn(Suite) -> bool;
+
+fn rl(s: Suite) -> bool {
+    matches!(
+        s,
+        Suite::Cartpole
+            | Suite::Lunarlander
+            | Suite::Pendulum
+            | Suite::Mountaincarcontinuous
+            | Suite::Lunarlandercontinuous
+    )
+}
+
 /// The suites that read each suite-specific option of `gprl compare` (with whether it was given):
 /// one table, from which every suite's refusals and its list of options both come. `--seeds`
 /// (all but mpc) and `--out` (all) are not in it.
-fn suite_options(a: &CompareArgs) -> [(&'static str, bool, &'static [Suite]); 16] {
-    use Suite::*;
-    const RL: &[Suite] = &[
-        Cartpole,
-        Lunarlander,
-        Pendulum,
-        Mountaincarcontinuous,
-        Lunarlandercontinuous,
-    ];
-    const RL_MBRL: &[Suite] = &[
-        Cartpole,
-        Lunarlander,
-        Pendulum,
-        Mountaincarcontinuous,
-        Lunarlandercontinuous,
-        Mbrl,
-    ];
-    const THREADS: &[Suite] = &[
-        Cartpole,
-        Lunarlander,
-        Pendulum,
-        Mountaincarcontinuous,
-        Lunarlandercontinuous,
-        Mbrl,
-        Csil,
-    ];
+fn suite_options(a: &CompareArgs) -> [(&'static str, bool, Reads); 16] {
     [
-        ("--merge", a.merge.is_some(), RL),
-        ("--train-episodes", a.train_episodes.is_some(), RL),
-        ("--eval-episodes", a.eval_episodes.is_some(), RL),
-        ("--solve-check-every", a.solve_check_every.is_some(), RL),
-        ("--stop-when-solved", a.stop_when_solved, RL),
-        ("--keep-best", a.keep_best, RL),
+        ("--merge", a.merge.is_some(), rl),
+        ("--train-episodes", a.train_episodes.is_some(), rl),
+        ("--eval-episodes", a.eval_episodes.is_some(), rl),
+        ("--solve-check-every", a.solve_check_every.is_some(), rl),
+        ("--stop-when-solved", a.stop_when_solved, rl),
+        ("--keep-best", a.keep_best, rl),
         (
             "--solve-check-episodes",
             a.solve_check_episodes.is_some(),
-            RL,
+            rl,
         ),
-        ("--presets", a.presets.is_some(), RL_MBRL),
-        ("--threads", a.threads.is_some(), THREADS),
-        ("--episodes", a.episodes.is_some(), &[Mpc, Mbrl]),
-        ("--env", a.env.is_some(), &[Mpc]),
-        ("--tasks", a.tasks.is_some(), &[Csil]),
-        ("--demos", a.demos.is_some(), &[Csil]),
-        ("--methods", a.methods.is_some(), &[Csil]),
-        ("--steps", a.steps.is_some(), &[Csil]),
-        ("--expert", !a.expert.is_empty(), &[Csil]),
+        ("--presets", a.presets.is_some(), |s| {
+            rl(s) || s == Suite::Mbrl
+        }),
+        ("--threads", a.threads.is_some(), |s| {
+            rl(s) || matches!(s, Suite::Mbrl | Suite::Csil)
+        }),
+        ("--episodes", a.episodes.is_some(), |s| {
+            matches!(s, Suite::Mpc | Suite::Mbrl)
+        }),
+        ("--env", a.env.is_some(), |s| s == Suite::Mpc),
+        ("--tasks", a.tasks.is_some(), |s| s == Suite::Csil),
+        ("--demos", a.demos.is_some(), |s| s == Suite::Csil),
+        ("--methods", a.methods.is_some(), |s| s == Suite::Csil),
+        ("--steps", a.steps.is_some(), |s| s == Suite::Csil),
+        ("--expert", !a.expert.is_empty(), |s| s == Suite::Csil),
     ]
 }
 
@@ -282,14 +277,15 @@ fn suite_options(a: &CompareArgs) -> [(&'static str, bool, &'static [Suite]); 16
 fn refuse_inapplicable(a: &CompareArgs) -> Result<()> {
     let suite = suite_name(a.suite);
     let table = suite_options(a);
-    if let Some((flag, _, suites)) = table
-        .iter()
-        .find(|(_, set, suites)| *set && !suites.contains(&a.suite))
-    {
-        let for_: Vec<&str> = suites.iter().map(|s| suite_name(*s)).collect();
+    if let Some((flag, _, reads)) = table.iter().find(|(_, set, reads)| *set && !reads(a.suite)) {
+        let for_: Vec<&str> = Suite::value_variants()
+            .iter()
+            .filter(|s| reads(**s))
+            .map(|s| suite_name(*s))
+            .collect();
         let mut takes: Vec<&str> = table
             .iter()
-            .filter(|(_, _, s)| s.contains(&a.suite))
+            .filter(|(_, _, reads)| reads(a.suite))
             .map(|(f, _, _)| *f)
             .collect();
         if a.suite != Suite::Mpc {
