@@ -7,7 +7,7 @@
 //! ELU policies, 64-wide) they were 35 % of the time. These are accurate to a few ulp (tested
 //! against `f64` on a dense grid: `expm1` ≤ 3 ε, `tanh` ≤ 4 ε relative, ε = `f32::EPSILON`), not correctly rounded; the `f64` networks keep libm's functions.
 //!
-//! A leaf module: the vector-state hygiene ([`clear_simd_upper`]) lives here and `float` uses it.
+//! A leaf module: the vector-state hygiene (`clear_simd_upper`) lives here and `float` uses it.
 
 /// `1.5 · 2²³`: `(y + ROUND) − ROUND` is `y` rounded to the nearest integer for `|y| < 2²²`.
 const ROUND: f32 = 12_582_912.0;

@@ -372,7 +372,7 @@ multiversion_fma! {
 
 multiversion_fma! {
     /// `v[i] ← scale · exp(−½ v[i])`: squared-exponential kernel values from squared scaled
-    /// distances (within 2 ulp of `f64::exp`, as [`exp_one`]).
+    /// distances (within 2 ulp of `f64::exp`).
     pub fn se_from_sq_dists(v: &mut [f64], scale: f64) {
         for x in v.iter_mut() {
             *x = scale * exp_one::<FMA>(-0.5 * *x);
