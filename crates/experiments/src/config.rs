@@ -169,7 +169,16 @@ learning_rate = 1e-3
 
     #[test]
     fn a_sac_step_cap_moves_its_horizon_or_is_refused() {
-        let mut c = crate::presets::preset_config("pendulum-sac").unwrap();
+        const SAC: &str = r#"
+name = "s"
+env = "Pendulum-v1"
+episodes = 100
+max_steps = 20000
+[agent]
+type = "sac"
+total_timesteps = 20000
+"#;
+        let mut c = RunConfig::from_toml(SAC).unwrap();
         c.max_steps = Some(5_000);
         let e = c.validate().unwrap_err();
         assert_eq!(e.invalid_field(), Some("max_steps"), "{e}");
