@@ -80,9 +80,15 @@ fn the_tanh_gaussian_log_density_of_the_policy_matches_finite_differences() {
     p.log_prob_backward(&mut pass, &w, &mut g).unwrap();
     let gf: Vec<f64> = g.trunk.iter().chain(&g.head).copied().collect();
     let base = flat(&p);
+    let l0 = p.trunk.params.len() + p.head.num_params() - 2 * 36; // L in the flat vector
     let mut q = p.clone();
     let mut checked = 0;
     for i in 0..base.len() {
+        if i >= l0 && (i - l0) % 6 > (i - l0) % 36 / 6 {
+            // the strict upper triangle of L: no gradient (and a head with it set is refused)
+            assert_eq!(gf[i], 0.0);
+            continue;
+        }
         let (mut vp, mut vm) = (base.clone(), base.clone());
         vp[i] += H;
         vm[i] -= H;
@@ -142,6 +148,10 @@ fn the_faithful_loss_trains_the_mean_with_mse_and_the_std_with_the_nll() {
     let l0 = nt + p.head.num_params() - 2 * 36; // L's offset in the flat vector
     let mut q = p.clone();
     for i in 0..base.len() {
+        if i >= l0 && (i - l0) % 6 > (i - l0) % 36 / 6 {
+            assert_eq!(gf[i], 0.0);
+            continue;
+        }
         let (mut vp, mut vm) = (base.clone(), base.clone());
         vp[i] += H;
         vm[i] -= H;
@@ -155,10 +165,6 @@ fn the_faithful_loss_trains_the_mean_with_mse_and_the_std_with_the_nll() {
         } else {
             (np - nm) / (2.0 * H)
         };
-        if i >= l0 && (i - l0) % 6 > (i - l0) % 36 / 6 {
-            assert_eq!(gf[i], 0.0);
-            continue;
-        }
         assert!(
             rel(fd, gf[i]) < 1e-5,
             "param {i} (L from {l0}): fd {fd} vs {}",
