@@ -418,15 +418,22 @@ def _interrupt_after_the_first_run(args, env, out):
     return stdout, stderr
 
 
-@needs_ray
-def test_ctrl_c_keeps_the_finished_runs_and_the_next_invocation_runs_the_rest(cluster, gprl_bin, tmp_path):
-    sweep = tmp_path / "slow.toml"
-    sweep.write_text(SLOW_SWEEP)
+def _ray_sweep_command(gprl_bin, cluster, tmp_path, name, text, out_name):
+    """`gprl sweep run` of the sweep file `text` on the test's cluster: (sweep, args, env, out)."""
+    sweep = tmp_path / name
+    sweep.write_text(text)
     env = _ray_env()
     env["GPRL_PYTHON"] = sys.executable
-    out = tmp_path / "ray"
+    out = tmp_path / out_name
     args = [str(gprl_bin), "sweep", "run", str(sweep), "--out", str(out), "--json", "-q",
             "--backend", "ray", "--address", cluster.address]
+    return sweep, args, env, out
+
+
+@needs_ray
+def test_ctrl_c_keeps_the_finished_runs_and_the_next_invocation_runs_the_rest(cluster, gprl_bin, tmp_path):
+    sweep, args, env, out = _ray_sweep_command(
+        gprl_bin, cluster, tmp_path, "slow.toml", SLOW_SWEEP, "ray")
     _interrupt_after_the_first_run(args, env, out)
     kept = [p for p in (out / "runs").iterdir()]
     assert 1 <= len(kept) < 4, kept
@@ -600,13 +607,8 @@ pruner = { kind = "none" }
 @needs_ray
 @needs_optuna
 def test_ctrl_c_stops_a_search_and_the_next_invocation_finishes_it(cluster, gprl_bin, tmp_path):
-    sweep = tmp_path / "slow-optuna.toml"
-    sweep.write_text(SLOW_SEARCH)
-    env = _ray_env()
-    env["GPRL_PYTHON"] = sys.executable
-    out = tmp_path / "tune"
-    args = [str(gprl_bin), "sweep", "run", str(sweep), "--out", str(out), "--json", "-q",
-            "--backend", "ray", "--address", cluster.address]
+    sweep, args, env, out = _ray_sweep_command(
+        gprl_bin, cluster, tmp_path, "slow-optuna.toml", SLOW_SEARCH, "tune")
     stdout, stderr = _interrupt_after_the_first_run(args, env, out)
     assert "run the same command again" in _summary(subprocess.CompletedProcess(args, 130, stdout, stderr))["error"]
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
